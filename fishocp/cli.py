@@ -1,0 +1,172 @@
+"""The ``fishocp`` command line.
+
+``fishocp solve FILE`` solves a problem file, runs the comparisons its
+``[solve]`` table names and prints a table (``--json``: exactly one JSON object
+on stdout).  Exit codes: 0 success, 1 a solver did not reach a usable solution,
+2 bad input (file, schema, values, unknown solver).
+"""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+from rich.markup import escape
+from rich.table import Table
+
+from .compare import compare
+from .errors import BackendUnavailable, ConfigError, ProblemError
+from .io import read_problem_file
+from .solution import jsonable
+
+__all__ = ["app", "main", "solve_file"]
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="Optimal control and MPC for bio-inspired underwater robots.")
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+@app.callback()
+def _root() -> None:
+    """Optimal control and MPC for bio-inspired underwater robots."""
+
+
+def solve_file(path: str | Path, solver: str | None = None) -> tuple[dict[str, Any], list[Any]]:
+    """Solve a problem file and its comparisons.
+
+    Returns
+    -------
+    report, solutions
+        The JSON-safe report (as printed by ``--json``) and the solutions
+        (primary first), for plotting.
+    """
+    spec = read_problem_file(path)
+    problem = spec.problem
+    primary = problem.solve(solver or spec.solver, **(spec.options if solver is None else {}))
+    report: dict[str, Any] = {"file": str(path), "title": spec.title, **primary.to_dict()}
+    residuals = _residuals(primary)
+    if residuals is not None:
+        report["residuals"] = residuals
+    report.update(problem.report(primary))
+    solutions = [primary]
+    entries = []
+    for item in spec.compare:
+        other_problem = problem.derived(item.problem)
+        other = other_problem.solve(item.solver, **item.options)
+        solutions.append(other)
+        entry = {"problem": item.problem, **other.to_dict()}
+        entry.update(problem.report(other))
+        if primary.status.has_solution and other.status.has_solution:
+            entry["comparison"] = compare(primary, other).to_dict()
+        entries.append(entry)
+    report["compare"] = entries
+    return jsonable(report), solutions
+
+
+def _residuals(solution: Any) -> dict[str, Any] | None:
+    if not solution.status.has_solution or not hasattr(solution, "residuals"):
+        return None
+    return solution.residuals().to_dict()
+
+
+def _print_table(report: dict[str, Any], console: Console) -> None:
+    title = report.get("title") or report["kind"]
+    table = Table(title=title, title_justify="left")
+    for column in ("problem", "solver", "status", "T [s]", "structure", "wall [s]", "ΔT/T", "u/umax", "ż/x2max"):
+        table.add_column(escape(column), justify="left" if column in ("problem", "solver", "status", "structure") else "right")
+    rows = [{"problem": "self", **report}] + list(report["compare"])
+    for entry in rows:
+        feas = entry.get("feasibility", {})
+        comp = entry.get("comparison", {})
+        table.add_row(
+            entry.get("problem", "self"), entry["solver"],
+            f"[green]{entry['status']}[/]" if entry["ok"] else f"[red]{entry['status']}[/]",
+            _num(entry.get("final_time"), ".4f"), entry.get("structure") or "-", _num(entry.get("wall_time"), ".3f"),
+            _num(comp.get("relative_final_time_difference"), "+.1e"),
+            _num(feas.get("peak_input_ratio"), ".3f"), _num(feas.get("peak_velocity_ratio"), ".3f"),
+        )
+    console.print(table)
+    if "feasibility" in report:
+        console.print("ΔT/T: final time relative to the first row; u/umax, ż/x2max: peaks the nonlinear BCD needs", markup=False)
+    if report.get("switch_times") is not None:
+        console.print("switch times [s]: " + ", ".join(f"{t:.6f}" for t in report["switch_times"]), markup=False)
+    if "residuals" in report:
+        r = report["residuals"]
+        console.print("residuals: " + ", ".join(f"{k} {v:.2e}" for k, v in r.items()), markup=False)
+    if report.get("message"):
+        console.print(f"solver message: {report['message']}", markup=False)
+    feas = report.get("feasibility")
+    if feas is not None:
+        console.print(f"limits: |u| <= {feas['input_limit_ratio']:g} u_max, |ż| <= {feas['velocity_limit_ratio']:g} x2max "
+                      "(peaks above them are unsafe on the nonlinear BCD)", markup=False)
+
+
+def _num(value: Any, fmt: str) -> str:
+    return "-" if value is None else format(value, fmt)
+
+
+def _fail(exc: Exception, as_json: bool, code: int) -> None:
+    kind = type(exc).__name__
+    if as_json:
+        print(json.dumps({"error": {"type": kind, "message": str(exc)}}))
+    else:
+        Console(stderr=True).print(f"[red]error[/] ({kind}): {exc}", markup=True, highlight=False)
+    raise typer.Exit(code)
+
+
+@app.command()
+def solve(
+    file: Annotated[Path, typer.Argument(help="Problem file (TOML), e.g. problems/bcd_dive_5m_to_6m.toml")],
+    solver: Annotated[str | None, typer.Option(help="Backend name or solver profile (solvers/NAME.toml); overrides the file")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object instead of the table")] = False,
+    plot: Annotated[Path | None, typer.Option(help="Write a figure of the solutions to this PNG")] = None,
+) -> None:
+    """Solve a problem file and compare the solvers it names."""
+    try:
+        report, solutions = solve_file(file, solver)
+    except (ConfigError, ProblemError, BackendUnavailable) as exc:
+        _fail(exc, as_json, EXIT_BAD_INPUT)
+        return
+    if plot is not None:
+        _write_plot(solutions, report, plot)
+    if as_json:
+        print(json.dumps(report))
+    else:
+        console = Console()
+        _print_table(report, console if console.is_terminal else Console(width=120))
+    failed = [s for s in solutions if not s.status.has_solution]
+    raise typer.Exit(EXIT_FAILED if failed else EXIT_OK)
+
+
+def _write_plot(solutions: list[Any], report: dict[str, Any], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .plot import plot_kinematics
+
+    usable = [s for s in solutions if s.status.has_solution]
+    labels = [f"{s.solver} ({getattr(s.problem, 'kind', '')})" for s in usable]
+    if not usable:
+        return
+    bound = getattr(solutions[0].problem, "velocity_bound", getattr(solutions[0].problem, "velocity_max", None))
+    ax = plot_kinematics(usable, labels, velocity_bound=bound, title=report.get("title", ""))
+    ax[0].figure.savefig(path, dpi=120)
+    plt.close(ax[0].figure)
+
+
+def main() -> None:
+    """Console-script entry point."""
+    try:
+        app()
+    except KeyboardInterrupt:  # pragma: no cover
+        sys.exit(130)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()
