@@ -74,6 +74,9 @@ def _residuals(solution: Any) -> dict[str, Any] | None:
 
 
 def _print_table(report: dict[str, Any], console: Console) -> None:
+    if "final_time" not in report:
+        _print_scalars(report, console)
+        return
     title = report.get("title") or report["kind"]
     table = Table(title=title, title_justify="left")
     for column in ("problem", "solver", "status", "T [s]", "structure", "wall [s]", "ΔT/T", "u/umax", "ż/x2max"):
@@ -103,6 +106,20 @@ def _print_table(report: dict[str, Any], console: Console) -> None:
     if feas is not None:
         console.print(f"limits: |u| <= {feas['input_limit_ratio']:g} u_max, |ż| <= {feas['velocity_limit_ratio']:g} x2max "
                       "(peaks above them are unsafe on the nonlinear BCD)", markup=False)
+
+
+def _print_scalars(report: dict[str, Any], console: Console) -> None:
+    """Generic table for solutions that are not trajectories: every scalar entry of the report."""
+    table = Table(title=report.get("title") or report["kind"], title_justify="left")
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    for key, value in report.items():
+        if key in ("title", "compare", "stats") or isinstance(value, (dict, list)):
+            continue
+        table.add_row(escape(key), escape(format(value, ".6g") if isinstance(value, float) else str(value)))
+    console.print(table)
+    for entry in report.get("compare", []):
+        console.print(f"compare: {entry.get('problem', 'self')} / {entry['solver']}: {entry['status']}", markup=False)
 
 
 def _num(value: Any, fmt: str) -> str:
@@ -147,13 +164,21 @@ def _write_plot(solutions: list[Any], report: dict[str, Any], path: Path) -> Non
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import numpy as np
 
     from .plot import plot_kinematics
 
-    usable = [s for s in solutions if s.status.has_solution]
-    labels = [f"{s.solver} ({getattr(s.problem, 'kind', '')})" for s in usable]
-    if not usable:
+    names = ["self"] + [e.get("problem", "self") for e in report["compare"]]
+    pairs = [(s, n) for s, n in zip(solutions, names) if s.status.has_solution]
+    if not pairs or not hasattr(pairs[0][0], "kinematics"):
+        if hasattr(solutions[0], "plot") and solutions[0].status.has_solution:
+            ax = solutions[0].plot()
+            fig = np.atleast_1d(ax).ravel()[0].figure
+            fig.savefig(path, dpi=120)
+            plt.close(fig)
         return
+    usable = [s for s, _ in pairs]
+    labels = [f"{n} / {s.solver}" for s, n in pairs]
     bound = getattr(solutions[0].problem, "velocity_bound", getattr(solutions[0].problem, "velocity_max", None))
     ax = plot_kinematics(usable, labels, velocity_bound=bound, title=report.get("title", ""))
     ax[0].figure.savefig(path, dpi=120)
