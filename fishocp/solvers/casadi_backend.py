@@ -45,6 +45,16 @@ class CasadiOptions:
         Re-solve with arc durations as variables after the grid solve.
     arc_tolerance
         Scaled distance to a bound under which a node counts as on it (arc detection).
+    smoothing
+        Weight of the input-variation penalty of the grid solve when it feeds the
+        refinement (see :func:`~fishocp.solvers.transcription.transcribe_grid`); the
+        refined problem is pure minimum time.  Ignored with ``refine=False`` and by
+        ``fatrop`` (the term couples consecutive stages).
+    min_arc_intervals, max_intervals
+        Before refinement the grid is doubled (warm-started) until every bang or
+        boundary arc spans at least ``min_arc_intervals`` intervals (and, up to 4x
+        ``intervals``, while free arcs remain), up to ``max_intervals``: short arcs
+        are where structure detection goes wrong.
     tol
         NLP convergence tolerance (scaled problem).
     max_iter
@@ -61,13 +71,16 @@ class CasadiOptions:
     steps: int | None = None
     refine: bool = True
     arc_tolerance: float = 1e-3
+    smoothing: float = 1e-3
+    min_arc_intervals: int = 3
+    max_intervals: int = 1600
     tol: float = 1e-10
     max_iter: int = 3000
     warm_start: TrajectorySolution | None = None
     solver_options: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        for name in ("intervals", "steps", "max_iter"):
+        for name in ("intervals", "steps", "max_iter", "min_arc_intervals", "max_intervals"):
             value = getattr(self, name)
             if name == "steps" and value is None:
                 continue
@@ -77,6 +90,8 @@ class CasadiOptions:
             raise ProblemError(f"option `tol` must be > 0 (got {self.tol!r})")
         if not (isinstance(self.arc_tolerance, (int, float)) and 0 < self.arc_tolerance < 0.5):
             raise ProblemError(f"option `arc_tolerance` must be in (0, 0.5) (got {self.arc_tolerance!r})")
+        if not (isinstance(self.smoothing, (int, float)) and 0 <= self.smoothing < 1):
+            raise ProblemError(f"option `smoothing` must be in [0, 1) (got {self.smoothing!r})")
         if not isinstance(self.refine, bool):
             raise ProblemError(f"option `refine` must be true or false (got {self.refine!r})")
         if self.warm_start is not None and not isinstance(self.warm_start, TrajectorySolution):
@@ -90,22 +105,13 @@ def solve_min_time(problem: Any, options: CasadiOptions, plugin: str) -> Traject
     model = ocp.model
     if options.steps is None:
         options = dataclasses.replace(options, steps=_auto_steps(ocp, options.intervals))
-    grid = transcribe_grid(ocp, options.intervals, options.steps)
-    lam0 = None
+    warm = None
     if options.warm_start is not None and options.warm_start.flow is not None:
         ws = options.warm_start
-        t_ws = np.linspace(0.0, ws.final_time, options.intervals + 1)
-        x_ws, u_ws = ws.flow(t_ws)
-        w0 = grid.pack(ws.final_time, x_ws, u_ws[:-1])
         lam0 = ws.stats.extras.get("grid_lam_g") if ws.stats.extras.get("grid_intervals") == options.intervals else None
-        lam0 = None if lam0 is None else np.asarray(lam0)
-    else:
-        w0 = grid.initial_guess()
-    res = solve_nlp(grid.nlp, w0, plugin, tol=options.tol, max_iter=options.max_iter,
-                    plugin_options=options.solver_options, lam_g0=lam0)
+        warm = (ws.final_time, ws.flow, None if lam0 is None else np.asarray(lam0))
+    res, grid, t, x, u = _grid_solve(ocp, options, options.intervals, warm, plugin)
     stages: dict[str, Any] = {"grid": _stage(res)}
-    T, x, u = grid.unpack(res.w)
-    t = np.linspace(0.0, T, options.intervals + 1)
     if not res.status.has_solution:
         return TrajectorySolution(
             problem=problem, status=res.status, solver=plugin, message=res.message,
@@ -113,12 +119,26 @@ def solve_min_time(problem: Any, options: CasadiOptions, plugin: str) -> Traject
                              backend_status=res.native_status, extras={"stages": stages}),
             last_iterate=(t, x, u))
     grid_flow = ShootingFlow(model, t, x, np.vstack([u, u[-1:]]), options.steps)
-    extras: dict[str, Any] = {"stages": stages, "grid_intervals": options.intervals, "grid_final_time": T,
+    plans = detect_arcs(ocp, x, u, options.arc_tolerance)
+    iterations = res.iterations or 0
+    # mesh refinement: double the grid until every bang/boundary arc spans a few intervals
+    n = options.intervals
+    while options.refine and 2 * n <= options.max_intervals and _needs_finer_grid(plans, n, options):
+        n *= 2
+        res_n, grid_n, t_n, x_n, u_n = _grid_solve(ocp, options, n, (t[-1], grid_flow, None), plugin)
+        stages[f"grid_{n}"] = _stage(res_n)
+        iterations += res_n.iterations or 0
+        if not res_n.status.has_solution:
+            break
+        res, grid, t, x, u = res_n, grid_n, t_n, x_n, u_n
+        grid_flow = ShootingFlow(model, t, x, np.vstack([u, u[-1:]]), options.steps)
+        plans = detect_arcs(ocp, x, u, options.arc_tolerance)
+    T = float(t[-1])
+    extras: dict[str, Any] = {"stages": stages, "grid_intervals": n, "grid_final_time": T,
                               "grid_lam_g": res.lam_g.tolist(), "refined": False}
     t_nodes, x_nodes, u_nodes, flow = t, x, np.vstack([u, u[-1:]]), grid_flow
-    plans = detect_arcs(ocp, x, u, options.arc_tolerance)
     arcs = _grid_arcs(plans, t)
-    status, message, native, iterations = res.status, res.message, res.native_status, res.iterations or 0
+    status, message, native = res.status, res.message, res.native_status
     if options.refine:
         refined = _refine(ocp, plans, grid.t_scale, t, grid_flow, options, plugin)
         if refined is None:
@@ -145,6 +165,32 @@ def solve_min_time(problem: Any, options: CasadiOptions, plugin: str) -> Traject
         t=t_nodes, x=x_nodes, u=u_nodes, state_names=model.state_names, input_names=model.input_names,
         structure=structure_name(arcs, direction), switch_times=switch, arcs=tuple(arcs),
         flow=flow, input_law=flow.input_law if flow.laws else None)
+
+
+def _needs_finer_grid(plans, n: int, options: CasadiOptions) -> bool:
+    """A bang/boundary arc shorter than ``min_arc_intervals``, or a free arc while the grid is
+    still under 4x the requested one (free arcs often hide short bangs on coarse grids)."""
+    short = min((p.count for p in plans if p.kind is not ArcKind.FREE), default=n) < options.min_arc_intervals
+    free = any(p.kind is ArcKind.FREE for p in plans) and n < 4 * options.intervals
+    return short or free
+
+
+def _grid_solve(ocp, options: CasadiOptions, intervals: int, warm, plugin: str):
+    """One grid solve; ``warm = (T, flow, lam_g or None)`` resamples a previous trajectory."""
+    # the smoothing term couples consecutive stages' inputs, which fatrop's stage structure does not allow
+    smoothing = options.smoothing if options.refine and plugin == "ipopt" else 0.0
+    grid = transcribe_grid(ocp, intervals, options.steps, smoothing)
+    lam0 = None
+    if warm is not None:
+        T_w, flow_w, lam0 = warm
+        x_w, u_w = flow_w(np.linspace(0.0, T_w, intervals + 1))
+        w0 = grid.pack(T_w, x_w, u_w[:-1])
+    else:
+        w0 = grid.initial_guess()
+    res = solve_nlp(grid.nlp, w0, plugin, tol=options.tol, max_iter=options.max_iter,
+                    plugin_options=options.solver_options, lam_g0=lam0)
+    T, x, u = grid.unpack(res.w)
+    return res, grid, np.linspace(0.0, T, intervals + 1), x, u
 
 
 def _refine(ocp, plans, t_scale, t_grid, grid_flow, options: CasadiOptions, plugin: str):

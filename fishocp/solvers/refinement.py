@@ -90,16 +90,48 @@ def detect_arcs(ocp: MinTimeOCP, x: np.ndarray, u: np.ndarray, tol: float = 1e-3
             arcs[-1] = ArcPlan(kind, arcs[-1].first, k, i, side)
         else:
             arcs.append(ArcPlan(kind, k, k, i, side))
-    cleaned: list[ArcPlan] = []
-    for j, arc in enumerate(arcs):
-        interior = 0 < j < len(arcs) - 1
-        if arc.kind is ArcKind.FREE and arc.count == 1 and interior:
-            continue
-        if cleaned and (cleaned[-1].kind, cleaned[-1].state, cleaned[-1].side) == (arc.kind, arc.state, arc.side):
-            cleaned[-1] = ArcPlan(arc.kind, cleaned[-1].first, arc.last, arc.state, arc.side)
-        else:
-            cleaned.append(arc)
-    return cleaned
+    return _regularise(arcs)
+
+
+def _same(a: ArcPlan, b: ArcPlan) -> bool:
+    return (a.kind, a.state, a.side) == (b.kind, b.state, b.side)
+
+
+def _regularise(arcs: list[ArcPlan], short: int = 2) -> list[ArcPlan]:
+    """Remove grid artefacts from a raw arc sequence.
+
+    * a free arc of at most ``short`` intervals between two other arcs is the
+      interval that contains a switching instant: dropped;
+    * anything between two boundary arcs of the same constraint is chattering
+      along the constraint (the grid checks it only at nodes): absorbed.
+    Neighbouring arcs of the same kind are merged after each pass.
+    """
+    def merge(seq: list[ArcPlan]) -> list[ArcPlan]:
+        out: list[ArcPlan] = []
+        for arc in seq:
+            if out and _same(out[-1], arc):
+                out[-1] = ArcPlan(arc.kind, out[-1].first, arc.last, arc.state, arc.side)
+            elif out and arc.first > out[-1].last + 1:  # close a gap left by a dropped arc
+                out.append(ArcPlan(arc.kind, out[-1].last + 1, arc.last, arc.state, arc.side))
+            else:
+                out.append(arc)
+        return out
+
+    seq = merge(arcs)
+    changed = True
+    while changed:
+        changed = False
+        for j in range(1, len(seq) - 1):
+            prev, arc, nxt = seq[j - 1], seq[j], seq[j + 1]
+            if prev.kind is ArcKind.BOUNDARY and _same(prev, nxt) and not _same(arc, prev):
+                seq = merge(seq[:j] + [ArcPlan(prev.kind, arc.first, arc.last, prev.state, prev.side)] + seq[j + 1:])
+                changed = True
+                break
+            if arc.kind is ArcKind.FREE and arc.count <= short:
+                seq = merge(seq[:j] + seq[j + 1:])
+                changed = True
+                break
+    return seq
 
 
 def boundary_law(ocp: MinTimeOCP, state: int, side: int) -> tuple[ca.Function, ca.Function, int]:

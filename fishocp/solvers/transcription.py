@@ -67,8 +67,15 @@ class GridTranscription:
         return self.pack(T, x, u)
 
 
-def transcribe_grid(ocp: MinTimeOCP, intervals: int, steps: int = 1) -> GridTranscription:
+def transcribe_grid(ocp: MinTimeOCP, intervals: int, steps: int = 1, smoothing: float = 0.0) -> GridTranscription:
     """Multiple shooting with RK4 (``steps`` sub-steps per interval) on ``intervals`` equal intervals.
+
+    ``smoothing > 0`` adds ``smoothing * mean((u_{k+1} - u_k)^2)`` (scaled inputs) to
+    the scaled final time.  On a grid, state bounds hold at nodes only, and the
+    plain minimum-time optimum chatters along boundary arcs to gain time between
+    nodes; the small penalty removes that without moving switches by a grid
+    interval (which would cost ~1/N of T).  It is used only when the grid
+    solution serves arc detection, never for a reported grid optimum.
 
     The shooting step is one CasADi Function mapped over the intervals, so the
     NLP graph (MX) stays small however many intervals and sub-steps there are.
@@ -104,7 +111,7 @@ def transcribe_grid(ocp: MinTimeOCP, intervals: int, steps: int = 1) -> GridTran
     gaps = ca.vertcat(ca.horzcat(*X[1:]) - x_next, ca.horzcat(*T[1:]) - ca.horzcat(*T[:-1]))
     nlp = NLP(
         w=ca.vertcat(*w),
-        f=T[0],
+        f=T[0] + smoothing * ca.sumsqr(ca.horzcat(*U[1:]) - ca.horzcat(*U[:-1])) / max(intervals - 1, 1),
         g=ca.vec(gaps),
         lbw=np.concatenate([np.ravel(v) for v in lbw]),
         ubw=np.concatenate([np.ravel(v) for v in ubw]),

@@ -1,0 +1,413 @@
+"""Planar (3-DOF) robotic fish driven by the vectorised EBT thrust, Sec. 3.1-3.2 (Eq. 3.2-3.18, 3.29).
+
+State ``xi = [X, u, Y, v, psi, r]`` (Eq. 3.29), inputs ``[frequency, bias]``
+(flapping frequency of the DSC in Hz, servo bias angle ``delta`` in rad).
+
+Sign conventions (and how the seed's equations are read)
+--------------------------------------------------------
+* Inertial ``X-Y`` with ``Z`` down; heading ``psi`` from ``X`` toward ``Y``; body
+  ``x`` forward, body ``y`` to starboard, so ``r > 0`` turns from ``X`` toward ``Y``.
+* The DSC frame of Eq. 3.11-3.18 points **tail-ward**: Eq. 3.12 puts the fin at
+  ``x_d = l1 cos a1 + l2 cos a2 > 0`` behind the joint, and the relative flow of
+  Eq. 3.13 runs along ``+x_d``.  A forward thrust is therefore a *negative*
+  ``F_xd`` -- which is why the seed's simulated mean thrust is ``F_xd = -0.035 N``
+  (Sec. 3.3).  Eq. 3.17/3.18 are read in the tail-ward frame (the body frame turned
+  by pi about ``z``): the body-frame force is ``-(Eq. 3.17)`` and the moment of
+  Eq. 3.18 is unchanged (a cross product is invariant under that turn).  Taken
+  literally in the forward body frame, Eq. 3.17 would push the fish backwards.
+* Positive bias turns the tail to port; its thrust then pushes the stern to
+  starboard and the fish yaws to port: **positive bias -> negative yaw rate**, the
+  sign of the seed's ``N_delta = k_F d0 F_xd < 0`` (Eq. 3.26) and of its identified
+  gain (Eq. 3.30).  Exactly, ``N_T = k_F d0 F_xd sin(delta)``.
+* Sway: Eq. 3.29 prints ``+ m2 u r`` in ``v'``; Eq. 3.8, Eq. 3.26 and the
+  Coriolis matrices of Eq. 3.5 give ``- m2 u r``, the physically consistent sign
+  used here (with ``+`` the Coriolis terms would inject energy).
+* Yaw: Eq. 3.5 gives the Munk moment ``(X_udot - Y_vdot) u v`` (Eq. 3.8 prints
+  ``v r``).  The seed drops it (Sec. 3.3, Eq. 3.25, 3.29); so does the default here,
+  ``munk_moment=True`` includes it.  Eq. 3.29's ``Y_|r|`` is the ``N_|r|`` of Eq. 3.7.
+* Damping: :attr:`Damping.QUADRATIC` uses ``1/2 rho s c |u| u`` (and ``c_r |r| r``)
+  of Eq. 3.7; :attr:`Damping.LINEAR` uses the linearised coefficients of Eq. 3.7 at
+  ``(u_bar, v_bar, r_bar)``, as the seed's simulator (Eq. 3.29) does.
+
+The lateral mean force ``F_yd`` vanishes identically: the half-period shift maps
+``a_i -> -a_i`` and flips ``F_yd`` (tested).
+"""
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+from dataclasses import dataclass
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+
+from ..errors import ProblemError
+from ..validation import require_finite, require_in, require_positive
+from .base import Model
+
+__all__ = ["Damping", "Fish2DParams", "Fish2D", "ENVELOPE_FREQUENCY", "ENVELOPE_BIAS"]
+
+ENVELOPE_FREQUENCY = 3.0
+"""Top flapping frequency of the tested range, Hz (Sec. 2.5: 1.8-3 Hz)."""
+ENVELOPE_BIAS = 0.5
+"""Largest tested bias, rad (Sec. 2.5: -0.5 ... 0.5 rad)."""
+PHASE_SAMPLES = 64
+"""Phase samples for cycle averages (trapezoidal rule on a periodic integrand: spectral accuracy)."""
+
+
+class Damping(enum.StrEnum):
+    """Which form of the hydrodynamic damping of Eq. 3.7 the model uses."""
+
+    QUADRATIC = "quadratic"
+    """``1/2 rho_w s_x c_x |u| u``, ``1/2 rho_w s_y c_y |v| v``, ``c_r |r| r``."""
+    LINEAR = "linear"
+    """``X_|u| u``, ``Y_|v| v``, ``N_|r| r`` with the coefficients of Eq. 3.7 at ``(u_bar, v_bar, r_bar)``."""
+
+
+@dataclass(frozen=True)
+class Fish2DParams:
+    """Parameters of the planar fish (SI units); :meth:`seed` is Table 3.1.
+
+    Attributes
+    ----------
+    mass
+        Rigid-body mass ``m``, kg.
+    inertia
+        Yaw moment of inertia ``I_z``, kg m^2.
+    k11, k22, k55
+        Added-mass coefficients (Eq. 3.4, Fig. 3.2), dimensionless, >= 0.
+    d0
+        Distance from the centre of mass to the servo joint, m (Eq. 3.18).
+    l0, l1, l2
+        Servo-to-DSC, first and second DSC segment lengths, m (Eq. 3.12, 3.18).
+    fin_span
+        ``L`` of Eq. 3.16, m.
+    fin_depth
+        ``d`` of ``m_i = pi rho d^2 / 4`` (Eq. 3.9), m.
+    c_x, c_y, c_r
+        Drag coefficients (Eq. 3.7); ``c_r`` in N m s^2.
+    s_x, s_y
+        Projected areas, m^2 (Eq. 3.7).
+    v_c
+        Constant flow added at the quarter-chord point ``V_c``, m/s (Eq. 3.13).
+    k_f
+        Force coefficient ``k_F`` (Eq. 3.17).
+    amplitude1, amplitude2
+        Joint amplitudes ``A1, A2`` of Eq. 3.11, rad, in (0, 0.5] (Sec. 2.2).
+    phase2
+        Phase of the second joint (Eq. 3.11: 0.5 pi), rad.
+    rho
+        Water density, kg/m^3.
+    damping
+        Quadratic or linearised damping.
+    munk_moment
+        Include the added-mass yaw moment ``(X_udot - Y_vdot) u v`` of Eq. 3.5.
+    u_bar, v_bar, r_bar
+        Linearisation point of Eq. 3.7 (m/s, m/s, rad/s); ``None`` derives the
+        median of each range over the tested envelope (:meth:`Fish2D.operating_point`).
+    """
+
+    mass: float = 0.9
+    inertia: float = 0.0047
+    k11: float = 0.095
+    k22: float = 0.83
+    k55: float = 0.55
+    d0: float = 0.04
+    l0: float = 0.042
+    l1: float = 0.058
+    l2: float = 0.022
+    fin_span: float = 0.04
+    fin_depth: float = 0.08
+    c_x: float = 0.39
+    c_y: float = 2.2
+    c_r: float = 0.0055
+    s_x: float = 0.0025
+    s_y: float = 0.02
+    v_c: float = 0.08
+    k_f: float = 0.2
+    amplitude1: float = 0.5
+    amplitude2: float = 0.5
+    phase2: float = 0.5 * math.pi
+    rho: float = 997.0
+    damping: Damping = Damping.QUADRATIC
+    munk_moment: bool = False
+    u_bar: float | None = None
+    v_bar: float | None = None
+    r_bar: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("mass", "inertia", "d0", "l0", "l1", "l2", "fin_span", "fin_depth", "c_x", "c_y", "c_r",
+                     "s_x", "s_y", "k_f", "rho"):
+            require_positive(name, getattr(self, name))
+        for name in ("k11", "k22", "k55", "v_c"):
+            if require_finite(name, getattr(self, name)) < 0:
+                raise ProblemError(f"`{name}` must be >= 0 (got {getattr(self, name)!r})")
+        require_in("amplitude1", self.amplitude1, 0.0, 0.5)
+        require_in("amplitude2", self.amplitude2, 0.0, 0.5)
+        require_finite("phase2", self.phase2)
+        if not isinstance(self.damping, Damping):
+            raise ProblemError(f"`damping` must be one of {[d.value for d in Damping]} (got {self.damping!r})")
+        for name in ("u_bar", "v_bar", "r_bar"):
+            if getattr(self, name) is not None:
+                require_positive(name, getattr(self, name))
+
+    @classmethod
+    def seed(cls) -> Fish2DParams:
+        """Table 3.1 (Sec. 3.4), with what the table leaves out.
+
+        Table 3.1 gives no joint amplitudes: ``A1 = A2 = 0.5 rad`` is the bound of
+        Sec. 2.2 (the largest amplitude the DSC is built for).  The water density
+        ``997 kg/m^3`` is the seed's only stated one (Table 5.2).  With these the
+        fish is faster than measured; :meth:`seed_calibrated` fits ``k_F, A1, A2``.
+        """
+        return cls()
+
+    @classmethod
+    def seed_calibrated(cls) -> Fish2DParams:
+        """Table 3.1 with ``k_F, A1, A2`` fitted to the measurements of Sec. 2.5.
+
+        Computed once by :class:`fishocp.problems.fish_calibration.FishCalibration`
+        with its defaults (top speed 0.35 m/s at 3 Hz; turn rate 0.48 rad/s and
+        radius 0.37 m at 0.5 rad bias, 2.4 Hz); ``tests/test_fish2d_calibration.py``
+        re-runs the fit and checks these digits.
+        """
+        return cls(**CALIBRATED)
+
+    def replace(self, **changes: object) -> Fish2DParams:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)  # type: ignore[arg-type]
+
+    @property
+    def m1(self) -> float:
+        """``m - Y_vdot = (1 + k22) m``, kg (Eq. 3.4, 3.26)."""
+        return self.mass * (1.0 + self.k22)
+
+    @property
+    def m2(self) -> float:
+        """``m - X_udot = (1 + k11) m``, kg (Eq. 3.4, 3.26)."""
+        return self.mass * (1.0 + self.k11)
+
+    @property
+    def m3(self) -> float:
+        """``I_z - N_rdot = (1 + k55) I_z``, kg m^2 (Eq. 3.4, 3.26)."""
+        return self.inertia * (1.0 + self.k55)
+
+    @property
+    def tail_length(self) -> float:
+        """``l = l0 + l1 + l2``, m (Eq. 3.23)."""
+        return self.l0 + self.l1 + self.l2
+
+    @property
+    def fin_added_mass(self) -> float:
+        """``m_i = pi rho d^2 / 4``, kg/m (Eq. 3.9)."""
+        return math.pi * self.rho * self.fin_depth**2 / 4.0
+
+
+CALIBRATED: dict[str, float] = {"k_f": 0.2, "amplitude1": 0.5, "amplitude2": 0.5}
+"""``FishCalibration()`` result (fields of :class:`Fish2DParams`); see :meth:`Fish2DParams.seed_calibrated`."""
+
+
+class Fish2D(Model):
+    """The 3-DOF fish of Eq. 3.2-3.8 and 3.29 driven by the vectorised EBT thrust (Eq. 3.11-3.18).
+
+    Parameters
+    ----------
+    params
+        Physical parameters; default :meth:`Fish2DParams.seed`.
+
+    Notes
+    -----
+    The thrust is the cycle average of the reactive force of Eq. 3.16 (the
+    ``F_xd_bar`` of Eq. 3.22), computed from :attr:`ebt_force`.  Every term of
+    Eq. 3.16 is a quadratic form in ``(omega, V_c)``, so the average is exactly
+    ``c2 omega^2 + c1 omega + c0`` (:attr:`thrust_coefficients`), which the
+    dynamics use.  See the module docstring for the sign conventions.
+    """
+
+    state_names = ("X", "u", "Y", "v", "psi", "r")
+    state_units = ("m", "m/s", "m", "m/s", "rad", "rad/s")
+    input_names = ("frequency", "bias")
+    input_units = ("Hz", "rad")
+
+    def __init__(self, params: Fish2DParams | None = None) -> None:
+        if params is not None and not isinstance(params, Fish2DParams):
+            raise ProblemError(f"`params` must be a Fish2DParams (got {type(params).__name__})")
+        self.params = params if params is not None else Fish2DParams.seed()
+
+    def __repr__(self) -> str:
+        return f"Fish2D({self.params!r})"
+
+    # --- thrust (Eq. 3.11-3.16) ----------------------------------------------------------
+
+    @cached_property
+    def ebt_force(self) -> ca.Function:
+        """``(phase, frequency) -> [F_xd, F_yd]``: instantaneous reactive force of Eq. 3.16, N.
+
+        ``phase = omega t`` (rad) and ``frequency`` in Hz; tail-ward DSC frame.
+        Time derivatives are CasADi's exact ones (``d/dt = omega d/dphase``).
+        """
+        p = self.params
+        theta, freq = ca.SX.sym("phase"), ca.SX.sym("frequency")
+        omega = 2 * math.pi * freq
+        a1 = p.amplitude1 * ca.sin(theta)  # Eq. 3.11
+        a2 = p.amplitude2 * ca.sin(theta + p.phase2)
+        pos = ca.vertcat(p.l1 * ca.cos(a1) + p.l2 * ca.cos(a2), p.l1 * ca.sin(a1) + p.l2 * ca.sin(a2))  # Eq. 3.12
+        vel = omega * ca.jacobian(pos, theta)
+        m_hat = ca.vertcat(ca.cos(a2), ca.sin(a2))  # Eq. 3.15
+        n_hat = ca.vertcat(-ca.sin(a2), ca.cos(a2))
+        rel = vel - ca.vertcat(p.v_c, 0)  # Eq. 3.13
+        vn, vm = ca.dot(rel, n_hat), ca.dot(rel, m_hat)  # Eq. 3.14
+        vn_dot = omega * ca.jacobian(vn, theta)
+        mi = p.fin_added_mass
+        force = -0.5 * mi * vn**2 * m_hat + mi * vn * vm * n_hat - mi * p.fin_span * vn_dot * n_hat  # Eq. 3.16
+        return ca.Function("ebt_force", [theta, freq], [force], ["phase", "frequency"], ["F"])
+
+    def mean_force(self, frequency: float) -> np.ndarray:
+        """Cycle-averaged ``[F_xd_bar, F_yd_bar]`` of Eq. 3.16 at ``frequency`` Hz, N (tail-ward frame).
+
+        Negative ``F_xd_bar`` is forward thrust (the seed's ``-0.035 N``, Sec. 3.3).
+        """
+        frequency = require_finite("frequency", frequency)
+        if frequency < 0:
+            raise ProblemError(f"`frequency` must be >= 0 Hz (got {frequency!r})")
+        phases = np.linspace(0.0, 2 * math.pi, PHASE_SAMPLES, endpoint=False)
+        forces = np.asarray(self.ebt_force.map(PHASE_SAMPLES)(phases[None, :], frequency))
+        return forces.mean(axis=1)
+
+    @cached_property
+    def thrust_coefficients(self) -> tuple[float, float, float]:
+        """``(c2, c1, c0)`` with ``F_xd_bar = c2 omega^2 + c1 omega + c0`` (omega in rad/s), N.
+
+        Exact, from three evaluations of :meth:`mean_force` (Eq. 3.16 is quadratic in ``omega``).
+        """
+        omegas = np.array([0.0, 10.0, 20.0])
+        values = [self.mean_force(w / (2 * math.pi))[0] for w in omegas]
+        c2, c1, c0 = np.linalg.solve(np.vander(omegas, 3), values)
+        return float(c2), float(c1), float(c0)
+
+    def thrust(self, frequency: ca.SX | float) -> ca.SX | float:
+        """``F_xd_bar(frequency)`` from :attr:`thrust_coefficients` (symbolic or numeric), N."""
+        c2, c1, c0 = self.thrust_coefficients
+        omega = 2 * math.pi * frequency
+        return c2 * omega**2 + c1 * omega + c0
+
+    # --- dynamics (Eq. 3.8, 3.17, 3.18, 3.29) ---------------------------------------------
+
+    def damping_coefficients(self) -> tuple[float, float, float]:
+        """``(X_|u|, Y_|v|, N_|r|)`` of Eq. 3.7 at :meth:`operating_point`, N s/m, N s/m, N m s."""
+        p = self.params
+        u_bar, v_bar, r_bar = self.operating_point()
+        return p.rho * p.s_x * p.c_x * u_bar, p.rho * p.s_y * p.c_y * v_bar, 2.0 * p.c_r * r_bar
+
+    def operating_point(self) -> tuple[float, float, float]:
+        """``(u_bar, v_bar, r_bar)``: the linearisation point of Eq. 3.7.
+
+        Given values are used as they are; a ``None`` is "the median of the range"
+        (Sec. 3.1) over the tested envelope: half the steady speed at
+        :data:`ENVELOPE_FREQUENCY`, half the steady sway speed and turn rate at
+        (:data:`ENVELOPE_FREQUENCY`, :data:`ENVELOPE_BIAS`), from the quadratic model.
+        """
+        p = self.params
+        given = (p.u_bar, p.v_bar, p.r_bar)
+        if all(g is not None for g in given):
+            return given  # type: ignore[return-value]
+        return tuple(g if g is not None else d for g, d in zip(given, self._envelope_medians))  # type: ignore[return-value]
+
+    @cached_property
+    def _envelope_medians(self) -> tuple[float, float, float]:
+        quad = Fish2D(self.params.replace(damping=Damping.QUADRATIC))
+        straight = steady_state(quad, ENVELOPE_FREQUENCY, 0.0)
+        turn = steady_state(quad, ENVELOPE_FREQUENCY, ENVELOPE_BIAS)
+        return 0.5 * abs(straight[0]), 0.5 * abs(turn[1]), 0.5 * abs(turn[2])
+
+    def forces(self, frequency: ca.SX, bias: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+        """Body-frame ``(T_x, T_y, N_T)`` of Eq. 3.17-3.18 (read in the tail-ward frame), N, N, N m."""
+        p = self.params
+        fx, fy = self.thrust(frequency), 0.0  # F_yd_bar = 0 (module docstring)
+        tx_tail = p.k_f * (ca.cos(bias) * fx - ca.sin(bias) * fy)  # Eq. 3.17
+        ty_tail = p.k_f * (ca.sin(bias) * fx + ca.cos(bias) * fy)
+        l = p.tail_length
+        moment = (p.d0 + l * ca.cos(bias)) * ty_tail - l * ca.sin(bias) * tx_tail  # Eq. 3.18
+        return -tx_tail, -ty_tail, moment
+
+    def _rhs(self, x: ca.SX, u: ca.SX) -> ca.SX:
+        p = self.params
+        _, su, _, sv, psi, r = (x[i] for i in range(6))
+        tx, ty, nt = self.forces(u[0], u[1])
+        if p.damping is Damping.QUADRATIC:
+            xd = 0.5 * p.rho * p.s_x * p.c_x * ca.fabs(su) * su
+            yd = 0.5 * p.rho * p.s_y * p.c_y * ca.fabs(sv) * sv
+            nd = p.c_r * ca.fabs(r) * r
+        else:
+            xu, yv, nr = self.damping_coefficients()
+            xd, yd, nd = xu * su, yv * sv, nr * r
+        munk = (p.m1 - p.m2) * su * sv if p.munk_moment else 0.0
+        return ca.vertcat(
+            su * ca.cos(psi) - sv * ca.sin(psi),
+            (tx - xd + p.m1 * sv * r) / p.m2,
+            su * ca.sin(psi) + sv * ca.cos(psi),
+            (ty - yd - p.m2 * su * r) / p.m1,
+            r,
+            (nt - nd - munk) / p.m3,
+        )
+
+    # --- steady motion ---------------------------------------------------------------------
+
+    def steady_speed(self, frequency: float) -> float:
+        """Steady straight-swimming surge speed at ``frequency`` Hz and zero bias, m/s (Fig. 3.5b)."""
+        return float(steady_state(self, _frequency(frequency), 0.0)[0])
+
+    def steady_turn(self, frequency: float, bias: float) -> tuple[float, float]:
+        """Steady turn at ``frequency`` Hz and ``bias`` rad: ``(turn rate r [rad/s], radius [m])`` (Fig. 3.6).
+
+        ``radius = sqrt(u^2 + v^2) / |r|`` (``inf`` at zero bias); the rate is signed
+        (positive bias gives a negative rate, see the module docstring).
+        """
+        b = require_finite("bias", bias)
+        su, sv, r = steady_state(self, _frequency(frequency), b)
+        radius = math.hypot(su, sv) / abs(r) if r != 0 else math.inf
+        return float(r), float(radius)
+
+
+def _frequency(value: float) -> float:
+    return require_positive("frequency", value)
+
+
+def steady_state(model: Fish2D, frequency: float, bias: float) -> tuple[float, float, float]:
+    """Body velocities ``(u, v, r)`` at which ``u' = v' = r' = 0`` under constant inputs.
+
+    Newton's method (scipy ``root`` with CasADi's exact Jacobian of :attr:`Fish2D.f`),
+    started from the decoupled solution: yaw balance for ``r``, sway for ``v``, surge for ``u``.
+
+    Raises
+    ------
+    ProblemError
+        No steady motion exists (e.g. the thrust is not forward) or Newton fails.
+    """
+    from scipy.optimize import root
+
+    p = model.params
+    z = ca.SX.sym("z", 3)
+    state = ca.vertcat(0, z[0], 0, z[1], 0, z[2])
+    rates = model.f(state, ca.vertcat(frequency, bias))[[1, 3, 5]]
+    fun = ca.Function("steady", [z], [rates, ca.jacobian(rates, z)])
+    tx, ty, nt = (float(v) for v in np.asarray(ca.evalf(ca.vertcat(*model.forces(frequency, bias)))).ravel())
+    if tx <= 0:
+        raise ProblemError(f"no steady forward motion at `frequency` = {frequency!r} Hz: the mean thrust {tx:.3g} N is not forward")
+    quad = p.damping is Damping.QUADRATIC
+    kx = 0.5 * p.rho * p.s_x * p.c_x if quad else model.damping_coefficients()[0]
+    if bias == 0.0:
+        return (math.sqrt(tx / kx) if quad else tx / kx), 0.0, 0.0
+    ky = 0.5 * p.rho * p.s_y * p.c_y if quad else model.damping_coefficients()[1]
+    nr = p.c_r if quad else model.damping_coefficients()[2]
+    r0 = math.copysign(math.sqrt(abs(nt) / nr), nt) if quad else nt / nr
+    u0 = math.sqrt(tx / kx) if quad else tx / kx
+    side = ty - p.m2 * u0 * r0
+    v0 = math.copysign(math.sqrt(abs(side) / ky), side) if quad else side / ky
+    sol = root(lambda w: np.asarray(fun(w)[0]).ravel(), [u0, v0, r0],
+               jac=lambda w: np.asarray(fun(w)[1]), method="hybr", options={"xtol": 1e-13})
+    if not sol.success or np.max(np.abs(sol.fun)) > 1e-9 or sol.x[0] <= 0:
+        raise ProblemError(f"no steady turn found at `frequency` = {frequency!r} Hz, `bias` = {bias!r} rad ({sol.message})")
+    return float(sol.x[0]), float(sol.x[1]), float(sol.x[2])

@@ -1,0 +1,298 @@
+"""Backends for :class:`~fishocp.tomography.problem.Tomography`: ``kaczmarz`` and ``osqp``.
+
+* ``kaczmarz`` - the row-action iteration of Eq. 6.13 (Kaczmarz's method, ref. [80] of
+  the seed): for each trajectory ``i`` in turn, project the estimate onto
+  ``{f : L_i(f^k) f = d_i}`` with the row re-evaluated at the current estimate, so
+  the nonlinearity of ``L(f)`` is handled inside the sweep; optionally followed by a
+  projection onto the bounds ``|f| <= f_max`` (POCS).  Without bounds it converges,
+  for consistent data, to the solution nearest the start ``f = 0``; it does not use
+  ``regularization``.
+* ``osqp`` - the regularised, bounded least squares of :mod:`fishocp.tomography.problem`
+  as a sparse QP through qpsolvers/OSQP, inside an outer fixed point on ``L(f)``:
+  ``f^{k+1} = argmin ||L(f^k) f - d||^2 + lambda ||D f||^2`` s.t. bounds, each QP
+  warm-started at the previous estimate, until ``max |f^{k+1} - f^k| <= outer_tol``.
+"""
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from ..errors import ProblemError
+from ..solution import SolveStats
+from ..solvers.registry import register_backend
+from ..status import Status, map_status
+from .problem import Tomography, TomographySolution
+
+__all__ = ["KaczmarzOptions", "OsqpOptions", "solve_kaczmarz", "solve_osqp", "KACZMARZ_STATUS", "OSQP_STATUS"]
+
+KACZMARZ_STATUS: dict[str, Status] = {
+    "converged": Status.OPTIMAL,
+    "max_sweeps": Status.ITERATION_LIMIT,
+    "diverged": Status.SOLVER_ERROR,
+}
+"""Kaczmarz stop reason -> Status."""
+
+OSQP_STATUS: dict[str, Status] = {
+    "OSQP_SOLVED": Status.OPTIMAL,
+    "OSQP_SOLVED_INACCURATE": Status.OPTIMAL_INACCURATE,
+    "OSQP_PRIMAL_INFEASIBLE": Status.INFEASIBLE,
+    "OSQP_PRIMAL_INFEASIBLE_INACCURATE": Status.INFEASIBLE,
+    "OSQP_DUAL_INFEASIBLE": Status.SOLVER_ERROR,
+    "OSQP_DUAL_INFEASIBLE_INACCURATE": Status.SOLVER_ERROR,
+    "OSQP_MAX_ITER_REACHED": Status.ITERATION_LIMIT,
+    "OSQP_TIME_LIMIT_REACHED": Status.TIME_LIMIT,
+    "OSQP_NON_CVX": Status.SOLVER_ERROR,
+    "OSQP_SIGINT": Status.SOLVER_ERROR,
+    "OSQP_UNSOLVED": Status.SOLVER_ERROR,
+}
+"""OSQP ``SolverStatus`` name -> Status (a least-squares QP is never unbounded: dual
+infeasibility would be a numerical failure)."""
+
+
+def _count(name: str, value: object, low: int = 1) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise ProblemError(f"`{name}` must be an integer >= {low} (got {value!r})")
+
+
+def _tol(name: str, value: object) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (0 < value < math.inf):
+        raise ProblemError(f"`{name}` must be a finite number > 0 (got {value!r})")
+
+
+@dataclass(frozen=True)
+class KaczmarzOptions:
+    """Options of the ``kaczmarz`` backend.
+
+    Attributes
+    ----------
+    max_sweeps
+        Largest number of passes over all trajectories.
+    tol
+        Stop when no cell changes by more than this over a sweep, m/s.
+    relaxation
+        Step ``omega`` in (0, 2) of each projection (1 is the plain Eq. 6.13).
+    project_bounds
+        Project onto ``|f_x|, |f_y| <= f_max`` after each row (no effect with ``f_max = inf``).
+    """
+
+    max_sweeps: int = 5000
+    tol: float = 1e-11
+    relaxation: float = 1.0
+    project_bounds: bool = True
+
+    def __post_init__(self) -> None:
+        _count("max_sweeps", self.max_sweeps)
+        _tol("tol", self.tol)
+        if not 0 < self.relaxation < 2:
+            raise ProblemError(f"`relaxation` must be in (0, 2) (got {self.relaxation!r})")
+
+
+@dataclass(frozen=True)
+class OsqpOptions:
+    """Options of the ``osqp`` backend (``eps_*``, ``max_iter``, ``polish`` go to OSQP through qpsolvers).
+
+    Attributes
+    ----------
+    max_outer
+        Largest number of outer fixed-point iterations on ``L(f)``.
+    outer_tol
+        Stop when no cell changes by more than this between outer iterations, m/s.
+    proximal
+        Weight ``mu`` of a proximal term ``mu ||f - f^k||^2`` in each outer QP,
+        relative to the largest diagonal entry of ``L^T L``.  It vanishes at the fixed
+        point, so it does not change the answer; it makes each QP strictly convex
+        when fewer independent passes than cells leave ``L`` rank deficient
+        (Fig. 6.3: 24 passes, 36 cells), where OSQP would otherwise wander along the
+        null space between outer iterations.  The iteration then selects the
+        minimiser nearest the start ``f = 0``, as Kaczmarz does.  0 disables it.
+    warm_start
+        Start each QP at the previous estimate.
+    eps_abs, eps_rel
+        OSQP absolute and relative tolerances.
+    max_iter
+        OSQP iteration limit per QP.
+    polish
+        OSQP solution polishing (off by default: OSQP 1.1 prints "Polishing not
+        needed" to stdout even when not verbose, which would corrupt ``--json``).
+    eps_dual_inf
+        OSQP dual-infeasibility tolerance.  A least-squares QP is never unbounded,
+        but with a rank-deficient ``L`` (fewer independent passes than cells) and a
+        warm start at the optimum, OSQP's default 1e-4 raises false
+        "dual infeasible" certificates; hence the tiny default.
+    """
+
+    max_outer: int = 50
+    outer_tol: float = 1e-8
+    proximal: float = 1e-6
+    warm_start: bool = True
+    eps_abs: float = 1e-10
+    eps_rel: float = 1e-10
+    max_iter: int = 200000
+    polish: bool = False
+    eps_dual_inf: float = 1e-14
+
+    def __post_init__(self) -> None:
+        _count("max_outer", self.max_outer)
+        _count("max_iter", self.max_iter)
+        for name in ("outer_tol", "eps_abs", "eps_rel", "eps_dual_inf"):
+            _tol(name, getattr(self, name))
+        if isinstance(self.proximal, bool) or not isinstance(self.proximal, (int, float)) or not 0 <= self.proximal < math.inf:
+            raise ProblemError(f"`proximal` must be a finite number >= 0 (got {self.proximal!r})")
+
+
+def _fill(problem: Tomography, flow: np.ndarray) -> np.ndarray:
+    """Harmonic fill of unvisited cells: ``min ||D f||^2`` with visited cells held (max principle keeps bounds)."""
+    grid = problem.grid
+    unvisited = np.flatnonzero(~problem.visited)
+    if unvisited.size == 0:
+        return flow
+    d_all = grid.difference_operator().tocsc()
+    d_u, d_v = d_all[:, unvisited], d_all[:, np.flatnonzero(problem.visited)]
+    lhs = (d_u.T @ d_u).tocsc()
+    out = flow.copy()
+    out[unvisited] = spla.spsolve(lhs, -(d_u.T @ (d_v @ flow[problem.visited]))).reshape(-1, 2)
+    return out
+
+
+def _finish(problem: Tomography, flow: np.ndarray | None, estimated: np.ndarray) -> tuple[np.ndarray | None, np.ndarray]:
+    filled = estimated & ~problem.visited
+    if flow is not None:
+        flow = np.where(estimated[:, None], flow, np.nan)
+    return flow, filled
+
+
+@register_backend("kaczmarz", problems=(Tomography,), options=KaczmarzOptions, priority=5)
+def solve_kaczmarz(problem: Tomography, options: KaczmarzOptions) -> TomographySolution:
+    """Eq. 6.13: cyclic row projections with ``L_i`` re-evaluated at the current estimate."""
+    start = time.perf_counter()
+    lengths = problem.lengths.tocsr()
+    d = problem.errors
+    n_cells = problem.grid.n_cells
+    rows = [(lengths.indices[lengths.indptr[i]:lengths.indptr[i + 1]],
+             lengths.data[lengths.indptr[i]:lengths.indptr[i + 1]]) for i in range(lengths.shape[0])]
+    cos_h, sin_h = np.cos(problem.headings), np.sin(problem.headings)
+    sh = problem.speeds
+    bound = problem.f_max if (options.project_bounds and math.isfinite(problem.f_max)) else None
+    f = np.zeros((n_cells, 2))
+    reason, sweeps, change = "max_sweeps", 0, math.inf
+    for sweeps in range(1, options.max_sweeps + 1):
+        previous = f.copy()
+        for i, (cols, length) in enumerate(rows):
+            fc = f[cols]
+            s_tr = np.maximum(np.hypot(sh[i] * cos_h[i] + fc[:, 0], sh[i] * sin_h[i] + fc[:, 1]), 1e-3 * sh[i])
+            w = length / s_tr
+            r = d[i] - w @ fc
+            fc = fc + options.relaxation * np.outer(w, r) / (w @ w)
+            if bound is not None:
+                np.clip(fc, -bound, bound, out=fc)
+            f[cols] = fc
+        change = float(np.max(np.abs(f - previous)))
+        if not math.isfinite(change):
+            reason = "diverged"
+            break
+        if change <= options.tol:
+            reason = "converged"
+            break
+    status = map_status(KACZMARZ_STATUS, reason)
+    estimated = problem.visited.copy()
+    flow: np.ndarray | None = f if status.has_solution else None
+    if flow is not None and problem.fill_unvisited:
+        flow = _fill(problem, flow)
+        estimated[:] = True
+    flow, filled = _finish(problem, flow, estimated)
+    message = f"{reason} after {sweeps} sweeps (last change {change:.3g} m/s)"
+    if filled.any():
+        message += f"; {int(filled.sum())} unvisited cells filled by smoothing"
+    return TomographySolution(
+        problem=problem, status=status, solver="kaczmarz", message=message,
+        stats=SolveStats(wall_time=time.perf_counter() - start, iterations=sweeps, backend_status=reason,
+                         extras={"last_change": change}),
+        flow=flow, visited=problem.visited.copy(), filled=filled, iterations=sweeps)
+
+
+def _qp_pieces(problem: Tomography, cells: np.ndarray, flow: np.ndarray, reg: sp.csc_matrix, proximal: float
+               ) -> tuple[sp.csc_matrix, np.ndarray]:
+    """Hessian and gradient of ``||L(f^k) f - d||^2 + lambda ||D f||^2 + mu ||f - f^k||^2`` in ``z = [f_x; f_y]``."""
+    lm = problem.memory_matrix(flow).tocsc()[:, cells]
+    gram = (lm.T @ lm).tocsc()
+    mu = proximal * float(gram.diagonal().max(initial=0.0))
+    h = (gram + reg + mu * sp.identity(cells.size, format="csc")).tocsc()
+    hessian = sp.block_diag([2 * h, 2 * h], format="csc")
+    d = problem.errors
+    fk = flow[cells]
+    gradient = -2 * np.concatenate([lm.T @ d[:, 0] + mu * fk[:, 0], lm.T @ d[:, 1] + mu * fk[:, 1]])
+    return hessian, gradient
+
+
+@register_backend("osqp", problems=(Tomography,), options=OsqpOptions, requires=("qpsolvers", "osqp"), priority=10)
+def solve_osqp(problem: Tomography, options: OsqpOptions) -> TomographySolution:
+    """Bounded, regularised least squares as OSQP QPs in an outer fixed point on ``L(f)``."""
+    import qpsolvers
+    from osqp import SolverStatus
+
+    start = time.perf_counter()
+    n_cells = problem.grid.n_cells
+    estimated = np.ones(n_cells, bool) if problem.fill_unvisited else problem.visited.copy()
+    cells = np.flatnonzero(estimated)
+    n = cells.size
+    dmat = problem.grid.difference_operator(cells).tocsc()
+    reg = (problem.regularization * (dmat.T @ dmat)).tocsc()
+    bounded = math.isfinite(problem.f_max)
+    lb = np.full(2 * n, -problem.f_max) if bounded else None
+    ub = np.full(2 * n, problem.f_max) if bounded else None
+    f = np.zeros((n_cells, 2))
+    z = np.zeros(2 * n)
+    worst, admm, outer, change, native, message = Status.OPTIMAL, 0, 0, math.inf, "", ""
+    for outer in range(1, options.max_outer + 1):
+        hessian, gradient = _qp_pieces(problem, cells, f, reg, options.proximal)
+        qp = qpsolvers.Problem(hessian, gradient, lb=lb, ub=ub)
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                result = qpsolvers.solve_problem(
+                    qp, solver="osqp", initvals=z if options.warm_start else None, eps_abs=options.eps_abs,
+                    eps_rel=options.eps_rel, max_iter=options.max_iter, polish=options.polish,
+                    eps_dual_inf=options.eps_dual_inf, verbose=False)
+        except Exception as exc:  # backend boundary: any OSQP/qpsolvers failure becomes a status
+            native, message = "exception", f"outer iteration {outer}: {type(exc).__name__}: {exc}"
+            worst = Status.SOLVER_ERROR
+            break
+        info = result.extras["info"]
+        native = SolverStatus(info.status_val).name
+        status = map_status(OSQP_STATUS, native)
+        admm += int(info.iter)
+        if not status.has_solution or result.x is None or not np.isfinite(result.x).all():
+            worst = status if not status.has_solution else Status.SOLVER_ERROR
+            message = f"outer iteration {outer}: OSQP status {info.status!r}"
+            break
+        if status.is_inaccurate:
+            worst = Status.OPTIMAL_INACCURATE
+        z = np.asarray(result.x, float)
+        f_new = np.zeros((n_cells, 2))
+        f_new[cells] = z.reshape(2, n).T
+        change = float(np.max(np.abs(f_new - f)))
+        f = f_new
+        if change <= options.outer_tol:
+            break
+    else:
+        if worst.has_solution:
+            worst = Status.ITERATION_LIMIT
+    if worst.has_solution:
+        message = (f"fixed point on L(f) converged in {outer} outer iterations (last change {change:.3g} m/s), "
+                   f"{admm} OSQP iterations, last status {native}")
+    elif worst is Status.ITERATION_LIMIT:
+        message = f"outer fixed point not converged after {outer} iterations (last change {change:.3g} m/s)"
+    flow, filled = _finish(problem, f if worst.has_solution else None, estimated)
+    if filled.any():
+        message += f"; {int(filled.sum())} unvisited cells filled by smoothing"
+    return TomographySolution(
+        problem=problem, status=worst, solver="osqp", message=message,
+        stats=SolveStats(wall_time=time.perf_counter() - start, iterations=admm, backend_status=native,
+                         extras={"outer_iterations": outer, "admm_iterations": admm, "last_change": change}),
+        flow=flow, visited=problem.visited.copy(), filled=filled, iterations=outer)
