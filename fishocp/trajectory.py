@@ -14,7 +14,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.integrate import solve_ivp
 
 from .solution import Solution, jsonable
 
@@ -203,25 +202,30 @@ class TrajectorySolution(Solution):
         return self.problem.kinematics(x, u)
 
     def residuals(self) -> TrajectoryResiduals:
-        """Re-integrate and check dynamics, boundary conditions and bounds (solver-independent)."""
+        """Re-integrate and check dynamics, boundary conditions and bounds (solver-independent).
+
+        Every interval is integrated from its start node by CVODES (variable-order
+        BDF, relative and absolute tolerance 1e-12 on scaled states) under the
+        interval's input -- constant, or the boundary feedback law on boundary arcs.
+        """
         if self.x is None:
             raise RuntimeError(f"no trajectory: the solve ended with status {self.status.value}")
         ocp = self.problem.ocp()
-        f = ocp.model.f
-        defect = 0.0
-        for k in range(len(self.t) - 1):
-            t0, t1 = self.t[k], self.t[k + 1]
-            if t1 <= t0:
-                continue
-            uk = self.u[k]
-
-            def rhs(tau: float, xs: np.ndarray, uk=uk) -> np.ndarray:
-                ul = self.input_law(tau, xs) if self.input_law is not None else None
-                return np.asarray(f(xs, uk if ul is None else ul)).ravel()
-
-            sol = solve_ivp(rhs, (t0, t1), self.x[k], method="DOP853", rtol=1e-12, atol=1e-14 * np.maximum(ocp.x_scale, 1e-300))
-            defect = max(defect, float(np.max(np.abs(sol.y[:, -1] - self.x[k + 1]) / ocp.x_scale)))
-        bc = max(float(np.max(np.abs(self.x[0] - ocp.x0) / ocp.x_scale)), float(np.max(np.abs(self.x[-1] - ocp.xf) / ocp.x_scale)))
+        xs = ocp.x_scale
+        h = np.diff(self.t)
+        laws = getattr(self.flow, "laws", {}) or {}
+        ends = np.empty((len(h), ocp.model.nx))
+        groups: dict[int | None, list[int]] = {}
+        for k in range(len(h)):
+            law = laws.get(k)
+            groups.setdefault(None if law is None else id(law), []).append(k)
+        law_by_id = {id(law): law for law in laws.values()}
+        for key, idx in groups.items():
+            step = _reintegrator(ocp.model, xs, law_by_id.get(key)).map(len(idx))
+            p = np.vstack([self.u[idx].T, h[idx][None, :]])
+            ends[idx] = (np.asarray(step(x0=(self.x[idx] / xs).T, p=p)["xf"]).T) * xs
+        defect = float(np.max(np.abs(ends - self.x[1:]) / xs)) if len(h) else 0.0
+        bc = max(float(np.max(np.abs(self.x[0] - ocp.x0) / xs)), float(np.max(np.abs(self.x[-1] - ocp.xf) / xs)))
         u_viol = float(max(0.0, np.max(self.u - ocp.u_ub), np.max(ocp.u_lb - self.u)))
         with np.errstate(invalid="ignore"):
             x_viol = float(max(0.0, np.nanmax(self.x - ocp.x_ub), np.nanmax(ocp.x_lb - self.x)))
@@ -246,3 +250,17 @@ class TrajectorySolution(Solution):
         from .plot import plot_trajectory
 
         return plot_trajectory(self, ax=ax)
+
+
+def _reintegrator(model: Any, x_scale: np.ndarray, law: Any = None) -> Any:
+    """CVODES over one interval of length ``h`` (a parameter), in scaled states, ``p = [u, h]``."""
+    import casadi as ca
+
+    x = ca.SX.sym("x", model.nx)
+    u = ca.SX.sym("u", model.nu)
+    h = ca.SX.sym("h")
+    x_phys = x * x_scale
+    u_used = law(x_phys) if law is not None else u
+    ode = h * model.f(x_phys, u_used) / x_scale
+    dae = {"x": x, "p": ca.vertcat(u, h), "ode": ode}
+    return ca.integrator("residual_flow", "cvodes", dae, 0.0, 1.0, {"reltol": 1e-12, "abstol": 1e-12})

@@ -82,14 +82,10 @@ class Fish2DParams:
         Distance from the centre of mass to the servo joint, m (Eq. 3.18).
     l0, l1, l2
         Servo-to-DSC, first and second DSC segment lengths, m (Eq. 3.12, 3.18).
-    fin_span
-        ``L`` of Eq. 3.16, m.
-    fin_depth
-        ``d`` of ``m_i = pi rho d^2 / 4`` (Eq. 3.9), m.
-    c_x, c_y, c_r
-        Drag coefficients (Eq. 3.7); ``c_r`` in N m s^2.
-    s_x, s_y
-        Projected areas, m^2 (Eq. 3.7).
+    fin_span, fin_depth
+        ``L`` of Eq. 3.16 and ``d`` of ``m_i = pi rho d^2 / 4`` (Eq. 3.9), m.
+    c_x, c_y, c_r, s_x, s_y
+        Drag coefficients and projected areas (m^2) of Eq. 3.7; ``c_r`` in N m s^2.
     v_c
         Constant flow added at the quarter-chord point ``V_c``, m/s (Eq. 3.13).
     k_f
@@ -160,18 +156,18 @@ class Fish2DParams:
         Table 3.1 gives no joint amplitudes: ``A1 = A2 = 0.5 rad`` is the bound of
         Sec. 2.2 (the largest amplitude the DSC is built for).  The water density
         ``997 kg/m^3`` is the seed's only stated one (Table 5.2).  With these the
-        fish is faster than measured; :meth:`seed_calibrated` fits ``k_F, A1, A2``.
+        fish is faster than measured (0.49 m/s at 3 Hz); :meth:`seed_calibrated` is fitted.
         """
         return cls()
 
     @classmethod
     def seed_calibrated(cls) -> Fish2DParams:
-        """Table 3.1 with ``k_F, A1, A2`` fitted to the measurements of Sec. 2.5.
+        """Table 3.1 with ``k_F, A1, A2, c_x, c_y, c_r`` fitted to the measurements of Sec. 2.5.
 
         Computed once by :class:`fishocp.problems.fish_calibration.FishCalibration`
         with its defaults (top speed 0.35 m/s at 3 Hz; turn rate 0.48 rad/s and
-        radius 0.37 m at 0.5 rad bias, 2.4 Hz); ``tests/test_fish2d_calibration.py``
-        re-runs the fit and checks these digits.
+        radius 0.37 m at 0.5 rad bias, 2.4 Hz): :data:`CALIBRATED`.
+        ``tests/test_fish2d_calibration.py`` re-runs the fit and checks these digits.
         """
         return cls(**CALIBRATED)
 
@@ -179,34 +175,26 @@ class Fish2DParams:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)  # type: ignore[arg-type]
 
-    @property
-    def m1(self) -> float:
-        """``m - Y_vdot = (1 + k22) m``, kg (Eq. 3.4, 3.26)."""
-        return self.mass * (1.0 + self.k22)
+    # added masses, Eq. 3.4 and the m1, m2, m3 of Eq. 3.26
 
-    @property
-    def m2(self) -> float:
-        """``m - X_udot = (1 + k11) m``, kg (Eq. 3.4, 3.26)."""
-        return self.mass * (1.0 + self.k11)
+    m1 = property(lambda self: self.mass * (1.0 + self.k22), doc="``m - Y_vdot = (1 + k22) m``, kg.")
+    m2 = property(lambda self: self.mass * (1.0 + self.k11), doc="``m - X_udot = (1 + k11) m``, kg.")
+    m3 = property(lambda self: self.inertia * (1.0 + self.k55), doc="``I_z - N_rdot = (1 + k55) I_z``, kg m^2.")
 
-    @property
-    def m3(self) -> float:
-        """``I_z - N_rdot = (1 + k55) I_z``, kg m^2 (Eq. 3.4, 3.26)."""
-        return self.inertia * (1.0 + self.k55)
-
-    @property
-    def tail_length(self) -> float:
-        """``l = l0 + l1 + l2``, m (Eq. 3.23)."""
-        return self.l0 + self.l1 + self.l2
-
-    @property
-    def fin_added_mass(self) -> float:
-        """``m_i = pi rho d^2 / 4``, kg/m (Eq. 3.9)."""
-        return math.pi * self.rho * self.fin_depth**2 / 4.0
+    tail_length = property(lambda self: self.l0 + self.l1 + self.l2, doc="``l = l0 + l1 + l2``, m (Eq. 3.23).")
+    fin_added_mass = property(lambda self: math.pi * self.rho * self.fin_depth**2 / 4.0,
+                              doc="``m_i = pi rho d^2 / 4``, kg/m (Eq. 3.9).")
 
 
-CALIBRATED: dict[str, float] = {"k_f": 0.2, "amplitude1": 0.5, "amplitude2": 0.5}
-"""``FishCalibration()`` result (fields of :class:`Fish2DParams`); see :meth:`Fish2DParams.seed_calibrated`."""
+CALIBRATED: dict[str, float] = {
+    "k_f": 0.22554286732655426, "amplitude1": 0.5, "amplitude2": 0.5,
+    "c_x": 0.8760261792148931, "c_y": 3.8657606467255197, "c_r": 0.007139960215003705,
+}
+"""``FishCalibration().solve()`` (fishocp 0.1.0, scipy least_squares, prior weight 1e-3), computed once.
+
+Reproduces 0.35 m/s at 3 Hz and 0.48 rad/s, 0.37 m at 0.5 rad / 2.4 Hz to 4e-6
+(relative); the amplitudes stay at the 0.5 rad bound.  See
+:mod:`fishocp.problems.fish_calibration` for why the drag coefficients are fitted."""
 
 
 class Fish2D(Model):
@@ -238,7 +226,6 @@ class Fish2D(Model):
 
     def __repr__(self) -> str:
         return f"Fish2D({self.params!r})"
-
     # --- thrust (Eq. 3.11-3.16) ----------------------------------------------------------
 
     @cached_property

@@ -25,8 +25,15 @@ Seed readings (DESIGN.md: choose the physically consistent reading, say so)
   ``l1 = -l2 = a (cos psi, sin psi)``.  A uniform flow gives ``N_f = 0``.
 * The seed gives neither ``k`` nor the lever ``a``.  ``a = L/4``: the resultant
   of a load spread evenly over each body half acts at that half's centroid.  ``k``
-  is the lateral drag of one half-body linearised as in Eq. 3.7,
-  ``k = rho (s_y/2) c_y v_bar``.
+  follows from the same two-point model in still water: a fish turning at rate
+  ``r`` moves its head and tail sideways at ``a r`` through the water, which that
+  model resists with ``2 k a^2 r``; equating it with the yaw drag ``N_|r| r`` of
+  Eq. 3.7 (Table 3.1's ``c_r``) gives ``k = N_|r| / (2 a^2)``.  Then
+  ``N_f ~ N_|r| [e x (e . grad) f]``: the fish, unsteered, turns at the rate the
+  flow shear turns its body line, whatever ``a`` is.  (Taking ``k`` from the
+  lateral drag ``rho (s_y/2) c_y V_c`` instead would make the flow moment 7.5 times
+  larger than the yaw drag of Table 3.1 allows, and no bias angle could hold the
+  heading - contradicting the experiment of Fig. 6.7.)
 * Linearised damping (Eq. 3.7): ``X_|u| = rho s_x c_x u_bar``,
   ``Y_|v| = rho s_y c_y v_bar``, ``N_|r| = 2 c_r r_bar``, at ``u_bar = 0.25 m/s``
   (the swimming speed of Sec. 6.3), ``v_bar = V_c = 0.08 m/s`` (Table 3.1, the only
@@ -128,8 +135,8 @@ class FlowFishParams:
 
     @property
     def flow_force_gain(self) -> float:
-        """``k = rho (s_y/2) c_y v_bar``: force per unit flow speed on one half-body, N s/m (Eq. 6.16)."""
-        return self.rho * 0.5 * self.s_y * self.c_y * self.v_bar
+        """``k = N_|r| / (2 a^2)``: force per unit flow speed at head or tail, N s/m (Eq. 6.16; module docstring)."""
+        return self.n_r / (2.0 * self.arm**2)
 
     @property
     def steer_gain(self) -> float:

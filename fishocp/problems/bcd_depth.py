@@ -96,7 +96,7 @@ class BCDMinTimeDepthChange(Problem):
         jerk = self.model.jerk_bound(self.start, safety=self.input_safety)
         return MinTimeJerk(self.start, self.target, jerk_max=jerk, velocity_max=self.velocity_bound)
 
-    def safe_virtual(self, samples: int = 1001) -> MinTimeJerk:
+    def safe_virtual(self, samples: int = 2001) -> MinTimeJerk:
         """The fastest virtual plan whose inverse dynamics respect this problem's bounds.
 
         The jerk bound of :meth:`virtual` comes from a linearisation that drops
@@ -104,7 +104,8 @@ class BCDMinTimeDepthChange(Problem):
         more than ``input_safety * u_max``.  Here the velocity bound is capped
         at ``0.9`` of the speed the allowed input can hold (Eq. 5.24 with
         ``input_safety * u_max``) and the jerk bound is bisected until
-        :meth:`check_feasibility` passes.  Used as the initial guess of the
+        :meth:`check_feasibility` passes with 0.5 % to spare (the check samples
+        the plan; the margin covers peaks between samples).  Used as the initial guess of the
         nonlinear OCP; useful on its own as a conservative analytic plan.
         """
         base = self.virtual()
@@ -113,7 +114,9 @@ class BCDMinTimeDepthChange(Problem):
 
         def fits(jerk: float) -> bool:
             plan = MinTimeJerk(self.start, self.target, jerk_max=jerk, velocity_max=velocity).solve("analytic")
-            return self.check_feasibility(plan, samples).safe
+            report = self.check_feasibility(plan, samples)
+            return (report.peak_input_ratio <= 0.995 * report.input_limit_ratio
+                    and report.peak_velocity_ratio <= report.velocity_limit_ratio)
 
         hi, lo = base.jerk_max, 0.0
         if fits(hi):

@@ -52,7 +52,7 @@ class CasadiOptions:
         ``fatrop`` (the term couples consecutive stages).
     min_arc_intervals, max_intervals
         Before refinement the grid is doubled (warm-started) until every bang or
-        boundary arc spans at least ``min_arc_intervals`` intervals (and, up to 4x
+        boundary arc spans at least ``min_arc_intervals`` intervals (and, up to 2x
         ``intervals``, while free arcs remain), up to ``max_intervals``: short arcs
         are where structure detection goes wrong.
     tol
@@ -103,7 +103,8 @@ def solve_min_time(problem: Any, options: CasadiOptions, plugin: str) -> Traject
     start = time.perf_counter()
     ocp = problem.ocp()
     model = ocp.model
-    if options.steps is None:
+    auto_steps = options.steps is None
+    if auto_steps:
         options = dataclasses.replace(options, steps=_auto_steps(ocp, options.intervals))
     warm = None
     if options.warm_start is not None and options.warm_start.flow is not None:
@@ -125,6 +126,8 @@ def solve_min_time(problem: Any, options: CasadiOptions, plugin: str) -> Traject
     n = options.intervals
     while options.refine and 2 * n <= options.max_intervals and _needs_finer_grid(plans, n, options):
         n *= 2
+        if auto_steps:
+            options = dataclasses.replace(options, steps=max(1, -(-options.steps // 2)))
         res_n, grid_n, t_n, x_n, u_n = _grid_solve(ocp, options, n, (t[-1], grid_flow, None), plugin)
         stages[f"grid_{n}"] = _stage(res_n)
         iterations += res_n.iterations or 0
@@ -169,9 +172,9 @@ def solve_min_time(problem: Any, options: CasadiOptions, plugin: str) -> Traject
 
 def _needs_finer_grid(plans, n: int, options: CasadiOptions) -> bool:
     """A bang/boundary arc shorter than ``min_arc_intervals``, or a free arc while the grid is
-    still under 4x the requested one (free arcs often hide short bangs on coarse grids)."""
+    still under 2x the requested one (free arcs often hide short bangs on coarse grids)."""
     short = min((p.count for p in plans if p.kind is not ArcKind.FREE), default=n) < options.min_arc_intervals
-    free = any(p.kind is ArcKind.FREE for p in plans) and n < 4 * options.intervals
+    free = any(p.kind is ArcKind.FREE for p in plans) and n < 2 * options.intervals
     return short or free
 
 

@@ -215,13 +215,16 @@ def transcribe_arcs(ocp: MinTimeOCP, arcs: list[ArcPlan], t_scale: float, steps:
     nx, nu = model.nx, model.nu
     xs, us = ocp.x_scale, ocp.u_scale
     subs = tuple(max(min_subintervals, a.count) for a in arcs)
-    tau = ca.SX.sym("tau", len(arcs))
-    w_x = [ca.SX.sym(f"X{k}", nx) for k in range(sum(subs) + 1)]
+    # step Functions built once in SX and called on MX symbols: the NLP graph stays small
+    xs_sym, u_sym, h_sym = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("h")
+    shoot = ca.Function("shoot", [xs_sym, u_sym, h_sym], [rk4_step(model.f, xs_sym * xs, u_sym, h_sym, steps) / xs])
+    tau = ca.MX.sym("tau", len(arcs))
+    w_x = [ca.MX.sym(f"X{k}", nx) for k in range(sum(subs) + 1)]
     w, lbw, ubw, g, lbg, ubg = [tau], [np.zeros(len(arcs))], [np.full(len(arcs), np.inf)], [], [], []
     index: dict[str, list[slice]] = {"tau": [slice(0, len(arcs))], "x": [], "u": []}
     offset = len(arcs)
 
-    def add_var(sym: ca.SX, lb: np.ndarray, ub: np.ndarray, key: str) -> None:
+    def add_var(sym: ca.MX, lb: np.ndarray, ub: np.ndarray, key: str) -> None:
         nonlocal offset
         w.append(sym)
         lbw.append(lb)
@@ -237,38 +240,39 @@ def transcribe_arcs(ocp: MinTimeOCP, arcs: list[ArcPlan], t_scale: float, steps:
         if plan.kind is ArcKind.BOUNDARY:
             entry, law, _ = boundary_law(ocp, plan.state, plan.side)
             laws[a] = law
-            xv, uv = ca.SX.sym("xv", nx), ca.SX.sym("uv", nu)
-            f_cl = ca.Function("f_closed_loop", [xv, uv], [model.f(xv, law(xv))])
+            f_cl = ca.Function("f_closed_loop", [xs_sym, u_sym], [model.f(xs_sym, law(xs_sym))])
+            shoot_cl = ca.Function("shoot_closed_loop", [xs_sym, h_sym],
+                                   [rk4_step(f_cl, xs_sym * xs, ca.DM.zeros(nu), h_sym, steps) / xs])
+            law_scaled = ca.Function("u_boundary_scaled", [xs_sym], [law(xs_sym * xs) / us])
             g.append(entry(w_x[node] * xs) / np.maximum(xs[plan.state], 1e-300))
             lbg.append(np.zeros(entry.size1_out(0)))
             ubg.append(np.zeros(entry.size1_out(0)))
         for j in range(m):
-            xk = w_x[node] * xs
+            xk = w_x[node]
             if plan.kind is ArcKind.UPPER:
-                x_next = rk4_step(model.f, xk, ca.DM(ocp.u_ub), h, steps)
+                x_next = shoot(xk, ca.DM(ocp.u_ub), h)
             elif plan.kind is ArcKind.LOWER:
-                x_next = rk4_step(model.f, xk, ca.DM(ocp.u_lb), h, steps)
+                x_next = shoot(xk, ca.DM(ocp.u_lb), h)
             elif plan.kind is ArcKind.BOUNDARY:
-                x_next = rk4_step(f_cl, xk, ca.DM.zeros(nu), h, steps)
-                ub_k = laws[a](xk) / us
-                g.append(ub_k)
+                x_next = shoot_cl(xk, h)
+                g.append(law_scaled(xk))
                 lbg.append(ocp.u_lb / us)
                 ubg.append(ocp.u_ub / us)
             else:
-                uk = ca.SX.sym(f"U{a}_{j}", nu)
+                uk = ca.MX.sym(f"U{a}_{j}", nu)
                 add_var(uk, ocp.u_lb / us, ocp.u_ub / us, "u")
-                x_next = rk4_step(model.f, xk, uk * us, h, steps)
+                x_next = shoot(xk, uk * us, h)
             node += 1
             last = node == sum(subs)
             lb = ocp.xf / xs if last else ocp.x_lb / xs
             ub = ocp.xf / xs if last else ocp.x_ub / xs
             add_var(w_x[node], lb, ub, "x")
-            g.append(w_x[node] - x_next / xs)
+            g.append(w_x[node] - x_next)
             lbg.append(np.zeros(nx))
             ubg.append(np.zeros(nx))
     nlp = NLP(
         w=ca.vertcat(*w),
-        f=ca.sum1(tau),
+        f=ca.sum1(tau),  # scaled total time
         g=ca.vertcat(*g),
         lbw=np.concatenate([np.ravel(v) for v in lbw]),
         ubw=np.concatenate([np.ravel(v) for v in ubw]),

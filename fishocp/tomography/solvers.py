@@ -33,6 +33,7 @@ __all__ = ["KaczmarzOptions", "OsqpOptions", "solve_kaczmarz", "solve_osqp", "KA
 
 KACZMARZ_STATUS: dict[str, Status] = {
     "converged": Status.OPTIMAL,
+    "discrepancy": Status.OPTIMAL,
     "max_sweeps": Status.ITERATION_LIMIT,
     "diverged": Status.SOLVER_ERROR,
 }
@@ -74,7 +75,11 @@ class KaczmarzOptions:
     max_sweeps
         Largest number of passes over all trajectories.
     tol
-        Stop when no cell changes by more than this over a sweep, m/s.
+        Stop when no cell changes by more than this over a sweep, m/s (the fixed point).
+    residual_tol
+        If > 0, also stop as soon as ``||L(f) f - d|| <= residual_tol ||d||``
+        (Morozov's discrepancy principle): on ill-posed, underdetermined data Kaczmarz
+        semi-converges, and stopping at the noise/model-error level regularises it.
     relaxation
         Step ``omega`` in (0, 2) of each projection (1 is the plain Eq. 6.13).
     project_bounds
@@ -82,13 +87,16 @@ class KaczmarzOptions:
     """
 
     max_sweeps: int = 5000
-    tol: float = 1e-11
+    tol: float = 1e-10
+    residual_tol: float = 0.0
     relaxation: float = 1.0
     project_bounds: bool = True
 
     def __post_init__(self) -> None:
         _count("max_sweeps", self.max_sweeps)
         _tol("tol", self.tol)
+        if isinstance(self.residual_tol, bool) or not isinstance(self.residual_tol, (int, float)) or not 0 <= self.residual_tol < 1:
+            raise ProblemError(f"`residual_tol` must be a number in [0, 1) (got {self.residual_tol!r})")
         if not 0 < self.relaxation < 2:
             raise ProblemError(f"`relaxation` must be in (0, 2) (got {self.relaxation!r})")
 
@@ -111,6 +119,13 @@ class OsqpOptions:
         (Fig. 6.3: 24 passes, 36 cells), where OSQP would otherwise wander along the
         null space between outer iterations.  The iteration then selects the
         minimiser nearest the start ``f = 0``, as Kaczmarz does.  0 disables it.
+    min_damping
+        Floor of the outer step ``beta``: ``f^{k+1} = f^k + beta (QP(f^k) - f^k)``,
+        ``beta`` starting at 1 and halving whenever the fixed-point residual
+        ``max |QP(f^k) - f^k|`` grows.  Inconsistent data (a fish whose heading
+        drifts, Sec. 6.2) can make the plain iteration 2-cycle between bound-active
+        estimates; damping leaves the fixed point unchanged and breaks the cycle.
+        1 disables damping.
     warm_start
         Start each QP at the previous estimate.
     eps_abs, eps_rel
@@ -127,9 +142,10 @@ class OsqpOptions:
         "dual infeasible" certificates; hence the tiny default.
     """
 
-    max_outer: int = 50
+    max_outer: int = 200
     outer_tol: float = 1e-8
     proximal: float = 1e-6
+    min_damping: float = 0.05
     warm_start: bool = True
     eps_abs: float = 1e-10
     eps_rel: float = 1e-10
@@ -142,6 +158,8 @@ class OsqpOptions:
         _count("max_iter", self.max_iter)
         for name in ("outer_tol", "eps_abs", "eps_rel", "eps_dual_inf"):
             _tol(name, getattr(self, name))
+        if isinstance(self.min_damping, bool) or not isinstance(self.min_damping, (int, float)) or not 0 < self.min_damping <= 1:
+            raise ProblemError(f"`min_damping` must be in (0, 1] (got {self.min_damping!r})")
         if isinstance(self.proximal, bool) or not isinstance(self.proximal, (int, float)) or not 0 <= self.proximal < math.inf:
             raise ProblemError(f"`proximal` must be a finite number >= 0 (got {self.proximal!r})")
 
@@ -179,26 +197,37 @@ def solve_kaczmarz(problem: Tomography, options: KaczmarzOptions) -> TomographyS
     cos_h, sin_h = np.cos(problem.headings), np.sin(problem.headings)
     sh = problem.speeds
     bound = problem.f_max if (options.project_bounds and math.isfinite(problem.f_max)) else None
-    f = np.zeros((n_cells, 2))
-    reason, sweeps, change = "max_sweeps", 0, math.inf
+    fx, fy = np.zeros(n_cells), np.zeros(n_cells)
+    omega = options.relaxation
+    d_norm = float(np.linalg.norm(d))
+    reason, sweeps, change, residual = "max_sweeps", 0, math.inf, math.nan
     for sweeps in range(1, options.max_sweeps + 1):
-        previous = f.copy()
+        px, py = fx.copy(), fy.copy()
         for i, (cols, length) in enumerate(rows):
-            fc = f[cols]
-            s_tr = np.maximum(np.hypot(sh[i] * cos_h[i] + fc[:, 0], sh[i] * sin_h[i] + fc[:, 1]), 1e-3 * sh[i])
+            ax, ay = fx[cols], fy[cols]
+            s_tr = np.maximum(np.sqrt((sh[i] * cos_h[i] + ax) ** 2 + (sh[i] * sin_h[i] + ay) ** 2), 1e-3 * sh[i])
             w = length / s_tr
-            r = d[i] - w @ fc
-            fc = fc + options.relaxation * np.outer(w, r) / (w @ w)
+            ww = w @ w
+            ax = ax + (omega * (d[i, 0] - w @ ax) / ww) * w
+            ay = ay + (omega * (d[i, 1] - w @ ay) / ww) * w
             if bound is not None:
-                np.clip(fc, -bound, bound, out=fc)
-            f[cols] = fc
-        change = float(np.max(np.abs(f - previous)))
+                np.clip(ax, -bound, bound, out=ax)
+                np.clip(ay, -bound, bound, out=ay)
+            fx[cols], fy[cols] = ax, ay
+        change = float(max(np.max(np.abs(fx - px)), np.max(np.abs(fy - py))))
         if not math.isfinite(change):
             reason = "diverged"
             break
         if change <= options.tol:
             reason = "converged"
             break
+        if options.residual_tol > 0:
+            f = np.column_stack([fx, fy])
+            residual = float(np.linalg.norm(problem.memory_matrix(f) @ f - d)) / d_norm if d_norm > 0 else 0.0
+            if residual <= options.residual_tol:
+                reason = "discrepancy"
+                break
+    f = np.column_stack([fx, fy])
     status = map_status(KACZMARZ_STATUS, reason)
     estimated = problem.visited.copy()
     flow: np.ndarray | None = f if status.has_solution else None
@@ -207,12 +236,14 @@ def solve_kaczmarz(problem: Tomography, options: KaczmarzOptions) -> TomographyS
         estimated[:] = True
     flow, filled = _finish(problem, flow, estimated)
     message = f"{reason} after {sweeps} sweeps (last change {change:.3g} m/s)"
+    if reason == "discrepancy":
+        message += f", relative data residual {residual:.3g} <= {options.residual_tol:g}"
     if filled.any():
         message += f"; {int(filled.sum())} unvisited cells filled by smoothing"
     return TomographySolution(
         problem=problem, status=status, solver="kaczmarz", message=message,
         stats=SolveStats(wall_time=time.perf_counter() - start, iterations=sweeps, backend_status=reason,
-                         extras={"last_change": change}),
+                         extras={"last_change": change, "relative_residual": residual}),
         flow=flow, visited=problem.visited.copy(), filled=filled, iterations=sweeps)
 
 
@@ -248,6 +279,7 @@ def solve_osqp(problem: Tomography, options: OsqpOptions) -> TomographySolution:
     ub = np.full(2 * n, problem.f_max) if bounded else None
     f = np.zeros((n_cells, 2))
     z = np.zeros(2 * n)
+    beta = 1.0
     worst, admm, outer, change, native, message = Status.OPTIMAL, 0, 0, math.inf, "", ""
     for outer in range(1, options.max_outer + 1):
         hessian, gradient = _qp_pieces(problem, cells, f, reg, options.proximal)
@@ -273,19 +305,22 @@ def solve_osqp(problem: Tomography, options: OsqpOptions) -> TomographySolution:
             break
         if status.is_inaccurate:
             worst = Status.OPTIMAL_INACCURATE
-        z = np.asarray(result.x, float)
-        f_new = np.zeros((n_cells, 2))
-        f_new[cells] = z.reshape(2, n).T
-        change = float(np.max(np.abs(f_new - f)))
-        f = f_new
+        f_qp = np.zeros((n_cells, 2))
+        f_qp[cells] = np.asarray(result.x, float).reshape(2, n).T
+        previous, change = change, float(np.max(np.abs(f_qp - f)))
         if change <= options.outer_tol:
+            f = f_qp
             break
+        if change > previous:
+            beta = max(0.5 * beta, options.min_damping)
+        f = f + beta * (f_qp - f)
+        z = np.concatenate([f[cells, 0], f[cells, 1]])
     else:
         if worst.has_solution:
             worst = Status.ITERATION_LIMIT
     if worst.has_solution:
-        message = (f"fixed point on L(f) converged in {outer} outer iterations (last change {change:.3g} m/s), "
-                   f"{admm} OSQP iterations, last status {native}")
+        message = (f"fixed point on L(f) converged in {outer} outer iterations (residual {change:.3g} m/s, "
+                   f"damping {beta:g}), {admm} OSQP iterations, last status {native}")
     elif worst is Status.ITERATION_LIMIT:
         message = f"outer fixed point not converged after {outer} iterations (last change {change:.3g} m/s)"
     flow, filled = _finish(problem, f if worst.has_solution else None, estimated)
@@ -294,5 +329,6 @@ def solve_osqp(problem: Tomography, options: OsqpOptions) -> TomographySolution:
     return TomographySolution(
         problem=problem, status=worst, solver="osqp", message=message,
         stats=SolveStats(wall_time=time.perf_counter() - start, iterations=admm, backend_status=native,
-                         extras={"outer_iterations": outer, "admm_iterations": admm, "last_change": change}),
+                         extras={"outer_iterations": outer, "admm_iterations": admm, "last_change": change,
+                                 "damping": beta}),
         flow=flow, visited=problem.visited.copy(), filled=filled, iterations=outer)
