@@ -9,7 +9,6 @@ from __future__ import annotations
 from functools import cached_property
 
 import casadi as ca
-import control
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -63,12 +62,14 @@ class Model:
         fm = self.f.map(x.shape[0])
         return np.asarray(fm(x.T, u.T)).T
 
-    def linearize(self, x0: ArrayLike, u0: ArrayLike) -> control.StateSpace:
+    def linearize(self, x0: ArrayLike, u0: ArrayLike) -> "control.StateSpace":  # noqa: F821
         """Jacobian linearisation about ``(x0, u0)`` as a continuous-time StateSpace.
 
         The Jacobians are CasADi's exact derivatives of :attr:`f`; the output is
         the full state.
         """
+        import control  # python-control is heavy to import; only linearisation needs it
+
         x = ca.SX.sym("x", self.nx)
         u = ca.SX.sym("u", self.nu)
         rhs = self.f(x, u)

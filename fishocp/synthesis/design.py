@@ -110,7 +110,7 @@ def place_gain(A: np.ndarray, B: np.ndarray, poles: np.ndarray, method: PoleMeth
     """
     poles = np.asarray(poles, dtype=complex)
     if method is PoleMethod.ACKER:
-        return Placement(np.real(np.asarray(control.acker(A, B, poles))), PoleMethod.ACKER)
+        return Placement(np.atleast_2d(np.real(np.asarray(control.acker(A, B, poles)))), PoleMethod.ACKER)
     try:
         return Placement(np.asarray(control.place(A, B, poles)), PoleMethod.PLACE)
     except ValueError as exc:
@@ -119,7 +119,7 @@ def place_gain(A: np.ndarray, B: np.ndarray, poles: np.ndarray, method: PoleMeth
         cond = float(np.linalg.cond(control.ctrb(A, B)))
         warning = (f"control.place refused the poles ({exc}); used Ackermann's formula instead, "
                    f"which is numerically ill-conditioned (cond(ctrb) = {cond:.3g}); check residuals()")
-        return Placement(np.real(np.asarray(control.acker(A, B, poles))), PoleMethod.ACKER, warning)
+        return Placement(np.atleast_2d(np.real(np.asarray(control.acker(A, B, poles)))), PoleMethod.ACKER, warning)
 
 
 def lqr_gain(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, N: np.ndarray | None = None

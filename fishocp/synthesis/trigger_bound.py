@@ -15,6 +15,7 @@ and bisection on σ finds the best P.  That search needs cvxpy (extra ``fishocp[
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -164,7 +165,9 @@ def maximise_trigger_bound(Lam: np.ndarray, M: np.ndarray, start: float, *, solv
         s1.value, s2.value = sigma, sigma * sigma
         solves += 1
         try:
-            problem.solve(solver=solver)
+            with warnings.catch_warnings():  # inaccuracy is judged below, from P itself
+                warnings.simplefilter("ignore", UserWarning)
+                problem.solve(solver=solver)
         except cp.error.SolverError as exc:
             last_status = f"solver_error: {exc}"
             return False

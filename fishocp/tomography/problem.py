@@ -15,6 +15,7 @@ fill them, which the solution then reports.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -105,7 +106,7 @@ class Tomography(Problem):
                 raise ProblemError("give `trajectories` or `scenario`, not both")
             if self.truth is not None:
                 raise ProblemError("`truth` comes from `scenario.flow` when a scenario is given; do not set both")
-            trajectories = self.scenario.simulate(self.grid)
+            trajectories = _simulate(self.scenario, self.grid)
         if not trajectories:
             raise ProblemError("`trajectories` must hold at least one trajectory (or give a `scenario`)")
         for i, tr in enumerate(trajectories):
@@ -121,6 +122,14 @@ class Tomography(Problem):
         empty = np.flatnonzero(np.asarray(self.lengths.sum(axis=1)).ravel() <= 0)
         if empty.size:
             raise ProblemError(f"`trajectories[{int(empty[0])}]` has zero length inside the grid: it carries no information")
+
+    def replace(self, **changes: Any) -> Tomography:
+        """A validated copy with some fields changed; a scenario's trajectories are regenerated (cached)."""
+        import dataclasses
+
+        if self.scenario is not None and "trajectories" not in changes:
+            changes["trajectories"] = ()
+        return dataclasses.replace(self, **changes)
 
     # ------------------------------------------------------------------ data
     @property
@@ -203,6 +212,12 @@ class Tomography(Problem):
             scen["flow"] = {k: v for k, v in scen["flow"].items() if v is not None}
             body["scenario"] = scen
         return super().from_dict(body)
+
+
+@functools.lru_cache(maxsize=16)
+def _simulate(scenario: Scenario, grid: TomographyGrid) -> tuple[Trajectory, ...]:
+    """Scenario trajectories, memoised: scenarios are frozen and seeded, so the same inputs give the same data."""
+    return scenario.simulate(grid)
 
 
 @dataclass(frozen=True, kw_only=True)
