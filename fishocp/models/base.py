@@ -7,10 +7,14 @@ Function (DESIGN.md, "Model").
 from __future__ import annotations
 
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = ["Model", "rk4_step"]
 
@@ -62,7 +66,7 @@ class Model:
         fm = self.f.map(x.shape[0])
         return np.asarray(fm(x.T, u.T)).T
 
-    def linearize(self, x0: ArrayLike, u0: ArrayLike) -> "control.StateSpace":  # noqa: F821
+    def linearize(self, x0: ArrayLike, u0: ArrayLike) -> control.StateSpace:
         """Jacobian linearisation about ``(x0, u0)`` as a continuous-time StateSpace.
 
         The Jacobians are CasADi's exact derivatives of :attr:`f`; the output is
