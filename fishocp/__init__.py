@@ -19,6 +19,10 @@ from .solution import Solution, SolveStats
 from .trajectory import Arc, ArcKind, Samples, TrajectoryResiduals, TrajectorySolution
 from .problems import BCDMinTimeDepthChange, FeasibilityReport, MinTimeBatch, MinTimeJerk
 from . import solvers  # noqa: F401  (registers the backends)
+from . import sim, sysid, tomography  # noqa: F401  (register their problem kinds and backends)
+from .problems.fish_calibration import FishCalibration
+from .sysid import SteeringIdentification, moesp
+from .tomography import Grid, Tomography, TomographyGrid, TomographySolution
 from .compare import Comparison, compare
 from .io import load
 
@@ -29,4 +33,6 @@ __all__ = [
     "FishocpWarning", "Status", "Solution", "SolveStats", "Arc", "ArcKind", "Samples", "TrajectoryResiduals",
     "TrajectorySolution", "MinTimeJerk", "MinTimeBatch", "BCDMinTimeDepthChange", "FeasibilityReport",
     "compare", "Comparison", "load", "__version__",
+    "FishCalibration", "SteeringIdentification", "moesp",
+    "Grid", "TomographyGrid", "Tomography", "TomographySolution",
 ]

@@ -21,6 +21,7 @@ from .compare import compare
 from .errors import BackendUnavailable, ConfigError, ProblemError
 from .io import read_problem_file
 from .solution import jsonable
+from .trajectory import TrajectorySolution
 
 __all__ = ["app", "main", "solve_file"]
 
@@ -60,7 +61,8 @@ def solve_file(path: str | Path, solver: str | None = None) -> tuple[dict[str, A
         solutions.append(other)
         entry = {"problem": item.problem, **other.to_dict()}
         entry.update(problem.report(other))
-        if primary.status.has_solution and other.status.has_solution:
+        if (isinstance(primary, TrajectorySolution) and isinstance(other, TrajectorySolution)
+                and primary.status.has_solution and other.status.has_solution):
             entry["comparison"] = compare(primary, other).to_dict()
         entries.append(entry)
     report["compare"] = entries

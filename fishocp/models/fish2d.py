@@ -175,9 +175,8 @@ class Fish2DParams:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)  # type: ignore[arg-type]
 
-    # added masses, Eq. 3.4 and the m1, m2, m3 of Eq. 3.26
 
-    m1 = property(lambda self: self.mass * (1.0 + self.k22), doc="``m - Y_vdot = (1 + k22) m``, kg.")
+    m1 = property(lambda self: self.mass * (1.0 + self.k22), doc="``m - Y_vdot = (1 + k22) m``, kg (Eq. 3.4, 3.26).")
     m2 = property(lambda self: self.mass * (1.0 + self.k11), doc="``m - X_udot = (1 + k11) m``, kg.")
     m3 = property(lambda self: self.inertia * (1.0 + self.k55), doc="``I_z - N_rdot = (1 + k55) I_z``, kg m^2.")
 

@@ -197,7 +197,7 @@ class FlowFish(Model):
     >>> fish = FlowFish()
     >>> x = [0.0, 0.25, 0.0, 0.0, 0.0, 0.0]
     >>> tau = [fish.params.surge_thrust(0.25), 0.0, 0.0]
-    >>> [round(v, 12) for v in fish.rhs(x, tau)]   # steady straight swimming
+    >>> [round(float(v), 12) + 0.0 for v in fish.rhs(x, tau)]   # steady straight swimming
     [0.25, 0.0, 0.0, 0.0, 0.0, 0.0]
     """
 

@@ -9,13 +9,24 @@ What the data can and cannot identify
 The mean thrust is almost exactly proportional to ``omega^2`` for any amplitudes,
 so steady measurements see only the product ``k_F F_xd_bar(A1, A2)``: one
 direction of ``(k_F, A1, A2)``.  With quadratic damping the steady-turn radius does
-not depend on the thrust at all, and the ratio turn rate / top speed depends only on
-the drag coefficients -- Table 3.1 gives 0.289 m and 1.04 s^-1... per (m/s), the
-measurements 0.37 m and 1.37.  So the drag coefficients must be free to fit, and the
+not depend on the thrust at all, and the ratio (turn rate at 2.4 Hz) / (top speed at
+3 Hz) depends only on the drag coefficients and masses: Table 3.1 gives 0.289 m and
+1.04 rad/m, the measurements 0.37 m and 1.37 rad/m.  So the drag coefficients must be free to fit, and the
 fit is made unique by a small prior (``prior_weight``) toward the starting values:
 among the parameter sets that reproduce the measurements it returns the one with the
 smallest relative (log) departure from Table 3.1.  The singular values of the data
 Jacobian are reported.
+
+Result (stored as ``Fish2DParams.seed_calibrated()``)
+-----------------------------------------------------
+``k_F = 0.2255``, ``A1 = A2 = 0.5 rad`` (at the bound), ``c_x = 0.876`` (Table 3.1:
+0.39), ``c_y = 3.866`` (2.2), ``c_r = 0.00714`` (0.0055).  Relative residuals: top
+speed +3.6e-6, turn rate -3.8e-6, radius -2.6e-6 (the prior costs these few ppm).
+Not fitted: 1.48 m in 6 s from rest at 3 Hz against "about 2 m" (-26 %): reaching
+2 m needs an average 0.33 m/s from standstill, i.e. almost no acceleration phase,
+which no drag that also gives 0.35 m/s top speed allows (``c_x`` would have to be ~14x
+Table 3.1's).  Mean thrust ``F_xd_bar`` = -0.26 N at 2 Hz against the seed's -0.035 N
+(frequency unstated).
 """
 from __future__ import annotations
 

@@ -10,6 +10,15 @@ except on the upper domain boundary, which belongs to the last column/row.  A pa
 running along an edge therefore gives its length to exactly one cell, and a path
 through a grid corner visits no spurious corner cell: the traversal lengths of a
 polyline always add up to its length inside the domain.
+
+Eq. 6.8 writes the length in a cell as the chord ``||r_j^f - r_j^0||`` between entry and
+exit; that is exact for a straight piece.  A recorded polyline may bend inside a cell, so
+the length used here is the polyline's own length inside the cell (the ``integral dl`` of
+Eq. 6.8), which equals the chord whenever the piece is straight.
+
+:meth:`TomographyGrid.traversal` is geometry only and ignores the parts of a polyline
+outside the domain; :class:`~fishocp.tomography.problem.Tomography` refuses data points
+outside the domain instead of clipping them.
 """
 from __future__ import annotations
 
