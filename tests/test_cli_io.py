@@ -7,8 +7,10 @@ import sys
 from pathlib import Path
 
 import pytest
+from typer.testing import CliRunner
 
 import fishocp
+from fishocp.cli import app
 from fishocp.io import read_problem_file
 from fishocp.solvers.registry import Profile, parse_options, resolve
 
@@ -19,8 +21,15 @@ MIN_TIME_FILES = [p for p in PROBLEM_FILES if p.name.startswith(("bcd_", "min_ti
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess:
+    """The real console entry point in a subprocess (what a user types)."""
     return subprocess.run([sys.executable, "-m", "fishocp.cli", *args], capture_output=True, text=True, cwd=ROOT,
                           timeout=300)
+
+
+def run_in_process(*args: str) -> subprocess.CompletedProcess:
+    """The same CLI through typer's test runner (no interpreter start-up; for the many bad-input cases)."""
+    result = CliRunner().invoke(app, list(args), catch_exceptions=False)
+    return subprocess.CompletedProcess(args, result.exit_code, result.stdout, result.stderr)
 
 
 @pytest.mark.parametrize("path", PROBLEM_FILES, ids=lambda p: p.name)
@@ -91,7 +100,7 @@ GOOD = 'kind = "min_time_jerk"\nstart = 0.0\ntarget = 1.0\njerk_max = 1.0\n'
 def test_bad_files_exit_2_naming_the_problem(tmp_path, text, needle):
     if not needle:
         text, needle = GOOD.replace("jerk_max = 1.0", "jerk_max = -1.0"), "jerk_max"
-    out = run_cli("solve", str(write(tmp_path, text)), "--json")
+    out = run_in_process("solve", str(write(tmp_path, text)), "--json")
     assert out.returncode == 2, out.stdout + out.stderr
     error = json.loads(out.stdout)["error"]
     assert needle in error["message"]
@@ -99,7 +108,7 @@ def test_bad_files_exit_2_naming_the_problem(tmp_path, text, needle):
 
 
 def test_missing_file_exit_2():
-    out = run_cli("solve", "problems/does_not_exist.toml")
+    out = run_in_process("solve", str(ROOT / "problems" / "does_not_exist.toml"))
     assert out.returncode == 2 and "no such file" in out.stderr
 
 
