@@ -23,6 +23,10 @@ from . import sim, sysid, tomography  # noqa: F401  (register their problem kind
 from .problems.fish_calibration import FishCalibration
 from .sysid import SteeringIdentification, moesp
 from .tomography import Grid, Tomography, TomographyGrid, TomographySolution
+from .problems.gains import (LQR, ContinuousPoles, ContinuousSpec, GainAnalysis, GainSet, GainSynthesis, Kalman,
+                             Poles, analyse_gains)
+from .synthesis.lti import Convention
+from .synthesis.solution import GainAnalysisSolution, GainSolution
 from .compare import Comparison, compare
 from .io import load
 
@@ -35,4 +39,6 @@ __all__ = [
     "compare", "Comparison", "load", "__version__",
     "FishCalibration", "SteeringIdentification", "moesp",
     "Grid", "TomographyGrid", "Tomography", "TomographySolution",
+    "GainSynthesis", "GainAnalysis", "GainSet", "analyse_gains", "Poles", "ContinuousPoles", "ContinuousSpec",
+    "LQR", "Kalman", "Convention", "GainSolution", "GainAnalysisSolution",
 ]

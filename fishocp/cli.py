@@ -195,5 +195,7 @@ def main() -> None:
         sys.exit(130)
 
 
+from . import cli_gains  # noqa: E402,F401  (registers `fishocp gains`)
+
 if __name__ == "__main__":  # pragma: no cover
     main()

@@ -19,8 +19,12 @@ companion form of Eq. 3.30); its components have no separate physical meaning.
 """
 from __future__ import annotations
 
-import control
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = [
     "STEERING_SAMPLE_TIME",
@@ -82,6 +86,8 @@ def steering_model() -> control.StateSpace:
     >>> sys.dt, sys.nstates
     (0.5, 3)
     """
+    import control  # lazily: python-control is heavy to import
+
     return control.ss(
         np.array(STEERING_A), np.array(STEERING_B), np.array(STEERING_C), np.zeros((1, 1)),
         STEERING_SAMPLE_TIME,

@@ -1,7 +1,11 @@
 """Declarative problem classes, one module per problem family."""
 from .base import Problem
 from .bcd_depth import BCDMinTimeDepthChange, FeasibilityReport
+from .gain_specs import LQR, ContinuousPoles, ContinuousSpec, Kalman, NoiseEntry, Poles
+from .gains import GainAnalysis, GainSet, GainSynthesis, analyse_gains
 from .min_time import MinTimeBatch, MinTimeJerk
 from .ocp import MinTimeOCP
 
-__all__ = ["Problem", "MinTimeJerk", "MinTimeBatch", "BCDMinTimeDepthChange", "FeasibilityReport", "MinTimeOCP"]
+__all__ = ["Problem", "MinTimeJerk", "MinTimeBatch", "BCDMinTimeDepthChange", "FeasibilityReport", "MinTimeOCP",
+           "GainSynthesis", "GainAnalysis", "GainSet", "analyse_gains",
+           "Poles", "ContinuousPoles", "ContinuousSpec", "LQR", "Kalman", "NoiseEntry"]

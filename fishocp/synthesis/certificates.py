@@ -8,7 +8,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import control
 import numpy as np
 
 from ..solution import jsonable
@@ -55,6 +54,8 @@ class RankCertificate:
 
 def rank_certificate(A: np.ndarray, B: np.ndarray) -> RankCertificate:
     """Controllability certificate of ``(A, B)``; pass ``(A.T, C.T)`` for observability of ``(A, C)``."""
+    import control  # lazily: python-control is heavy to import
+
     W = np.asarray(control.ctrb(A, B))
     return RankCertificate(rank=int(np.linalg.matrix_rank(W)), size=A.shape[0],
                            condition=float(np.linalg.cond(W)),
@@ -131,6 +132,8 @@ def lyapunov_certificate(loop: Loop, Q: np.ndarray) -> LyapunovCertificate | Non
 
     Returns None when Λ is not Schur stable (then no positive definite P exists).
     """
+    import control
+
     if np.max(np.abs(np.linalg.eigvals(loop.Lam))) >= 1.0:
         return None
     P = np.asarray(control.dlyap(loop.Lam.T, Q))

@@ -11,7 +11,6 @@ import enum
 import math
 from dataclasses import dataclass
 
-import control
 import numpy as np
 from scipy.optimize import brentq
 
@@ -108,6 +107,8 @@ def place_gain(A: np.ndarray, B: np.ndarray, poles: np.ndarray, method: PoleMeth
     ValueError
         python-control refuses and no fallback applies.
     """
+    import control  # lazily: python-control is heavy to import
+
     poles = np.asarray(poles, dtype=complex)
     if method is PoleMethod.ACKER:
         return Placement(np.atleast_2d(np.real(np.asarray(control.acker(A, B, poles)))), PoleMethod.ACKER)
@@ -132,6 +133,8 @@ def lqr_gain(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, N: np.n
         The gain (``u = -K x``) and the stabilising solution of the discrete algebraic
         Riccati equation.
     """
+    import control
+
     if N is None:
         K, X, _ = control.dlqr(A, B, Q, R)
     else:
@@ -160,6 +163,8 @@ def kalman_gain(A: np.ndarray, G: np.ndarray, C: np.ndarray, W: np.ndarray, V: n
     L, P
         Observer gain (n, p) and the steady-state prediction error covariance (n, n).
     """
+    import control
+
     L, P, _ = control.dlqe(A, G, C, W, V)
     return np.asarray(L), np.asarray(P)
 

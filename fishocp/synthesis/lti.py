@@ -14,12 +14,14 @@ import sys
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import control
 import numpy as np
 
 from ..errors import FishocpWarning, ProblemError
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = [
     "Convention",
@@ -218,10 +220,12 @@ class DiscreteLTI:
 
     def ss(self) -> control.StateSpace:
         """The model as a discrete ``control.StateSpace`` with its sample time."""
+        import control  # lazily: python-control is heavy to import
+
         return control.ss(*self.matrices(), self.dt, name=self.name or None)
 
     @classmethod
-    def from_lti(cls, sys: control.StateSpace | control.TransferFunction, name: str = "") -> DiscreteLTI:
+    def from_lti(cls, system: control.StateSpace | control.TransferFunction, name: str = "") -> DiscreteLTI:
         """Convert a python-control model (transfer functions via ``control.ss``: its own realisation).
 
         Raises
@@ -229,13 +233,15 @@ class DiscreteLTI:
         ProblemError
             The model is continuous-time or has no numeric sample time.
         """
-        dt = sys.dt
+        dt = system.dt
         if dt is None or dt is True or dt == 0:
             raise ProblemError(f"`model` must be a discrete-time model with a numeric sample time (got dt={dt!r}); "
                                "discretise explicitly, e.g. control.c2d(sys, 0.5)")
-        s = control.ss(sys)
+        import control
+
+        s = control.ss(system)
         return cls(A=matrix_tuple(s.A), B=matrix_tuple(s.B), C=matrix_tuple(s.C), D=matrix_tuple(s.D),
-                   dt=float(dt), name=name or str(getattr(sys, "name", "")))
+                   dt=float(dt), name=name or str(getattr(system, "name", "")))
 
 
 def _steering() -> control.StateSpace:
@@ -260,7 +266,8 @@ def as_model(value: Any, name: str = "model") -> DiscreteLTI:
     """
     if isinstance(value, DiscreteLTI):
         return value
-    if isinstance(value, (control.StateSpace, control.TransferFunction)):
+    control = sys.modules.get("control")  # a python-control model means python-control is imported
+    if control is not None and isinstance(value, (control.StateSpace, control.TransferFunction)):
         return DiscreteLTI.from_lti(value)
     if isinstance(value, str):
         if value not in MODEL_PRESETS:

@@ -11,6 +11,11 @@ Under the trigger rule ``‖e‖ ≤ σ‖x'‖`` (Eq. 4.12), Eq. 4.13 bounds
 so maximising it over P is a quasi-convex problem: for a fixed σ, whether some P reaches it is
 a linear matrix inequality (normalise ``Q ⪰ I``, then require ``2σ‖ΛᵀPM‖ + σ²‖MᵀPM‖ ≤ 1``),
 and bisection on σ finds the best P.  That search needs cvxpy (extra ``fishocp[sdp]``).
+
+Any P with ``P - ΛᵀPΛ ⪰ I`` dominates the Lyapunov solution for ``Q = I`` in the Loewner order,
+so that solution already minimises the quadratic term ``‖MᵀPM‖``; the search can only gain by
+lowering the cross term, and for loops where the quadratic term dominates (the PETC gains of
+Eq. 4.20) it returns the ``Q = I`` matrix itself.
 """
 from __future__ import annotations
 

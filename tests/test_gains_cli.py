@@ -1,0 +1,129 @@
+"""``fishocp gains`` on the real problem files: JSON, YAML, C header, exit codes."""
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+import fishocp.cli as cli
+import fishocp.cli_gains  # noqa: F401  (adds the `gains` command to fishocp.cli.app)
+from fishocp.cli import app
+
+ROOT = Path(__file__).resolve().parents[1]
+PROBLEMS = ROOT / "problems"
+GAIN_FILES = sorted(PROBLEMS.glob("gains_*.toml"))
+runner = CliRunner()
+
+
+def test_there_are_gain_files():
+    assert {p.name for p in GAIN_FILES} >= {"gains_osfc_seed.toml", "gains_petc_seed.toml", "gains_analyse_seed.toml"}
+
+
+@pytest.mark.parametrize("path", GAIN_FILES, ids=lambda p: p.stem)
+def test_json_report(path):
+    result = runner.invoke(app, ["gains", str(path), "--json"])
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.stdout)
+    sets = report["gain_sets"] if "gain_sets" in report else [report]
+    for s in sets:
+        for key in ("K", "L", "H", "Kd", "closed_loop_poles", "observer_poles", "spectral_radius", "stable", "P",
+                    "sigma_bound"):
+            assert key in s
+    assert report["status"] == "optimal"
+
+
+def test_table_flags_instability_and_require_stable_exits_1():
+    path = str(PROBLEMS / "gains_analyse_seed.toml")
+    table = runner.invoke(app, ["gains", path])
+    assert table.exit_code == 0
+    assert "warning: UNSTABLE (petc_experiment)" in table.stdout
+    assert runner.invoke(app, ["gains", path, "--require-stable"]).exit_code == 1
+    stable = runner.invoke(app, ["gains", str(PROBLEMS / "gains_osfc_seed.toml"), "--require-stable"])
+    assert stable.exit_code == 0 and "NO" not in stable.stdout
+
+
+def test_yaml_matches_json():
+    """The hand-written YAML carries the same scalars as the JSON (checked line by line on flat keys)."""
+    path = str(PROBLEMS / "gains_petc_seed.toml")
+    report = json.loads(runner.invoke(app, ["gains", path, "--json"]).stdout)
+    text = runner.invoke(app, ["gains", path, "--format", "yaml"]).stdout
+    lines = set(text.splitlines())
+    assert "stable: true" in lines and "kind: gain_synthesis" in lines and 'convention: "u=-Kx"' in lines
+    assert f"spectral_radius: {report['spectral_radius']!r}" in lines
+    assert f"K: {json.dumps(report['K'])}" in lines and "Kd: null" in lines
+    try:
+        import yaml
+    except ImportError:
+        return
+    loaded = yaml.safe_load(text)  # pragma: no cover - only where PyYAML happens to be installed
+    assert loaded["K"] == report["K"] and loaded["stable"] is True
+
+
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+@pytest.mark.parametrize("name", ["gains_osfc_seed", "gains_analyse_seed"])
+def test_c_header_compiles(name, tmp_path):
+    """The firmware header compiles (cc -fsyntax-only, C99, pedantic) and a control step using it too."""
+    header = tmp_path / f"{name}.h"
+    result = runner.invoke(app, ["gains", str(PROBLEMS / f"{name}.toml"), "--format", "c-header", "-o", str(header)])
+    assert result.exit_code == 0, result.output
+    text = header.read_text()
+    assert "static const double" in text and "_dt = 0.5" in text
+    prefix = "osfc"
+    model = "osfc" if name == "gains_osfc_seed" else name
+    source = tmp_path / "step.c"
+    source.write_text(
+        f'#include "{header.name}"\n'
+        "double control_step(const double x[3], double r) {\n"
+        f"    double u = {prefix}_Kd[0][0] * r;\n"
+        f"    for (int i = 0; i < {model.upper()}_N_STATES; ++i) u += {prefix}_K_sign * {prefix}_K[0][i] * x[i];\n"
+        f"    return u + 0.0 * {model}_dt * {model}_A[0][0];\n"
+        "}\n")
+    done = subprocess.run(["cc", "-std=c99", "-pedantic", "-Wall", "-Werror", "-Wno-unused-const-variable",
+                           "-Wno-unused-variable", "-fsyntax-only", str(source)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+
+
+def test_bad_file_exits_2_with_json_error(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('kind = "gain_synthesis"\nmodel = "steering_seed"\n[feedback]\nmethod = "poles"\npoles = [1.5, 0.2, 0.1]\n')
+    result = runner.invoke(app, ["gains", str(bad), "--json"])
+    assert result.exit_code == 2
+    error = json.loads(result.stdout)["error"]
+    assert error["type"] == "ProblemError" and "outside the unit circle" in error["message"]
+    unknown = tmp_path / "unknown.toml"
+    unknown.write_text('kind = "gain_analysis"\nmodel = "steering_seed"\n[[gain_sets]]\nname = "a"\nK = [1, 2, 3]\nKk = 1\n')
+    assert runner.invoke(app, ["gains", str(unknown)]).exit_code == 2
+    other = runner.invoke(app, ["gains", str(PROBLEMS / "min_time_jerk_seed_bbfbb.toml"), "--json"])
+    assert other.exit_code == 2 and "not a gain problem" in other.stdout
+
+
+def test_failed_design_exits_1(tmp_path):
+    path = tmp_path / "repeated.toml"
+    path.write_text('kind = "gain_synthesis"\nmodel = "steering_seed"\n[feedback]\nmethod = "poles"\n'
+                    'poles = [0.5, 0.5, 0.2]\n[solve]\nsolver = "control"\noptions = { pole_method = "place" }\n')
+    result = runner.invoke(app, ["gains", str(path), "--json"])
+    assert result.exit_code == 1
+    assert json.loads(result.stdout)["status"] == "solver_error"
+    header = runner.invoke(app, ["gains", str(path), "--format", "c-header"])
+    assert header.exit_code == 1
+
+
+@pytest.mark.skipif("cli_gains" not in Path(cli.__file__).read_text(), reason="fishocp.cli does not load cli_gains yet")
+@pytest.mark.parametrize("path", GAIN_FILES, ids=lambda p: p.stem)
+def test_console_script_on_real_files(path):
+    """The real entry point (``python -m fishocp.cli gains FILE --json --require-stable``), as CI runs it.
+
+    One interpreter per file (about 3 s, nearly all of it importing the package); the analysis
+    file holds the unstable experimental gains of Sec. 4.2.4, so it exits 1.
+    """
+    done = subprocess.run([sys.executable, "-m", "fishocp.cli", "gains", str(path), "--json", "--require-stable"],
+                          capture_output=True, text=True, cwd=ROOT, timeout=60)
+    report = json.loads(done.stdout)
+    assert report["status"] == "optimal"
+    assert done.returncode == (1 if path.stem == "gains_analyse_seed" else 0), done.stderr
+    assert report["stable"] is (path.stem != "gains_analyse_seed")
