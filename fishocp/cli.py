@@ -195,7 +195,7 @@ def main() -> None:
         sys.exit(130)
 
 
-from . import cli_gains  # noqa: E402,F401  (registers `fishocp gains`)
+from . import cli_gains, cli_simulate  # noqa: E402,F401  (register `fishocp gains` and `fishocp simulate`)
 
 if __name__ == "__main__":  # pragma: no cover
     main()

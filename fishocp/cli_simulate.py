@@ -1,0 +1,85 @@
+"""``fishocp simulate FILE``: run a closed-loop scenario problem file.
+
+The file's problem must implement ``simulate(runs=..., progress=...)`` returning a
+:class:`~fishocp.simulation.SimulationSolution`.  Prints a table of its ``results``
+(``--json``: one JSON object), draws a progress bar on stderr, and exits 0 on
+success, 1 when a run failed (e.g. a bound was violated when the scenario
+requires it not to be), 2 on bad input.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+from rich.markup import escape
+from rich.progress import Progress
+from rich.table import Table
+
+from .cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, _fail, app
+from .errors import BackendUnavailable, ConfigError, ProblemError
+from .io import read_problem_file
+
+__all__ = ["simulate"]
+
+
+@app.command()
+def simulate(
+    file: Annotated[Path, typer.Argument(help="Scenario problem file (TOML)")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object instead of the table")] = False,
+    plot: Annotated[Path | None, typer.Option(help="Write a figure of the traces to this PNG")] = None,
+    runs: Annotated[int | None, typer.Option(help="Monte Carlo runs per entry (overrides the file)")] = None,
+) -> None:
+    """Simulate a closed-loop scenario and report its metrics."""
+    try:
+        spec = read_problem_file(file)
+        problem = spec.problem
+        if not hasattr(problem, "simulate"):
+            raise ConfigError(f"{file}: kind {problem.kind!r} is not a simulation scenario (use `fishocp solve`)")
+        if runs is not None and runs < 1:
+            raise ProblemError(f"`--runs` must be >= 1 (got {runs})")
+        with Progress(console=Console(stderr=True), transient=True, disable=as_json) as bar:
+            task = bar.add_task("simulating", total=None)
+
+            def progress(done: int, total: int) -> None:
+                bar.update(task, completed=done, total=total)
+
+            solution = problem.simulate(runs=runs, progress=progress)
+    except (ConfigError, ProblemError, BackendUnavailable) as exc:
+        _fail(exc, as_json, EXIT_BAD_INPUT)
+        return
+    report = {"file": str(file), "title": spec.title, **solution.to_dict()}
+    if plot is not None and solution.status.has_solution:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        import numpy as np
+
+        ax = solution.plot()
+        fig = np.atleast_1d(ax).ravel()[0].figure
+        fig.savefig(plot, dpi=120)
+        plt.close(fig)
+    if as_json:
+        print(json.dumps(report))
+    else:
+        console = Console()
+        _print_results(report, console if console.is_terminal else Console(width=140))
+    raise typer.Exit(EXIT_OK if solution.ok else EXIT_FAILED)
+
+
+def _print_results(report: dict[str, Any], console: Console) -> None:
+    results = report.get("results", [])
+    table = Table(title=report.get("title") or report["kind"], title_justify="left")
+    columns = [k for k in (results[0] if results else {}) if not isinstance(results[0][k], (dict, list))]
+    for column in columns:
+        table.add_column(escape(column), justify="left" if isinstance(results[0][column], str) else "right")
+    for row in results:
+        table.add_row(*(escape(format(row[c], ".4g") if isinstance(row[c], float) else str(row[c])) for c in columns))
+    console.print(table)
+    console.print(f"status: {report['status']}  runs per entry: {report.get('runs')}  wall time: {report['wall_time']:.2f} s",
+                  markup=False)
+    if report.get("message"):
+        console.print(report["message"], markup=False)
