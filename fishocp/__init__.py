@@ -19,7 +19,10 @@ from .solution import Solution, SolveStats
 from .trajectory import Arc, ArcKind, Samples, TrajectoryResiduals, TrajectorySolution
 from .problems import BCDMinTimeDepthChange, FeasibilityReport, MinTimeBatch, MinTimeJerk
 from . import solvers  # noqa: F401  (registers the backends)
-from . import sim, sysid, tomography  # noqa: F401  (register their problem kinds and backends)
+from . import depth, sim, sysid, tomography  # noqa: F401  (register their problem kinds and backends)
+from .depth import BCDTracking
+from .problems.steering_scenario import SteeringScenario
+from .control import EventTriggeredMPC
 from .problems.fish_calibration import FishCalibration
 from .sysid import SteeringIdentification, moesp
 from .tomography import Grid, Tomography, TomographyGrid, TomographySolution
@@ -40,5 +43,6 @@ __all__ = [
     "FishCalibration", "SteeringIdentification", "moesp",
     "Grid", "TomographyGrid", "Tomography", "TomographySolution",
     "GainSynthesis", "GainAnalysis", "GainSet", "analyse_gains", "Poles", "ContinuousPoles", "ContinuousSpec",
-    "LQR", "Kalman", "Convention", "GainSolution", "GainAnalysisSolution",
+    "LQR", "Kalman", "Convention", "GainSolution", "GainAnalysisSolution", "BCDTracking",
+    "SteeringScenario", "EventTriggeredMPC",
 ]

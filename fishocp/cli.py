@@ -198,4 +198,8 @@ def main() -> None:
 from . import cli_gains, cli_simulate  # noqa: E402,F401  (register `fishocp gains` and `fishocp simulate`)
 
 if __name__ == "__main__":  # pragma: no cover
-    main()
+    # `python -m fishocp.cli` runs this file as __main__; the commands of cli_gains/cli_simulate are
+    # registered on the importable module fishocp.cli, so run that one.
+    from fishocp.cli import main as _main
+
+    _main()

@@ -70,14 +70,23 @@ def simulate(
     raise typer.Exit(EXIT_OK if solution.ok else EXIT_FAILED)
 
 
+def _cell(value: Any) -> str:
+    if value is None:
+        return "-"
+    return format(value, ".4g") if isinstance(value, float) else str(value)
+
+
 def _print_results(report: dict[str, Any], console: Console) -> None:
     results = report.get("results", [])
     table = Table(title=report.get("title") or report["kind"], title_justify="left")
-    columns = [k for k in (results[0] if results else {}) if not isinstance(results[0][k], (dict, list))]
+    columns: list[str] = []
+    for row in results:  # union of the scalar keys, in order of appearance
+        columns += [k for k, v in row.items() if k not in columns and not isinstance(v, (dict, list))]
     for column in columns:
-        table.add_column(escape(column), justify="left" if isinstance(results[0][column], str) else "right")
+        first = next(row[column] for row in results if column in row)
+        table.add_column(escape(column), justify="left" if isinstance(first, str) else "right")
     for row in results:
-        table.add_row(*(escape(format(row[c], ".4g") if isinstance(row[c], float) else str(row[c])) for c in columns))
+        table.add_row(*(escape(_cell(row.get(c))) for c in columns))
     console.print(table)
     console.print(f"status: {report['status']}  runs per entry: {report.get('runs')}  wall time: {report['wall_time']:.2f} s",
                   markup=False)

@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -17,7 +18,8 @@ from fishocp.solvers.registry import Profile, parse_options, resolve
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEM_FILES = sorted((ROOT / "problems").glob("*.toml"))
 PROFILE_FILES = sorted((ROOT / "solvers").glob("*.toml"))
-MIN_TIME_FILES = [p for p in PROBLEM_FILES if p.name.startswith(("bcd_", "min_time_"))]
+MIN_TIME_FILES = [p for p in PROBLEM_FILES
+                  if tomllib.loads(p.read_text())["kind"] in {"min_time_jerk", "bcd_min_time_depth_change"}]
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess:

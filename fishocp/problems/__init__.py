@@ -5,7 +5,8 @@ from .gain_specs import LQR, ContinuousPoles, ContinuousSpec, Kalman, NoiseEntry
 from .gains import GainAnalysis, GainSet, GainSynthesis, analyse_gains
 from .min_time import MinTimeBatch, MinTimeJerk
 from .ocp import MinTimeOCP
+from .steering_scenario import SteeringScenario
 
 __all__ = ["Problem", "MinTimeJerk", "MinTimeBatch", "BCDMinTimeDepthChange", "FeasibilityReport", "MinTimeOCP",
            "GainSynthesis", "GainAnalysis", "GainSet", "analyse_gains",
-           "Poles", "ContinuousPoles", "ContinuousSpec", "LQR", "Kalman", "NoiseEntry"]
+           "Poles", "ContinuousPoles", "ContinuousSpec", "LQR", "Kalman", "NoiseEntry", "SteeringScenario"]

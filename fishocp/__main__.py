@@ -1,0 +1,4 @@
+"""``python -m fishocp`` is the ``fishocp`` command."""
+from fishocp.cli import main
+
+main()

@@ -1,0 +1,248 @@
+"""Periodic event-triggered control with predictors (PETC), Sec. 4.2.1-4.2.2, Eq. 4.14-4.19.
+
+Coordinates (Eq. 4.4): ``y = psi - psi_d`` (rad), ``u = delta - delta_ss`` (rad) with
+``delta_ss = 0``: straight swimming at the reference needs no bias, the equilibrium
+``Delta r = 0, Delta delta = 0`` of the task divider (Sec. 4.2.2).  The identified
+model (Eq. 4.1) has no exact integrator, so it would ask for a small steady bias; the
+integrator ``q`` (Eq. 4.5) and the observer absorb that model error, which is the
+physically consistent reading.
+
+One control sample ``k`` (sample time 0.5 s) runs, in order:
+
+1. remote: ``y(k)`` from the camera; the trigger rule Eq. 4.19 compares Predictor-2
+   ``z_2(k)`` with the observer ``x_bar(k)``; on an event (and an open channel slot)
+   the packet ``(x_bar(k), q_3(k), y(k))`` is sent;
+2. robot: a packet that arrives replaces ``z_1, q_1`` (Eq. 4.15-4.16, triggered); the
+   input is Eq. 4.18, ``u = -K z_1 + H q_1`` (= ``-K x_bar + H q_3`` when the packet
+   is fresh);
+3. both sides: ``z_i(k+1) = A z_i + B u``, ``q_i(k+1) = q_i + C z_i`` (or ``q_3(k+1)``
+   when triggered); remote: observer Eq. 4.14 and Integrator-3 Eq. 4.17.
+
+The remote side holds Predictor-2/Integrator-2 as a *mirror* :class:`PredictorSide`
+fed with the same packet arrivals (known through the channel's acknowledgement), so
+the two copies are identical by construction (tested).  A packet delayed by ``d``
+samples is propagated over those samples with the inputs the robot applied.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ProblemError
+from ..models.steering import STEERING_A, STEERING_B, STEERING_C
+from ..validation import require_finite
+
+__all__ = ["PETCGains", "Packet", "PredictorSide", "Observer", "PETC", "straight_state"]
+
+
+@dataclass(frozen=True)
+class PETCGains:
+    """Gains of ``u = -K x + H q`` (Eq. 4.7, 4.18) and the observer gain ``L`` (Eq. 4.14).
+
+    Attributes
+    ----------
+    K
+        State-feedback gain, 3 entries (rad of bias per unit state).
+    L
+        Observer gain, 3 entries.
+    H
+        Integral gain (rad of bias per rad-sample of integrated heading error).
+    """
+
+    K: tuple[float, ...] = (3.45, -3.04, 2.67)
+    L: tuple[float, ...] = (-36.23, -76.05, -40.04)
+    H: float = 0.05
+
+    def __post_init__(self) -> None:
+        for name in ("K", "L"):
+            arr = np.asarray(getattr(self, name), dtype=float)
+            if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+                raise ProblemError(f"`{name}` must be 3 finite numbers (got {getattr(self, name)!r})")
+            object.__setattr__(self, name, tuple(float(v) for v in arr))
+        require_finite("H", self.H)
+
+    @classmethod
+    def seed(cls) -> PETCGains:
+        """Eq. 4.20 (Sec. 4.2.3): ``L = [-36.23, -76.05, -40.04]``, ``K = [3.45, -3.04, 2.67]``, ``H = 0.05``."""
+        return cls()
+
+    @classmethod
+    def experiment(cls) -> PETCGains:
+        """Sec. 4.2.4: ``K = [3.7, -3.33, 2.93]`` with the ``L, H`` of Eq. 4.20.
+
+        On the identified model this loop is *not* stable (spectral radius 1.016,
+        :func:`fishocp.analyse_gains`); the seed retuned it for the real robot.
+        """
+        return cls(K=(3.7, -3.33, 2.93))
+
+
+def _matrices() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return np.array(STEERING_A), np.array(STEERING_B).ravel(), np.array(STEERING_C).ravel()
+
+
+def straight_state(y: float) -> np.ndarray:
+    """State of Eq. 4.1 for straight swimming with heading error ``y`` (rad).
+
+    The eigenvector of ``A`` for its eigenvalue nearest 1 (the heading mode: ``psi``
+    constant at zero bias), scaled so that ``C x = y``.  The task divider (Sec. 4.2.2)
+    resets the observer and predictors here: ``Delta r = 0, Delta delta = 0`` but the
+    new reference leaves a heading error.  (Resetting to ``x = 0`` would tell the
+    observer the error is zero, and its slow poles would take seconds to notice.)
+    """
+    A, _, C = _matrices()
+    w, v = np.linalg.eig(A)
+    i = int(np.argmin(np.abs(w - 1.0)))
+    vec = np.real(v[:, i])
+    return vec * (y / float(C @ vec))
+
+
+@dataclass(frozen=True)
+class Packet:
+    """What the remote controller sends (Sec. 4.2.2).
+
+    Attributes
+    ----------
+    k
+        Control sample at which it was sent.
+    xbar, q3, y
+        Observer state, Integrator-3 and the measured output error at ``k``.
+    u
+        Held input (OSFC, PID, AHC; Eq. 4.21), rad.
+    plan
+        Planned input sequence from ``k`` (event-triggered MPC), rad.
+    """
+
+    k: int
+    xbar: np.ndarray | None = None
+    q3: float = 0.0
+    y: float = 0.0
+    u: float = 0.0
+    plan: tuple[float, ...] = ()
+
+
+class PredictorSide:
+    """Predictor-i with Integrator-i (Eq. 4.15-4.16) and the input law Eq. 4.18.
+
+    Runs in the robot (``i = 1``) and, mirrored, in the remote controller (``i = 2``).
+    """
+
+    def __init__(self, gains: PETCGains) -> None:
+        self.A, self.B, self.C = _matrices()
+        self.K, self.H = np.array(gains.K), gains.H
+        self.z, self.q = np.zeros(3), 0.0
+        self.pending_y: float | None = None
+        self.history: dict[int, float] = {}
+        self.k = 0
+
+    def reset(self, k: int, z: np.ndarray, q: float = 0.0) -> None:
+        """Task divider (Sec. 4.2.2): restart the predictor at ``z`` and integrator at ``q``."""
+        self.k, self.z, self.q, self.pending_y = k, np.array(z, float), float(q), None
+
+    def receive(self, packet: Packet, k: int) -> None:
+        """Triggered mode: replace ``z, q`` by the packet's ``x_bar, q_3`` (Eq. 4.15-4.16).
+
+        A packet sent at ``packet.k < k`` is propagated to ``k`` with the inputs applied since.
+        """
+        z, q = np.array(packet.xbar, float), packet.q3
+        for j in range(packet.k, k):
+            q = q + (packet.y if j == packet.k else float(self.C @ z))
+            z = self.A @ z + self.B * self.history[j]
+        self.z, self.q = z, q
+        self.pending_y = packet.y if packet.k == k else None
+
+    def control(self) -> float:
+        """Eq. 4.18: ``u = -K z + H q`` (rad)."""
+        return float(-self.K @ self.z + self.H * self.q)
+
+    def advance(self, u: float) -> None:
+        """``z(k+1) = A z + B u``; ``q(k+1) = q + C z`` or ``q_3(k+1) = q_3 + y`` when just triggered."""
+        self.history[self.k] = u
+        self.history.pop(self.k - 64, None)
+        self.q = self.q + (self.pending_y if self.pending_y is not None else float(self.C @ self.z))
+        self.z = self.A @ self.z + self.B * u
+        self.pending_y = None
+        self.k += 1
+
+
+class Observer:
+    """Remote observer Eq. 4.14 and Integrator-3 Eq. 4.17."""
+
+    def __init__(self, gains: PETCGains) -> None:
+        self.A, self.B, self.C = _matrices()
+        self.L = np.array(gains.L)
+        self.xbar, self.q3 = np.zeros(3), 0.0
+
+    def reset(self, xbar: np.ndarray) -> None:
+        """Task divider: restart at ``xbar`` with ``q_3 = 0``."""
+        self.xbar, self.q3 = np.array(xbar, float), 0.0
+
+    def update(self, u: float, y: float) -> None:
+        """``x_bar(k+1) = A x_bar + B u + L (y - C x_bar)``; ``q_3(k+1) = q_3 + y``."""
+        self.xbar = self.A @ self.xbar + self.B * u + self.L * (y - float(self.C @ self.xbar))
+        self.q3 += y
+
+
+class PETC:
+    """The PETC of Fig. 4.2: remote observer, trigger rule and mirror; robot predictor.
+
+    Parameters
+    ----------
+    gains
+        ``K, L, H`` (default Eq. 4.20).
+    sigma
+        Threshold of Eq. 4.19, >= 0 (Fig. 4.4: 0.2).
+
+    Notes
+    -----
+    ``sigma = 0`` triggers whenever ``z_2 != x_bar``; over a perfect channel the
+    loop is then the observed-state feedback ``u = -K x_bar + H q_3`` (tested).
+    """
+
+    name = "PETC"
+
+    def __init__(self, gains: PETCGains | None = None, sigma: float = 0.2) -> None:
+        self.gains = gains or PETCGains.seed()
+        if require_finite("sigma", sigma) < 0:
+            raise ProblemError(f"`sigma` must be >= 0 (got {sigma!r})")
+        self.sigma = float(sigma)
+        self.observer = Observer(self.gains)
+        self.mirror = PredictorSide(self.gains)
+        self.robot = PredictorSide(self.gains)
+        self.event = (0.0, 0.0)
+
+    def reset(self, k: int, y: float) -> None:
+        """Task divider: observer and predictors restart at the straight-swimming state for ``y``."""
+        x0 = straight_state(y)
+        self.observer.reset(x0)
+        self.mirror.reset(k, x0)
+        self.robot.reset(k, x0)
+
+    def remote_packet(self, k: int, y: float) -> Packet | None:
+        """Eq. 4.19: a packet when ``||z_2 - x_bar|| > sigma ||x_bar||``, else ``None``."""
+        xbar = self.observer.xbar
+        err = float(np.linalg.norm(self.mirror.z - xbar))
+        bound = self.sigma * float(np.linalg.norm(xbar))
+        self.event = (err, bound)
+        if err > bound:
+            return Packet(k=k, xbar=xbar.copy(), q3=self.observer.q3, y=y)
+        return None
+
+    def deliver(self, packet: Packet, k: int) -> None:
+        """A packet arrives at the robot (and, by acknowledgement, at the mirror)."""
+        self.robot.receive(packet, k)
+        self.mirror.receive(packet, k)
+
+    def robot_input(self) -> float:
+        """Eq. 4.18 inside the robot (before the servo limit), rad."""
+        return self.robot.control()
+
+    def mirror_input(self) -> float:
+        """The remote clone of the robot's input (Sec. 4.2.2), rad."""
+        return self.mirror.control()
+
+    def advance(self, u_robot: float, u_mirror: float, y: float) -> None:
+        """Step the predictors with the applied inputs; the observer uses the mirror's clone (rad)."""
+        self.robot.advance(u_robot)
+        self.mirror.advance(u_mirror)
+        self.observer.update(u_mirror, y)
