@@ -4,11 +4,16 @@ Run from the repository root::
 
     python benchmarks/bench_jerk_batch.py --n 1000000 --repeats 5
 
-``solve_batch`` is timed on all ``n`` instances.  Calling ruckig once per instance from
-Python on 10^6 instances would take long, so ruckig is timed on a random subset
-(``--subset``, default 2*10^4) and its throughput is extrapolated; the durations of that
-subset are compared with ``solve_batch``'s.  Timings are printed, never asserted; the
-script exits with status 1 only if the durations disagree by more than 1e-9 relative.
+``solve_batch`` is timed on all ``n`` instances.  Ruckig is called once per instance from
+Python in the fastest honest loop found: one ``Ruckig``/``InputParameter``/``Trajectory``
+reused, the one-element input lists built beforehand (as ``solve_batch`` gets its input
+arrays built beforehand), the result code checked and the duration read for every
+instance.  A pilot run on ``--subset`` instances estimates ruckig's time for all ``n``;
+if that is at most ``--ruckig-budget`` seconds ruckig is timed on all ``n`` instances,
+otherwise on the random subset only and its throughput is extrapolated (the output says
+which).  The durations of every instance ruckig solved are compared with
+``solve_batch``'s.  Timings are printed, never asserted; the script exits with status 1
+only if the durations disagree by more than 1e-9 relative.
 """
 from __future__ import annotations
 
@@ -42,8 +47,8 @@ def make_instances(n: int, seed: int) -> dict[str, np.ndarray]:
     return {"start": start, "target": target, "jerk": jerk, "acc": np.full(n, np.inf), "vel": vel}
 
 
-def ruckig_durations(inst: dict[str, np.ndarray], idx: np.ndarray) -> tuple[np.ndarray, float]:
-    """Durations from ruckig for the instances ``idx`` and the wall time of the loop, s.
+def ruckig_inputs(inst: dict[str, np.ndarray], idx: np.ndarray) -> list[tuple[list[float], ...]]:
+    """Per-instance ruckig inputs ``([p0], [p1], [J], [A], [V])`` for the instances ``idx``.
 
     Ruckig needs finite limits: an inf bound is replaced by 10x the peak of the profile
     without A/V bounds (Tj = (D / 2J)^(1/3)), which no constrained optimum reaches.
@@ -53,26 +58,39 @@ def ruckig_durations(inst: dict[str, np.ndarray], idx: np.ndarray) -> tuple[np.n
     tj = np.cbrt(dist / (2.0 * jerk))
     vel = np.where(np.isfinite(inst["vel"][idx]), inst["vel"][idx], 10.0 * jerk * tj * tj)
     acc = np.where(np.isfinite(inst["acc"][idx]), inst["acc"][idx], 10.0 * jerk * tj)
-    rows = list(zip(*(a.tolist() for a in (inst["start"][idx], inst["target"][idx], jerk, acc, vel))))
+    columns = [[[x] for x in a.tolist()] for a in (inst["start"][idx], inst["target"][idx], jerk, acc, vel)]
+    return list(zip(*columns))
 
+
+def ruckig_durations(rows: list[tuple[list[float], ...]]) -> tuple[np.ndarray, float]:
+    """Ruckig's durations for ``rows`` (see :func:`ruckig_inputs`) and the wall time of the loop, s."""
     otg, inp, traj = ruckig.Ruckig(1), ruckig.InputParameter(1), ruckig.Trajectory(1)
-    ok = (ruckig.Result.Working, ruckig.Result.Finished)
-    out = np.empty(len(rows))
+    calculate, working, finished = otg.calculate, ruckig.Result.Working, ruckig.Result.Finished
+    out: list[float] = []
+    append = out.append
     t0 = time.perf_counter()
-    for k, (p0, p1, j, a, v) in enumerate(rows):
-        inp.current_position, inp.target_position = [p0], [p1]
-        inp.max_jerk, inp.max_acceleration, inp.max_velocity = [j], [a], [v]
-        if otg.calculate(inp, traj) not in ok:
-            raise RuntimeError(f"ruckig failed on instance {idx[k]}")
-        out[k] = traj.duration
-    return out, time.perf_counter() - t0
+    for p0, p1, j, a, v in rows:
+        inp.current_position = p0
+        inp.target_position = p1
+        inp.max_jerk = j
+        inp.max_acceleration = a
+        inp.max_velocity = v
+        result = calculate(inp, traj)
+        if result != working and result != finished:
+            raise RuntimeError(f"ruckig failed on instance {len(out)}")
+        append(traj.duration)
+    elapsed = time.perf_counter() - t0
+    return np.array(out), elapsed
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--n", type=int, default=1_000_000, help="instances for solve_batch")
+    parser.add_argument("--n", type=int, default=1_000_000, help="instances")
     parser.add_argument("--repeats", type=int, default=5, help="repetitions (medians are reported)")
-    parser.add_argument("--subset", type=int, default=20_000, help="instances timed with ruckig")
+    parser.add_argument("--subset", type=int, default=20_000,
+                        help="instances of ruckig's pilot run (and fallback subset)")
+    parser.add_argument("--ruckig-budget", type=float, default=10.0,
+                        help="time ruckig on all instances if one pass is estimated to take at most this, s")
     parser.add_argument("--seed", type=int, default=2024)
     args = parser.parse_args()
 
@@ -85,26 +103,38 @@ def main() -> int:
         solve_batch(*call)
         batch_times.append(time.perf_counter() - t0)
 
-    idx = np.random.default_rng(args.seed + 1).choice(args.n, size=min(args.subset, args.n), replace=False)
+    pilot_idx = np.random.default_rng(args.seed + 1).choice(args.n, size=min(args.subset, args.n), replace=False)
+    _, pilot = ruckig_durations(ruckig_inputs(inst, pilot_idx))
+    estimate = pilot / pilot_idx.size * args.n
+    full = estimate <= args.ruckig_budget
+    idx = np.arange(args.n) if full else pilot_idx
+    rows = ruckig_inputs(inst, idx)
     ruckig_times = []
     for _ in range(args.repeats):
-        durations, elapsed = ruckig_durations(inst, idx)
+        durations, elapsed = ruckig_durations(rows)
         ruckig_times.append(elapsed)
 
-    batch_rate = args.n / statistics.median(batch_times)
-    ruckig_rate = idx.size / statistics.median(ruckig_times)
+    t_batch, t_ruckig = statistics.median(batch_times), statistics.median(ruckig_times)
+    batch_rate = args.n / t_batch
+    ruckig_rate = idx.size / t_ruckig
     rel = np.abs(durations - final_time[idx]) / final_time[idx]
     counts = np.bincount(code, minlength=4)
 
     print(f"instances: {args.n} (structures bang-bang/bang-off-bang/acc/acc+cruise: {counts.tolist()})")
     print(f"repeats: {args.repeats}, medians reported")
-    print(f"solve_batch : {statistics.median(batch_times) * 1e3:9.2f} ms for {args.n} -> {batch_rate:12.4g} instances/s")
-    print(
-        f"ruckig      : {statistics.median(ruckig_times) * 1e3:9.2f} ms for {idx.size} (random subset; throughput "
-        f"extrapolated to {args.n}: {args.n / ruckig_rate:.2f} s) -> {ruckig_rate:12.4g} instances/s"
-    )
-    print(f"speed-up    : {batch_rate / ruckig_rate:.1f}x")
-    print(f"max relative duration difference on the subset: {rel.max():.3e} (tolerance {RTOL:g})")
+    print(f"solve_batch : {t_batch * 1e3:9.2f} ms for {args.n} ({t_batch / args.n * 1e9:7.1f} ns/instance) "
+          f"-> {batch_rate:10.4g} instances/s  [all runs, ms: {', '.join(f'{t * 1e3:.1f}' for t in batch_times)}]")
+    if full:
+        scope = f"all {args.n} instances (pilot estimate {estimate:.2f} s <= budget {args.ruckig_budget:g} s)"
+    else:
+        scope = (f"random subset of {idx.size} (pilot estimate for all {args.n}: {estimate:.2f} s > budget "
+                 f"{args.ruckig_budget:g} s), throughput extrapolated to {args.n / ruckig_rate:.2f} s for all")
+    print(f"ruckig      : {t_ruckig * 1e3:9.2f} ms for {scope}")
+    print(f"              {t_ruckig / idx.size * 1e6:7.3f} us/instance -> {ruckig_rate:10.4g} instances/s  "
+          f"[all runs, s: {', '.join(f'{t:.3f}' for t in ruckig_times)}]")
+    print(f"speed-up    : {batch_rate / ruckig_rate:.1f}x (solve_batch throughput / ruckig per-instance throughput)")
+    print(f"max relative duration difference on the {idx.size} instances ruckig solved: {rel.max():.3e} "
+          f"(tolerance {RTOL:g})")
     if not rel.max() <= RTOL:
         print("MISMATCH: durations disagree with ruckig")
         return 1

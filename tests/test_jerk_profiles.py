@@ -9,6 +9,7 @@ import ruckig
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from fishocp.solvers import jerk_profiles as jp
 from fishocp.solvers.jerk_profiles import JerkProfile, Structure, solve_batch, solve_profile
 
 INF = math.inf
@@ -265,6 +266,43 @@ def test_batch_broadcasts() -> None:
         assert final_time[k] == pytest.approx(solve_profile(0.0, p1, 0.5, velocity_max=v).final_time, rel=1e-12)
     t0, c0, s0 = solve_batch(1.0, 1.0, 1.0)  # start == target: documented zero profile
     assert t0.tolist() == [0.0] and c0.tolist() == [0] and not s0.any()
+
+
+def test_batch_blocks_equal_whole_batch_formulas() -> None:
+    """solve_batch works in blocks and skips the plateau formulas where every A is inf; the
+    numbers must be exactly those of the formulas evaluated on the whole batch at once, for
+    blocks of either kind, a block that mixes them, the short last block, and rows with
+    inf/NaN bounds or start == target."""
+    rng = np.random.default_rng(7)
+    block = jp._BLOCK
+    n = 3 * block + 123  # the last block is short
+    dist = 10 ** rng.uniform(-3, 2, n)
+    dist[::997] = 0.0
+    jerk = 10 ** rng.uniform(-4, 1, n)
+    start = rng.uniform(-10, 10, n)
+    target = start + rng.choice([-1.0, 1.0], n) * dist
+    v_free, a_free = _free_peaks(np.abs(target - start), jerk)
+    acc = a_free * 10 ** rng.uniform(-3, 0.5, n)
+    acc[: 2 * block] = INF  # blocks 0 and 1 take the A = inf path ...
+    acc[block: block + 5] = (1e-3, 1e-2, 1e-1, math.nan, -INF)  # ... but block 1 mixes in a few finite A
+    acc[rng.random(n) < 0.3] = INF  # block 2 and the short block mix inf and finite A
+    acc[rng.random(n) < 0.01] = math.nan
+    vel = np.where(rng.random(n) < 0.3, INF, v_free * 10 ** rng.uniform(-3, 0.5, n))
+    vel[rng.random(n) < 0.01] = math.nan
+    final_time, code, slots = solve_batch(start, target, jerk, acc, vel)
+
+    tj, ta, tv = jp._phase_times(np.abs(target - start), jerk, acc, vel)
+    np.testing.assert_array_equal(final_time, 4.0 * tj + 2.0 * ta + tv)
+    np.testing.assert_array_equal(code, ((tv > 0.0) + 2 * (ta > 0.0)).astype(np.int8))
+    np.testing.assert_array_equal(slots, np.stack((tj, ta, tj, tv, tj, ta, tj), axis=1))
+    assert not np.signbit(slots[slots == 0.0]).any()  # empty slots are +0.0, never -0.0
+    assert slots.flags.c_contiguous and final_time.dtype == slots.dtype == np.float64
+    # Scalar (broadcast) bounds and an empty batch.
+    ft_scalar, _, _ = solve_batch(start, target, jerk, INF, 0.02)
+    tj, ta, tv = jp._phase_times(np.abs(target - start), jerk, np.full(n, INF), np.full(n, 0.02))
+    np.testing.assert_array_equal(ft_scalar, 4.0 * tj + 2.0 * ta + tv)
+    empty = solve_batch(np.zeros(0), np.zeros(0), 1.0)
+    assert [a.shape for a in empty] == [(0,), (0,), (0, 7)]
 
 
 # --------------------------------------------------------------------------- evaluate

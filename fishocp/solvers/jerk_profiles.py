@@ -255,6 +255,13 @@ def solve_profile(
     return JerkProfile(p0, p1, jm, am, vm, structure, durations, jerks)
 
 
+# Rows per block of :func:`solve_batch`.  A block's slices of the inputs and outputs and
+# its work arrays (~1.2 MB together) stay in a core's L2 cache, so the ~25 elementwise
+# passes over it run at cache speed instead of streaming every temporary through main
+# memory; the Python-level loop costs ~2 ms per 10^6 rows.
+_BLOCK = 8192
+
+
 def solve_batch(
     start: ArrayLike,
     target: ArrayLike,
@@ -262,11 +269,17 @@ def solve_batch(
     acceleration_max: ArrayLike = math.inf,
     velocity_max: ArrayLike = math.inf,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Vectorised :func:`solve_profile` for many instances (no Python loop).
+    """Vectorised :func:`solve_profile` for many instances (no Python loop per instance).
 
     The inputs are broadcast together and flattened to ``n`` instances.  Nothing is
     validated: callers check the bounds (finite ``J > 0``, ``A, V > 0``) first.  A
     row with ``start == target`` gets ``final_time`` 0, code 0 and zero durations.
+
+    The rows are processed in blocks of a few thousand with preallocated work arrays.
+    A block whose acceleration bounds are all ``inf`` (the buoyancy device has none)
+    skips the plateau formulas, which cannot apply there; any other block is evaluated
+    by the same expressions as :func:`solve_profile`.  Both give bit-for-bit the
+    numbers of evaluating those expressions on the whole batch.
 
     Parameters
     ----------
@@ -287,10 +300,81 @@ def solve_batch(
         ``(n, 7)`` slot lengths ``[Tj, Ta, Tj, Tv, Tj, Ta, Tj]``, s; the slot jerks are
         ``[+J, 0, -J, 0, -J, 0, +J]`` times ``sign(target - start)``.
     """
-    arrays = (np.asarray(x, dtype=float) for x in (start, target, jerk_max, acceleration_max, velocity_max))
-    p0, p1, jm, am, vm = (np.ravel(x) for x in np.broadcast_arrays(*arrays))
-    tj, ta, tv = _phase_times(np.abs(p1 - p0), jm, am, vm)
-    durations = np.stack((tj, ta, tj, tv, tj, ta, tj), axis=1)
-    final_time = 4.0 * tj + 2.0 * ta + tv
-    code = ((tv > 0.0) + 2 * (ta > 0.0)).astype(np.int8)
+    arrays = [np.asarray(x, dtype=float) for x in (start, target, jerk_max, acceleration_max, velocity_max)]
+    shape = np.broadcast_shapes(*(a.shape for a in arrays))
+    n = math.prod(shape)
+    # Broadcast views, not copies: a scalar bound stays a stride-0 array.
+    p0, p1, jm, am, vm = (np.broadcast_to(a, shape).reshape(n) for a in arrays)
+    final_time = np.empty(n)
+    code = np.empty(n, dtype=np.int8)
+    durations = np.empty((n, 7))
+    size = min(_BLOCK, n)
+    work = [np.empty(size) for _ in range(5)]
+    mask = np.empty(size, dtype=bool)
+    # An infinite bound gives inf/nan in intermediate values that are never selected.
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for lo in range(0, n, _BLOCK):
+            hi = min(lo + _BLOCK, n)
+            if hi - lo != size:  # the last, shorter block
+                size = hi - lo
+                work, mask = [w[:size] for w in work], mask[:size]
+            rows = slice(lo, hi)
+            _solve_block(p0[rows], p1[rows], jm[rows], am[rows], vm[rows],
+                         final_time[rows], code[rows], durations[rows], work, mask)
     return final_time, code, durations
+
+
+def _solve_block(
+    p0: np.ndarray, p1: np.ndarray, jm: np.ndarray, am: np.ndarray, vm: np.ndarray,
+    final_time: np.ndarray, code: np.ndarray, durations: np.ndarray,
+    work: list[np.ndarray], mask: np.ndarray,
+) -> None:
+    """One block of :func:`solve_batch`, written into the output slices."""
+    dist, tj, tj_vel, d_vel, tmp = work
+    np.subtract(p1, p0, out=dist)
+    np.abs(dist, out=dist)
+    if np.less(am, np.inf, out=mask).any():
+        # Some acceleration bound is finite: every formula of _phase_times is needed.
+        tj_, ta, tv = _phase_times(dist, jm, am, vm)
+        np.multiply(tj_, 4.0, out=final_time)
+        final_time += 2.0 * ta
+        final_time += tv
+        code[...] = (tv > 0.0) + 2 * (ta > 0.0)
+        np.stack((tj_, ta, tj_, tv, tj_, ta, tj_), axis=1, out=durations)
+        return
+    # A = inf (or NaN) throughout: in _phase_times the plateau branch is never taken
+    # (d_acc = inf) and reaching V never needs a plateau, so Ta = 0 and the cruise test
+    # uses tj_vel = sqrt(V / J).  The operations below are those of _phase_times for
+    # this case, in the same order, hence the same roundings (the test suite checks
+    # equality with _phase_times on the whole batch).
+    cruise = mask
+    np.divide(vm, jm, out=tj_vel)
+    np.sqrt(tj_vel, out=tj_vel)
+    np.multiply(tj_vel, 2.0, out=d_vel)
+    np.multiply(vm, d_vel, out=d_vel)  # d_vel = V (2 tj_vel + 0)
+    np.multiply(d_vel, _TOUCH, out=tmp)
+    np.greater(dist, tmp, out=cruise)
+    np.multiply(jm, 2.0, out=tj)
+    np.divide(dist, tj, out=tj)
+    np.cbrt(tj, out=tj)  # tj_free = (D / 2J)^(1/3)
+    np.putmask(tj, cruise, tj_vel)
+    # Tv = (D - d_vel) / V on cruising rows, else +0.0, without np.where.  On cruising
+    # rows the quotient is > 0 and passes unchanged.  Off them it is tiny (within the
+    # touch margin), <= 0, or NaN (V = inf), never +inf (that needs D = inf, which
+    # cruises): fmax makes it finite, the mask product makes it +-0.0, and + 0.0 gives +0.0.
+    tv = tmp
+    np.subtract(dist, d_vel, out=tv)
+    np.divide(tv, vm, out=tv)
+    np.fmax(tv, 0.0, out=tv)
+    np.multiply(tv, cruise, out=tv)
+    tv += 0.0
+    np.multiply(tj, 4.0, out=final_time)  # 4 Tj + 2 Ta + Tv with Ta = 0
+    final_time += tv
+    np.greater(tv, 0.0, out=code.view(np.bool_))
+    durations[:, 0] = tj
+    durations[:, 1] = 0.0
+    durations[:, 2] = tj
+    durations[:, 3] = tv
+    durations[:, 4] = tj
+    durations[:, 5] = 0.0
+    durations[:, 6] = tj
