@@ -94,3 +94,11 @@ def test_iteration_limit_is_a_failing_solution():
 def test_bad_input(kwargs, field):
     with pytest.raises(fishocp.ProblemError, match=field):
         BCDMinTimeDepthChange(**(dict(start=5.0, target=6.0) | kwargs))
+
+
+def test_grid_solution_respects_the_input_bound_exactly():
+    """Without refinement the inputs are IPOPT's own: bound_relax_factor = 0 keeps them inside."""
+    problem = BCDMinTimeDepthChange(5.0, 5.05)
+    sol = problem.solve("ipopt", intervals=100, refine=False)
+    assert sol.ok
+    assert np.all(np.abs(sol.u) <= problem.input_bound)

@@ -18,12 +18,15 @@ Readings of the seed
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 
 from ..validation import require_finite, require_positive
 from .fish2d import Fish2D
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = ["NomotoModel", "EQ_3_31_NUM", "EQ_3_31_DEN", "compare_with_eq_3_31"]
 
@@ -119,24 +122,34 @@ class NomotoModel:
         """Eq. 3.26: states ``[v, r]``, input ``delta``, outputs ``[v, r]`` (continuous time)."""
         a = np.array([[-self.y_v / self.m1, -self.m2 * self.u0 / self.m1], [0.0, -self.n_r / self.m3]])
         b = np.array([[self.y_delta / self.m1], [self.n_delta / self.m3]])
+        import control
+
         return control.ss(a, b, np.eye(2), np.zeros((2, 1)), states=["v", "r"], inputs=["bias"], outputs=["v", "r"])
 
     def yaw_rate_tf(self) -> control.TransferFunction:
         """``r(s)/delta(s) = (a1 s + a2) / (s^2 + a3 s + a4)`` (Eq. 3.27), rad/s per rad."""
         a1, a2, a3, a4 = self.coefficients
+        import control
+
         return control.tf([a1, a2], [1.0, a3, a4], inputs="bias", outputs="r")
 
     def heading_tf(self) -> control.TransferFunction:
         """``psi(s)/delta(s) = r(s)/delta(s) / s`` (Eq. 3.28), rad per rad."""
         a1, a2, a3, a4 = self.coefficients
+        import control
+
         return control.tf([a1, a2], [1.0, a3, a4, 0.0], inputs="bias", outputs="psi")
 
     def discrete_heading_tf(self, dt: float = EQ_3_31_DT) -> control.TransferFunction:
         """Eq. 3.28 discretised with a zero-order hold at ``dt`` s (the form of Eq. 3.31)."""
+        import control
+
         return control.sample_system(self.heading_tf(), require_positive("dt", dt), method="zoh")
 
     def discrete_yaw_rate_tf(self, dt: float = EQ_3_31_DT) -> control.TransferFunction:
         """Eq. 3.27 discretised with a zero-order hold at ``dt`` s."""
+        import control
+
         return control.sample_system(self.yaw_rate_tf(), require_positive("dt", dt), method="zoh")
 
     def steady_turn_gain(self) -> float:
@@ -150,6 +163,8 @@ def heading_rate_after_step(tf: control.TransferFunction, t_end: float = 10.0) -
     A gain that exists for the seed's printed coefficients too (their rounding moves
     the integrator of Eq. 3.28 off ``z = 1``, so a DC gain is meaningless there).
     """
+    import control
+
     dt = tf.dt if tf.isdtime(strict=True) else 0.01
     t = np.arange(0.0, t_end + dt / 2, dt)
     y = np.ravel(control.step_response(tf, T=t).outputs)
@@ -172,6 +187,8 @@ def compare_with_eq_3_31(model: NomotoModel, dt: float = EQ_3_31_DT) -> dict[str
         the z-plane poles of each (complex as ``[re, im]``), and the heading rate
         after a unit bias step (:func:`heading_rate_after_step`) of each.
     """
+    import control
+
     ours = model.discrete_heading_tf(dt)
     num, den = _coefficients(ours)
     num = np.concatenate([np.zeros(3 - num.size), num])

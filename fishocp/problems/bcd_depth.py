@@ -13,6 +13,7 @@ velocity bound is *not* scaled by ``K_s``.  Hence the defaults
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any, ClassVar
 
 import numpy as np
@@ -129,7 +130,15 @@ class BCDMinTimeDepthChange(Problem):
         return MinTimeJerk(self.start, self.target, jerk_max=lo, velocity_max=velocity)
 
     def ocp(self) -> MinTimeOCP:
-        """The problem as a generic minimum-time OCP (scaled; guess from :meth:`safe_virtual`)."""
+        """The problem as a generic minimum-time OCP (scaled; guess from :meth:`safe_virtual`).
+
+        Computed once per problem object (the bisection of :meth:`safe_virtual`
+        dominates the cost of a warm-started re-solve otherwise).
+        """
+        return self._ocp
+
+    @cached_property
+    def _ocp(self) -> MinTimeOCP:
         model = self.model
         x0, _ = model.equilibrium(self.start)
         xf, _ = model.equilibrium(self.target)

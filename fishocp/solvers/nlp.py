@@ -75,14 +75,17 @@ def solve_nlp(nlp: NLP, w0: np.ndarray, plugin: str, *, tol: float, max_iter: in
               plugin_options: Mapping[str, Any] | None = None, lam_g0: np.ndarray | None = None) -> NLPResult:
     """Build and solve ``nlp`` with CasADi plugin ``plugin`` (``"ipopt"`` or ``"fatrop"``).
 
-    IPOPT keeps its default ``honor_original_bounds``, so the returned point
-    lies inside the variable bounds; the NLP is scaled so that bounds are O(1)
-    and IPOPT's bound relaxation does not matter at the physical scale.
+    IPOPT runs with ``bound_relax_factor = 0``: its default relaxes every bound by
+    1e-8 and the returned inputs overshoot their bounds by that much (seen on the
+    BCD, where 1e-8 of the scaled bound is still 3e-15 m^3/s too much); with the
+    NLP scaled so that bounds are O(1), convergence is unaffected.  The option can
+    be overridden through ``plugin_options``.
     """
     extra = dict(plugin_options or {})
     if plugin == "ipopt":
         inner = {"print_level": 0, "sb": "yes", "tol": tol, "max_iter": max_iter,
-                 "mu_strategy": "adaptive", "acceptable_tol": max(tol * 1e3, 1e-8)}
+                 "mu_strategy": "adaptive", "acceptable_tol": max(tol * 1e3, 1e-8),
+                 "bound_relax_factor": 0.0}
         if lam_g0 is not None:
             inner.update(warm_start_init_point="yes", warm_start_bound_push=1e-9, warm_start_mult_bound_push=1e-9,
                          mu_init=1e-6)
