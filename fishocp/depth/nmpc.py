@@ -46,8 +46,9 @@ class NMPCStep:
 class DepthNMPC:
     """Multiple-shooting NMPC on Eq. 5.16 with ``|u| <= u_bound`` and ``|zdot| <= v_bound``.
 
-    Stage cost ``((z - z_ref)/s_z)^2 + w_v ((zdot - v_ref)/(0.1 v_bound))^2 + w_u ((u - u_ref)/u_bound)^2``
-    with ``s_z = depth_scale``;
+    Stage cost ``((z - z_ref)/s_z)^2 + w_v ((zdot - v_ref)/(0.1 v_bound))^2 + w_u ((u - u_ref)/u_bound)^2
+    + w_du (Delta u / u_bound)^2`` with ``s_z = depth_scale`` (the rate term, against the previously
+    applied input too, keeps sensor noise from making the gas rate chatter between its bounds);
     the velocity bound is soft (an exact L1 penalty) so that a measured state
     beyond it does not make the NLP infeasible.
 
@@ -61,12 +62,13 @@ class DepthNMPC:
         Number of intervals ``N``.
     u_bound, v_bound
         Input bound (m^3/s) and velocity bound (m/s).
-    velocity_weight, input_weight
-        Relative weights of the velocity and input tracking terms.
+    velocity_weight, input_weight, rate_weight
+        Relative weights of the velocity tracking, input tracking and input-rate terms.
     """
 
     def __init__(self, model: BCD, dt: float, horizon: int, u_bound: float, v_bound: float, *,
-                 velocity_weight: float = 0.1, input_weight: float = 1e-3, steps: int = 2, depth_scale: float = 0.01,
+                 velocity_weight: float = 0.1, input_weight: float = 1e-3, rate_weight: float = 1.0,
+                 steps: int = 2, depth_scale: float = 0.01,
                  max_iter: int = 200) -> None:
         if horizon < 1:
             raise ProblemError(f"`horizon` must be >= 1 (got {horizon!r})")
@@ -82,14 +84,16 @@ class DepthNMPC:
         X = ca.MX.sym("X", nx, N + 1)
         U = ca.MX.sym("U", 1, N)
         S = ca.MX.sym("S", 1, N + 1)          # velocity-bound slack (scaled)
-        P = ca.MX.sym("P", nx + 3 * N + 2)    # x0 (physical) | z_ref (N+1) | v_ref (N+1) | u_ref (N)
+        P = ca.MX.sym("P", nx + 3 * N + 3)    # x0 (physical) | z_ref (N+1) | v_ref (N+1) | u_ref (N) | u_prev
         x0 = P[:nx]
         z_ref = P[nx:nx + N + 1].T
         v_ref = P[nx + N + 1:nx + 2 * N + 2].T
-        u_ref = P[nx + 2 * N + 2:].T
+        u_ref = P[nx + 2 * N + 2:nx + 3 * N + 2].T
+        u_prev = P[nx + 3 * N + 2] / u_bound
+        du = ca.horzcat(U[0] - u_prev, U[1:] - U[:-1])
         cost = (ca.sumsqr((X[0, :] - z_ref) / depth_scale)
                 + velocity_weight * ca.sumsqr((X[1, :] - v_ref / v_bound) / 0.1)
-                + input_weight * ca.sumsqr(U - u_ref / u_bound) + 1e3 * ca.sum2(S))
+                + input_weight * ca.sumsqr(U - u_ref / u_bound) + rate_weight * ca.sumsqr(du) + 1e3 * ca.sum2(S))
         g = [ca.vec(X[:, 0] - x0 / xs), ca.vec(X[:, 1:] - step(X[:, :-1], U)),
              ca.vec(X[1, :] - S), ca.vec(X[1, :] + S)]
         self._ng = [nx, nx * N, N + 1, N + 1]
@@ -108,16 +112,15 @@ class DepthNMPC:
         opts_cold = {"ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-8, "max_iter": max_iter},
                      "print_time": False, "error_on_fail": False}
         self._cold = ca.nlpsol("depth_nmpc_cold", "ipopt", {"x": w, "p": P, "f": cost, "g": ca.vertcat(*g)}, opts_cold)
-        self._w = None
-        self._lam_g = None
-        self._lam_w = None
+        self.reset()
 
     def reset(self) -> None:
-        """Forget the warm start."""
+        """Forget the warm start and the previously applied input."""
         self._w = self._lam_g = self._lam_w = None
+        self._u_prev = 0.0
 
     def _params(self, x: np.ndarray, z_ref: np.ndarray, v_ref: np.ndarray, u_ref: np.ndarray) -> np.ndarray:
-        return np.concatenate([x, z_ref, v_ref, u_ref])
+        return np.concatenate([x, z_ref, v_ref, u_ref, [self._u_prev]])
 
     def _initial(self, x: np.ndarray, z_ref: np.ndarray, v_ref: np.ndarray, u_ref: np.ndarray) -> np.ndarray:
         N = self.horizon
@@ -148,6 +151,8 @@ class DepthNMPC:
             self._w, self._lam_g, self._lam_w = w, np.asarray(out["lam_g"]).ravel(), np.asarray(out["lam_x"]).ravel()
         nxw = self._nw[0]
         u0 = float(np.clip(w[nxw] * self.u_bound, -self.u_bound, self.u_bound))
+        if not cold and status.has_solution:
+            self._u_prev = u0
         return NMPCStep(u0 if status.has_solution else float("nan"), status, int(stats.get("iter_count", 0)), elapsed)
 
     def _shift(self, w: np.ndarray) -> np.ndarray:
