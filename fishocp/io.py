@@ -148,22 +148,26 @@ def _check_keys(table: Mapping[str, Any], allowed: set[str], where: str) -> None
         raise ConfigError(f"{where}: unknown key(s) {unknown}; allowed: {sorted(allowed)}")
 
 
-def from_mapping(cls: type, data: Mapping[str, Any], where: str) -> Any:
+def from_mapping(cls: type, data: Mapping[str, Any], where: str, base: Any = None) -> Any:
     """Build dataclass ``cls`` from a mapping, deriving the schema from its fields.
 
-    Floats accept TOML integers and ``inf``; nested dataclasses are tables
-    (a class with a ``seed()`` preset takes the table as overrides of it);
-    tuples are arrays; enums take their value.
+    Floats accept TOML integers and ``inf``; tuples are arrays; enums take their
+    value.  A nested dataclass is a table of overrides of the field's own default
+    (e.g. ``Fish2DParams.seed_calibrated()`` where the field says so), or of the
+    class's ``seed()`` preset when the field has no default.
     """
     if not isinstance(data, Mapping):
         raise ConfigError(f"{where}: expected a table for {cls.__name__} (got {data!r})")
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     _check_keys(data, set(fields), where)
     hints = typing.get_type_hints(cls)
-    kwargs = {name: _convert(hints[name], value, f"{where}: `{name}`") for name, value in data.items()}
-    if hasattr(cls, "seed") and callable(cls.seed):
+    kwargs = {name: _convert(hints[name], value, f"{where}: `{name}`", _default(fields[name]))
+              for name, value in data.items()}
+    if base is None and hasattr(cls, "seed") and callable(cls.seed):
+        base = cls.seed()
+    if base is not None:
         try:
-            return dataclasses.replace(cls.seed(), **kwargs)
+            return dataclasses.replace(base, **kwargs)
         except ProblemError as exc:
             raise ProblemError(f"{where}: {exc}") from exc
     try:
@@ -172,12 +176,21 @@ def from_mapping(cls: type, data: Mapping[str, Any], where: str) -> Any:
         raise ConfigError(f"{where}: {exc}") from exc
 
 
-def _convert(tp: Any, value: Any, where: str) -> Any:
+def _default(f: dataclasses.Field) -> Any:
+    """The field's default value (calling its factory), or None."""
+    if f.default is not dataclasses.MISSING:
+        return f.default
+    if f.default_factory is not dataclasses.MISSING:
+        return f.default_factory()
+    return None
+
+
+def _convert(tp: Any, value: Any, where: str, default: Any = None) -> Any:
     origin = typing.get_origin(tp)
     if origin in (typing.Union, types.UnionType):
         args = [a for a in typing.get_args(tp) if a is not type(None)]
         if len(args) == 1:
-            return _convert(args[0], value, where)
+            return _convert(args[0], value, where, default)
         return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -197,7 +210,7 @@ def _convert(tp: Any, value: Any, where: str) -> Any:
         except ValueError as exc:
             raise ConfigError(f"{where}: {value!r} is not one of {[m.value for m in tp]}") from exc
     if isinstance(tp, type) and dataclasses.is_dataclass(tp):
-        return from_mapping(tp, value, where)
+        return from_mapping(tp, value, where, default if isinstance(default, tp) else None)
     if origin is tuple:
         if not isinstance(value, list):
             raise ConfigError(f"{where} must be an array (got {value!r})")

@@ -127,3 +127,16 @@ def test_load_and_from_file():
     assert isinstance(problem, fishocp.BCDMinTimeDepthChange) and problem.target == 6.0
     with pytest.raises(fishocp.ConfigError, match="is not"):
         fishocp.MinTimeJerk.from_file(ROOT / "problems" / "bcd_dive_5m_to_6m.toml")
+
+
+def test_nested_table_overrides_the_fields_own_default(tmp_path):
+    """A [params] table starts from the field's default preset (here seed_calibrated), not from seed()."""
+    from fishocp.models import Fish2DParams
+
+    text = (ROOT / "problems" / "steering_identification.toml").read_text()
+    path = tmp_path / "ident.toml"
+    path.write_text(text.split("[solve]")[0] + "\n[params]\nmass = 1.0\n")
+    problem = fishocp.load(path)
+    calibrated = Fish2DParams.seed_calibrated()
+    assert problem.params.mass == 1.0
+    assert problem.params.c_x == calibrated.c_x != Fish2DParams.seed().c_x
