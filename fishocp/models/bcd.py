@@ -28,7 +28,6 @@ from functools import cached_property
 
 import casadi as ca
 import numpy as np
-from numpy.typing import ArrayLike
 from scipy.optimize import brentq
 
 from ..validation import require_positive, require_real

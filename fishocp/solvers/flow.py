@@ -1,7 +1,7 @@
 """Evaluate a shooting solution between its nodes with the transcription's own integrator."""
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 
 import casadi as ca
 import numpy as np

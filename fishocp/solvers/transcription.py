@@ -36,7 +36,7 @@ class GridTranscription:
 
     def unpack(self, w: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
         """``(T, x (N+1, nx), u (N, nu))`` in physical units from scaled ``w``."""
-        nx, nu, n = self.ocp.model.nx, self.ocp.model.nu, self.intervals
+        nx, n = self.ocp.model.nx, self.intervals
         body = w[: n * self._stride].reshape(n, self._stride)
         last = w[n * self._stride:]
         x = np.vstack([body[:, :nx], last[None, :nx]]) * self.ocp.x_scale
