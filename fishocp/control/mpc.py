@@ -20,9 +20,8 @@ buffer runs out (:class:`EventTriggeredMPCLoop`).
 """
 from __future__ import annotations
 
-import enum
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
@@ -35,17 +34,8 @@ from ..validation import require_finite
 from .petc import Observer, Packet, PETCGains, PredictorSide, straight_state
 from .triggers import CostRiseTrigger, PeriodicTrigger, StateErrorTrigger
 
-__all__ = ["EventTriggeredMPC", "MPCCost", "MPCController", "MPCPlan", "StepResult", "EventTriggeredMPCLoop",
-           "augmented_model", "petc_gain", "OSQP_STATUS"]
-
-
-class MPCCost(enum.StrEnum):
-    """Which cost the MPC minimises."""
-
-    PETC = "petc"
-    """Closed-loop paradigm around Eq. 4.18: ``sum_k rho (u_k - u_PETC(x_k'))^2`` (default)."""
-    LQR = "lqr"
-    """Standard tracking cost with the Riccati terminal cost (first input = LQR when unconstrained)."""
+__all__ = ["EventTriggeredMPC", "MPCController", "MPCPlan", "StepResult", "EventTriggeredMPCLoop",
+           "augmented_model", "OSQP_STATUS"]
 
 OSQP_STATUS: dict[str, Status] = {
     "OSQP_SOLVED": Status.OPTIMAL,
@@ -58,11 +48,6 @@ OSQP_STATUS: dict[str, Status] = {
     "OSQP_TIME_LIMIT_REACHED": Status.TIME_LIMIT,
 }
 """OSQP ``SolverStatus`` names -> :class:`~fishocp.status.Status`; anything else is a solver error."""
-
-
-def petc_gain(gains: PETCGains) -> np.ndarray:
-    """The PETC law Eq. 4.18 as a gain on ``x' = [x; q]``: ``u = -K_a x'`` with ``K_a = [K, -H]`` (4,)."""
-    return np.r_[np.asarray(gains.K, float), -float(gains.H)]
 
 
 def augmented_model() -> tuple[np.ndarray, np.ndarray]:
@@ -122,30 +107,6 @@ class EventTriggeredMPC:
         A trigger object with ``should_update`` (default the state-error rule, sigma 0.2).
     eps
         OSQP absolute and relative tolerance.
-    cost
-        :class:`MPCCost`.  ``"petc"`` (default) minimises ``sum_k input_weight * c_k^2`` with
-        ``c_k = u_k + K_a x_k'`` the deviation from the PETC law Eq. 4.18 (``K_a`` of
-        :func:`petc_gain`): without active bounds the first input *is* Eq. 4.18 on the
-        observed state, and with the servo bound active the plan is the feasible input
-        sequence closest to it (the "closed-loop paradigm" / efficient MPC of Kouvaritakis,
-        Rossiter & Schuurmans, IEEE TAC 45(8), 2000).  ``"lqr"`` is the textbook tracking
-        cost with ``output_weight``, ``state_weight``, ``integral_weight`` and the Riccati
-        terminal cost; on the Fish2D plant it oscillates (see Notes).
-    gains
-        PETC gains whose ``K, H`` define the ``"petc"`` cost (default Eq. 4.20).
-
-    Notes
-    -----
-    Why not the LQR cost: the identified model Eq. 4.1 under-predicts the Fish2D plant's
-    turn at small biases by about a factor 2 (a 3-s bias pulse of -0.2 rad turns the
-    plant 1.66 rad in 22 s, the model 0.84 rad; at -0.5 rad the ratio is 1.2) and has a
-    slightly unstable heading mode (eigenvalue 1.012).  The LQR designed on it (for every
-    ``input_weight`` in 0.3..1000 and ``integral_weight`` in 1e-4..0.1) is a low-gain loop
-    whose complex closed-loop pair (|0.91|) has too little margin against that gain error:
-    with a perfect channel and a periodic trigger the pi/4 step overshoots to 1.3-1.75 rad
-    and keeps oscillating with a period of about 14 s.  The PETC gain Eq. 4.20 was tuned on
-    the plant (Sec. 4.2.3) and tolerates it; the ``"petc"`` cost inherits that robustness,
-    uses the same observer/integrator (Eq. 4.14, 4.17) and only adds constraint handling.
     """
 
     horizon: int = 20
@@ -157,18 +118,8 @@ class EventTriggeredMPC:
     rate_max: float | None = None
     trigger: StateErrorTrigger | CostRiseTrigger | PeriodicTrigger = StateErrorTrigger(0.2)
     eps: float = 1e-4
-    cost: MPCCost = MPCCost.PETC
-    track: float = 0.0
-    discount: float = 1.0
-    gains: PETCGains = field(default_factory=PETCGains.seed)
 
     def __post_init__(self) -> None:
-        try:
-            object.__setattr__(self, "cost", MPCCost(self.cost))
-        except ValueError as exc:
-            raise ProblemError(f"`cost` must be one of {[c.value for c in MPCCost]} (got {self.cost!r})") from exc
-        if not isinstance(self.gains, PETCGains):
-            raise ProblemError(f"`gains` must be PETCGains (got {self.gains!r})")
         if isinstance(self.horizon, bool) or not isinstance(self.horizon, int) or self.horizon < 1:
             raise ProblemError(f"`horizon` must be an integer >= 1 (got {self.horizon!r})")
         for name in ("output_weight", "state_weight", "integral_weight"):
@@ -193,11 +144,6 @@ class EventTriggeredMPC:
         Q[3, 3] = self.integral_weight + self.state_weight
         return Q
 
-    @property
-    def Q_track(self) -> np.ndarray:
-        """Tracking stage weight of the ``"petc"`` cost on ``x_1'..x_N'`` (``Q`` times ``track``)."""
-        return self.track * self.Q
-
     def lqr(self) -> tuple[np.ndarray, np.ndarray]:
         """``(K_lqr, P)``: infinite-horizon LQR gain (``u = -K x'``) and Riccati solution (terminal cost)."""
         Aa, Ba = augmented_model()
@@ -210,15 +156,9 @@ class EventTriggeredMPC:
         """Sparse QP ``min 1/2 w'Pw  s.t.  l <= A w <= u`` for ``w = [u_0..u_{N-1}, x_1'..x_N']`` at ``x_0' = 0``."""
         N, nx = self.horizon, 4
         Aa, Ba = augmented_model()
-        if self.cost is MPCCost.LQR:
-            _, P_T = self.lqr()
-            H = sp.block_diag([sp.eye(N) * self.input_weight] + [sp.csc_matrix(self.Q)] * (N - 1)
-                              + [sp.csc_matrix(P_T)], format="csc") * 2.0
-        else:
-            G = self._deviation_map()
-            Hx = sp.block_diag([sp.csc_matrix((N, N))] + [sp.csc_matrix(self.Q_track)] * N, format="csc")
-            W = sp.diags(self.discount ** np.arange(N))
-            H = (2.0 * self.input_weight * (G.T @ W @ G) + 2.0 * Hx).tocsc()
+        _, P_T = self.lqr()
+        H = sp.block_diag([sp.eye(N) * self.input_weight] + [sp.csc_matrix(self.Q)] * (N - 1)
+                          + [sp.csc_matrix(P_T)], format="csc") * 2.0
         Bu = sp.kron(sp.eye(N), -Ba)
         Ax = sp.eye(N * nx) - sp.kron(sp.eye(N, k=-1), Aa)
         Aeq = sp.hstack([Bu, Ax])
@@ -232,27 +172,6 @@ class EventTriggeredMPC:
         return {"P": sp.triu(H, format="csc"), "P_full": H.tocsc(), "A": sp.vstack(rows, format="csc"),
                 "l": np.concatenate(lo), "u": np.concatenate(hi)}
 
-    def _deviation_map(self) -> sp.csc_matrix:
-        """``G`` with ``c = G w + e_0 K_a x_0'``: the deviations ``c_k = u_k + K_a x_k'`` from Eq. 4.18."""
-        N, Ka = self.horizon, petc_gain(self.gains)
-        Gx = sp.kron(sp.eye(N, N, k=-1), sp.csc_matrix(Ka[None, :]))  # c_k picks x_k' (k >= 1): w holds x_1'..x_N'
-        return sp.hstack([sp.eye(N), Gx], format="csc")
-
-    def linear_term(self, x0: np.ndarray) -> np.ndarray:
-        """Linear QP term ``q(x_0')`` (zero for the LQR cost)."""
-        N = self.horizon
-        q = np.zeros(N + 4 * N)
-        if self.cost is MPCCost.PETC:
-            q[0] = 2.0 * self.input_weight * float(petc_gain(self.gains) @ np.asarray(x0, float))
-        return q
-
-    def constant_term(self, x0: np.ndarray) -> float:
-        """Cost part that depends on ``x_0'`` only (``x_0'^T Q x_0'`` or ``rho (K_a x_0')^2``)."""
-        x0 = np.asarray(x0, float)
-        if self.cost is MPCCost.PETC:
-            return self.input_weight * float(petc_gain(self.gains) @ x0) ** 2
-        return float(x0 @ self.Q @ x0)
-
     def qp(self, x0: np.ndarray, u_prev: float = 0.0) -> object:
         """The QP at ``x_0'``, ``u_{-1}`` as a :class:`qpsolvers.Problem` (reference path, tests)."""
         import qpsolvers
@@ -263,7 +182,7 @@ class EventTriggeredMPC:
         eq = np.isclose(l, u)
         G = sp.vstack([A[~eq], -A[~eq]], format="csc")
         h = np.concatenate([u[~eq], -l[~eq]])
-        return qpsolvers.Problem(m["P_full"], self.linear_term(x0), G, h, A[eq].tocsc(), l[eq])
+        return qpsolvers.Problem(m["P_full"], np.zeros(A.shape[1]), G, h, A[eq].tocsc(), l[eq])
 
     def _bounds(self, m: dict, x0: np.ndarray, u_prev: float) -> tuple[np.ndarray, np.ndarray]:
         l, u = m["l"].copy(), m["u"].copy()
@@ -304,7 +223,7 @@ class MPCController:
         l, u = self.problem._bounds(self.m, x, u_prev)
         t0 = time.perf_counter()
         if self.solver == "osqp":
-            self.osqp.update(q=self.problem.linear_term(x), l=l, u=u)
+            self.osqp.update(l=l, u=u)
             res = self.osqp.solve()
             status = self._status.get(res.info.status_val, Status.SOLVER_ERROR)
             w, iters = res.x, int(res.info.iter)
@@ -321,20 +240,12 @@ class MPCController:
         N = self.N
         inputs = np.asarray(w[:N])
         states = np.vstack([x, np.asarray(w[N:]).reshape(N, 4)])
-        cost = float(self.problem.constant_term(x) + 0.5 * w @ (self.m["P_full"] @ w) + self.problem.linear_term(x) @ w)
+        cost = float(x @ self.Q @ x + 0.5 * w @ (self.m["P_full"] @ w))
         return status, MPCPlan(inputs, states, cost, iters, elapsed)
 
     def plan_cost(self, x: np.ndarray, inputs: np.ndarray) -> float:
-        """Cost-to-go of playing ``inputs`` from ``x`` (stage costs, then the terminal cost; none for ``"petc"``)."""
+        """Cost-to-go of playing ``inputs`` from ``x`` (stage costs, then the terminal Riccati cost)."""
         R, J, z = self.problem.input_weight, 0.0, np.asarray(x, float)
-        if self.problem.cost is MPCCost.PETC:
-            Ka = petc_gain(self.problem.gains)
-            for k, v in enumerate(inputs):
-                J += R * self.problem.discount**k * (v + float(Ka @ z)) ** 2
-                if k:
-                    J += float(z @ self.problem.Q_track @ z)
-                z = self.Aa @ z + self.Ba[:, 0] * v
-            return J + float(z @ self.problem.Q_track @ z)
         for v in inputs:
             J += float(z @ self.Q @ z) + R * v * v
             z = self.Aa @ z + self.Ba[:, 0] * v
@@ -382,14 +293,14 @@ class EventTriggeredMPCLoop:
     controller
         A compiled :class:`MPCController`.
     gains
-        Observer gain ``L`` and the fallback ``K, H`` (default: the MPC problem's, Eq. 4.20).
+        Observer gain ``L`` and the fallback ``K, H`` (Eq. 4.20).
     """
 
     name = "MPC"
 
     def __init__(self, controller: MPCController, gains: PETCGains | None = None) -> None:
         self.ctrl = controller
-        self.gains = gains or controller.problem.gains
+        self.gains = gains or PETCGains.seed()
         self.observer = Observer(self.gains)
         self.robot, self.mirror = _PlanRobot(self.gains), _PlanRobot(self.gains)
         self.event = (0.0, 0.0)
