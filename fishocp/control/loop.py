@@ -5,7 +5,8 @@ The plant is :class:`~fishocp.models.fish2d.Fish2D` integrated with the seed's R
 ``|delta| <= bias_max`` (the only saturation: commands beyond it are counted as
 bound violations by :mod:`fishocp.control.metrics`).  The camera samples positions
 with Gaussian noise; the heading is the chord angle of two camera samples
-(:func:`fishocp.sim.sensors.heading_from_positions`), unwrapped.  The controller
+(:func:`fishocp.sim.sensors.heading_from_positions`), unwrapped, and held while the chord is
+shorter than four noise widths.  The controller
 runs every ``sample_time`` (0.5 s, the model's) from the end of the straight swim.
 """
 from __future__ import annotations
@@ -166,8 +167,10 @@ def run_loop(controller: LoopController, settings: LoopSettings, windows: Sequen
     active = -1
     for k in range(n):
         t = k * ts
-        # camera: heading from the chord of two noisy positions, unwrapped
-        if len(cam) > lag:
+        # camera: heading from the chord of two noisy positions, unwrapped; a chord shorter than
+        # four noise widths (the fish at standstill) carries no heading and is skipped, else the
+        # unwrapping random-walks by multiples of 2 pi before the fish starts swimming
+        if len(cam) > lag and np.hypot(*(cam[-1] - cam[-1 - lag])) > 4 * settings.position_noise:
             h = float(heading_from_positions(np.array([cam[-1 - lag], cam[-1]]))[0])
             psi_meas = psi_meas + math.remainder(h - psi_meas, 2 * math.pi)
         for i, (s, e) in enumerate(zip(starts, ends)):
