@@ -96,3 +96,12 @@ def test_cli_simulate_json_on_the_short_move():
     for entry in report["results"]:
         for key in ("tracking_rmse", "peak_input_ratio", "peak_velocity_ratio"):
             assert key in entry
+
+
+@pytest.mark.parametrize("name", ["bcd_track_5m_to_6m.toml", "bcd_track_0p74m_to_0p3m.toml"])
+def test_input_bound_holds_on_the_other_seed_moves(name):
+    """The seed's virtual plans of Fig. 5.12/5.13 (shortened to the plan itself to keep the test fast)."""
+    problem = BCDTracking.from_file(ROOT / "problems" / name).replace(plans=("virtual",), settle_time=0.0)
+    result = problem.simulate()
+    for entry in result.results:
+        assert entry["peak_input_ratio"] <= 1.0 + 1e-12
