@@ -171,7 +171,6 @@ class TrajectorySolution(Solution):
     arcs: tuple[Arc, ...] = ()
     last_iterate: tuple[np.ndarray, np.ndarray, np.ndarray] | None = field(default=None, repr=False)
     flow: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = field(default=None, repr=False, compare=False)
-    input_law: Callable[[float, np.ndarray], np.ndarray] | None = field(default=None, repr=False, compare=False)
 
     @property
     def final_time(self) -> float | None:

@@ -47,7 +47,7 @@ from ..errors import ProblemError
 from ..models.steering import STEERING_A, STEERING_B, STEERING_C
 from ..status import Status
 from ..validation import require_finite
-from .petc import Observer, Packet, PETCGains, PredictorSide, straight_state
+from .petc import MirroredRemote, Observer, Packet, PETCGains, PredictorSide, straight_state
 from .triggers import CostRiseTrigger, PeriodicTrigger, StateErrorTrigger
 
 __all__ = [
@@ -431,8 +431,11 @@ class _PlanRobot:
             self.buffer.pop(0)
 
 
-class EventTriggeredMPCLoop:
+class EventTriggeredMPCLoop(MirroredRemote):
     """Remote observer + MPC + trigger, and the robot's plan buffer, for :func:`~fishocp.control.loop.run_loop`.
+
+    The robot plays the buffered plan, or Eq. 4.18 on its predictor (clipped to
+    ``bias_max``) when the buffer is empty.
 
     Parameters
     ----------
@@ -484,25 +487,6 @@ class EventTriggeredMPCLoop:
         if not res.triggered:
             return None
         return Packet(k=k, xbar=xbar.copy(), q3=q3, y=y, plan=tuple(res.solution.inputs))
-
-    def deliver(self, packet: Packet, k: int) -> None:
-        """The plan arrives at the robot and (acknowledged) at the mirror."""
-        self.robot.receive(packet, k)
-        self.mirror.receive(packet, k)
-
-    def robot_input(self) -> float:
-        """Buffered plan input, or Eq. 4.18 on the predictor (clipped to ``bias_max``) when the buffer is empty, rad."""
-        return self.robot.control()
-
-    def mirror_input(self) -> float:
-        """The remote clone of :meth:`robot_input`, rad."""
-        return self.mirror.control()
-
-    def advance(self, u_robot: float, u_mirror: float, y: float) -> None:
-        """Step buffers, predictors and the observer."""
-        self.robot.advance(u_robot)
-        self.mirror.advance(u_mirror)
-        self.observer.update(u_mirror, y)
 
     def stats(self) -> dict[str, float]:
         """Solver failures and the median solve time of the run."""

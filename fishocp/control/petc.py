@@ -183,7 +183,38 @@ class Observer:
         self.q3 += y
 
 
-class PETC:
+class MirroredRemote:
+    """The robot/remote split of Fig. 4.2 shared by PETC and the event-triggered MPC.
+
+    The robot side (``robot``) and the remote clone of it (``mirror``) receive the same
+    packets (delivery is acknowledged) and are stepped with the inputs each applied; the
+    remote observer is driven by the mirror's clone of the robot's input.  Subclasses set
+    ``observer``, ``robot`` and ``mirror`` (objects with ``receive``, ``control`` and ``advance``).
+    """
+
+    observer: Observer
+
+    def deliver(self, packet: Packet, k: int) -> None:
+        """A packet arrives at the robot (and, by acknowledgement, at the mirror)."""
+        self.robot.receive(packet, k)
+        self.mirror.receive(packet, k)
+
+    def robot_input(self) -> float:
+        """The robot's input before the servo limit, rad."""
+        return self.robot.control()
+
+    def mirror_input(self) -> float:
+        """The remote clone of the robot's input (Sec. 4.2.2), rad."""
+        return self.mirror.control()
+
+    def advance(self, u_robot: float, u_mirror: float, y: float) -> None:
+        """Step robot and mirror with their applied inputs; the observer uses the mirror's clone (rad)."""
+        self.robot.advance(u_robot)
+        self.mirror.advance(u_mirror)
+        self.observer.update(u_mirror, y)
+
+
+class PETC(MirroredRemote):
     """The PETC of Fig. 4.2: remote observer, trigger rule and mirror; robot predictor.
 
     Parameters
@@ -228,21 +259,3 @@ class PETC:
             return Packet(k=k, xbar=xbar.copy(), q3=self.observer.q3, y=y)
         return None
 
-    def deliver(self, packet: Packet, k: int) -> None:
-        """A packet arrives at the robot (and, by acknowledgement, at the mirror)."""
-        self.robot.receive(packet, k)
-        self.mirror.receive(packet, k)
-
-    def robot_input(self) -> float:
-        """Eq. 4.18 inside the robot (before the servo limit), rad."""
-        return self.robot.control()
-
-    def mirror_input(self) -> float:
-        """The remote clone of the robot's input (Sec. 4.2.2), rad."""
-        return self.mirror.control()
-
-    def advance(self, u_robot: float, u_mirror: float, y: float) -> None:
-        """Step the predictors with the applied inputs; the observer uses the mirror's clone (rad)."""
-        self.robot.advance(u_robot)
-        self.mirror.advance(u_mirror)
-        self.observer.update(u_mirror, y)

@@ -108,10 +108,10 @@ class DepthNMPC:
                           "warm_start_init_point": "yes", "warm_start_bound_push": 1e-8,
                           "warm_start_mult_bound_push": 1e-8, "mu_init": 1e-4},
                 "print_time": False, "error_on_fail": False}
-        self._solver = ca.nlpsol("depth_nmpc", "ipopt", {"x": w, "p": P, "f": cost, "g": ca.vertcat(*g)}, opts)
-        opts_cold = {"ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-8, "max_iter": max_iter},
-                     "print_time": False, "error_on_fail": False}
-        self._cold = ca.nlpsol("depth_nmpc_cold", "ipopt", {"x": w, "p": P, "f": cost, "g": ca.vertcat(*g)}, opts_cold)
+        self._nlp = {"x": w, "p": P, "f": cost, "g": ca.vertcat(*g)}
+        self._max_iter = max_iter
+        self._solver = ca.nlpsol("depth_nmpc", "ipopt", self._nlp, opts)
+        self._cold_solver: ca.Function | None = None  # built on first use (benchmarks only)
         self.reset()
 
     def reset(self) -> None:
@@ -136,7 +136,7 @@ class DepthNMPC:
         """
         p = self._params(np.asarray(x, float), z_ref, v_ref, u_ref)
         args = dict(p=p, lbx=self._lbw, ubx=self._ubw, lbg=self._lbg, ubg=self._ubg)
-        solver = self._cold if cold else self._solver
+        solver = self._cold() if cold else self._solver
         if cold or self._w is None:
             args["x0"] = self._initial(np.asarray(x, float), z_ref, v_ref, u_ref)
         else:
@@ -154,6 +154,14 @@ class DepthNMPC:
         if not cold and status.has_solution:
             self._u_prev = u0
         return NMPCStep(u0 if status.has_solution else float("nan"), status, int(stats.get("iter_count", 0)), elapsed)
+
+    def _cold(self) -> ca.Function:
+        """The same NLP with IPOPT's default (cold) start options."""
+        if self._cold_solver is None:
+            opts = {"ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-8, "max_iter": self._max_iter},
+                    "print_time": False, "error_on_fail": False}
+            self._cold_solver = ca.nlpsol("depth_nmpc_cold", "ipopt", self._nlp, opts)
+        return self._cold_solver
 
     def _shift(self, w: np.ndarray) -> np.ndarray:
         nx, N = self.model.nx, self.horizon

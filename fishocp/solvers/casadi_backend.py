@@ -167,7 +167,7 @@ def solve_min_time(problem: Any, options: CasadiOptions, plugin: str) -> Traject
         stats=SolveStats(wall_time=time.perf_counter() - start, iterations=iterations, backend_status=native, extras=extras),
         t=t_nodes, x=x_nodes, u=u_nodes, state_names=model.state_names, input_names=model.input_names,
         structure=structure_name(arcs, direction), switch_times=switch, arcs=tuple(arcs),
-        flow=flow, input_law=flow.input_law if flow.laws else None)
+        flow=flow)
 
 
 def _needs_finer_grid(plans, n: int, options: CasadiOptions) -> bool:

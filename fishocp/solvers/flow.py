@@ -43,12 +43,6 @@ class ShootingFlow:
                 f_cl = ca.Function("f_closed_loop", [xs, us], [model.f(xs, law(xs))])
                 self._closed[key] = ca.Function("flow_closed", [xs, hs], [rk4_step(f_cl, xs, ca.DM.zeros(model.nu), hs, steps)])
 
-    def input_law(self, tau: float, x: np.ndarray) -> np.ndarray | None:
-        """The feedback input at time ``tau`` if it lies on a boundary arc, else ``None``."""
-        k = int(np.clip(np.searchsorted(self.t, tau, side="right") - 1, 0, len(self.t) - 2))
-        law = self.laws.get(k)
-        return None if law is None else np.asarray(law(x), float).ravel()
-
     def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         t = np.asarray(t, float)
         n = len(self.t) - 1
