@@ -13,7 +13,7 @@ import argparse
 import numpy as np
 
 import fishocp
-from fishocp.depth import DepthNMPC
+from fishocp.applications.bcd import DepthNMPC
 
 
 def main() -> None:

@@ -63,7 +63,7 @@ try:
 except ImportError:  # run from a checkout without installing
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     import fishocp
-from fishocp.solvers.casadi_backend import _auto_steps  # fishocp's own choice of RK4 sub-steps
+from fishocp.methods.min_time import _auto_steps
 
 INTERVALS = 200
 TOL = 1e-10

@@ -27,10 +27,10 @@ import numpy as np
 import ruckig
 
 try:
-    from fishocp.solvers.jerk_profiles import solve_batch
+    from fishocp.methods.jerk_profiles import solve_batch
 except ImportError:  # run from a checkout without installing
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-    from fishocp.solvers.jerk_profiles import solve_batch
+    from fishocp.methods.jerk_profiles import solve_batch
 
 RTOL = 1e-9
 

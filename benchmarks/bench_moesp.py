@@ -16,7 +16,8 @@ import time
 import control
 import numpy as np
 
-from fishocp.sysid import SteeringIdentification, moesp, simulate_mse
+from fishocp.applications.steering.identification import SteeringIdentification, simulate_mse
+from fishocp.methods.subspace import moesp
 
 HORIZON, REPEATS = 8, 20
 

@@ -35,14 +35,10 @@ from typing import Any
 
 import numpy as np
 
-from fishocp.control.loop import run_loop
-from fishocp.control.mpc import (
-    EventTriggeredMPC,
-    EventTriggeredMPCLoop,
-    augmented_model,
-    petc_gain,
-)
-from fishocp.io import load
+from fishocp.applications.steering.loop import run_loop
+from fishocp.control.mpc.loop import EventTriggeredMPCLoop
+from fishocp.control.mpc.problem import EventTriggeredMPC, augmented_model, petc_gain
+from fishocp.io.problem_files import load
 
 ROOT = Path(__file__).resolve().parents[1]
 HORIZON, REPEATS, RUNS = 20, 5, 1000

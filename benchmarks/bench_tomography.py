@@ -68,10 +68,11 @@ def lsq_fixed_point(problem, outer_tol: float = 1e-8, max_outer: int = 200) -> t
 
 
 def main() -> None:
-    import fishocp.tomography  # noqa: F401
     import qpsolvers
-    from fishocp.io import load
-    from fishocp.tomography.solvers import _qp_pieces
+
+    import fishocp.applications.tomography  # noqa: F401
+    from fishocp.applications.tomography.solvers import _qp_pieces
+    from fishocp.io.problem_files import load
 
     problem = load(ROOT / "problems/tomography_pool_240cells.toml")
     truth = problem.true_cells

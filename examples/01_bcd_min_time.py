@@ -25,7 +25,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import fishocp  # noqa: E402
-from fishocp.plot import plot_kinematics  # noqa: E402
+from fishocp.plot.trajectory import plot_kinematics
 
 OUT = Path(__file__).resolve().parent / "out"
 

@@ -24,8 +24,7 @@ import control  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-import fishocp.solvers.gains_backend  # noqa: E402,F401  (registers the gain backends)
-from fishocp.io import load  # noqa: E402
+from fishocp.io.problem_files import load
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = Path(__file__).resolve().parent / "out"

@@ -23,8 +23,8 @@ OUT = HERE / "out"
 
 
 def fig_6_3(plt) -> Path:
-    from fishocp.io import load
-    import fishocp.tomography  # noqa: F401  (registers the "tomography" kind)
+    import fishocp.applications.tomography  # noqa: F401  (registers the "tomography" kind)
+    from fishocp.io.problem_files import load
 
     problem = load(ROOT / "problems/tomography_particles_36cells.toml")
     fig, axes = plt.subplots(1, 2, figsize=(13, 6.5), layout="constrained")
@@ -41,8 +41,8 @@ def fig_6_3(plt) -> Path:
 
 
 def fig_6_5(plt) -> Path:
-    from fishocp.tomography import FishVehicle, RadialField, TomographyGrid
-    from fishocp.tomography.vehicle import integration_error
+    from fishocp.applications.tomography import FishVehicle, RadialField, TomographyGrid
+    from fishocp.applications.tomography.vehicle import integration_error
 
     grid = TomographyGrid((0.0, 5.0), (0.0, 3.0), 10, 6)
     jet = RadialField(0.3, 1.0, (2.5, 1.5))
@@ -73,8 +73,8 @@ def fig_6_5(plt) -> Path:
 
 
 def fig_6_9(plt) -> Path:
-    from fishocp.io import load
-    import fishocp.tomography  # noqa: F401
+    import fishocp.applications.tomography  # noqa: F401
+    from fishocp.io.problem_files import load
 
     fig, axes = plt.subplots(1, 2, figsize=(14, 4.8), layout="constrained")
     for ax, n in zip(axes, (60, 240)):

@@ -13,9 +13,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from fishocp.models.dsc import design_dsc  # noqa: E402
-from fishocp.models.fish2d import Fish2D, Fish2DParams  # noqa: E402
-from fishocp.sim import Method, simulate  # noqa: E402
+from fishocp.models.dsc import design_dsc
+from fishocp.models.fish2d import Fish2D, Fish2DParams
+from fishocp.sim import Method, simulate
 
 OUT = Path(__file__).resolve().parent / "out"
 

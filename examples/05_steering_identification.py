@@ -15,9 +15,9 @@ import control  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from fishocp.models.steering import steering_model  # noqa: E402
-from fishocp.sim import simulate_batch  # noqa: E402
-from fishocp.sysid import SteeringIdentification  # noqa: E402
+from fishocp.applications.steering.identification import SteeringIdentification
+from fishocp.models.steering import steering_model
+from fishocp.sim import simulate_batch
 
 OUT = Path(__file__).resolve().parent / "out"
 

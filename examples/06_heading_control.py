@@ -1,7 +1,7 @@
 """Heading control under unreliable communication: Fig. 4.4, 4.5, 4.6 and Table 4.1 (Sec. 4.2.3-4.2.4).
 
 Loads the steering problem files and simulates them on the nonlinear fish
-(:class:`~fishocp.problems.steering_scenario.SteeringScenario`):
+(:class:`~fishocp.applications.steering.scenario.SteeringScenario`):
 
 * ``problems/steering_petc_step.toml``: PETC (Eq. 4.14-4.20, sigma = 0.2) steps the
   heading to pi/4 over CCR 2 Hz (Fig. 4.4: heading, bias with the received packets,
@@ -29,10 +29,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from fishocp.control.loop import run_loop
-from fishocp.control.metrics import RunMetrics, run_metrics
-from fishocp.io import load
-from fishocp.problems.steering_scenario import SteeringScenario
+from fishocp.applications.steering.loop import run_loop
+from fishocp.applications.steering.metrics import RunMetrics, run_metrics
+from fishocp.applications.steering.scenario import SteeringScenario
+from fishocp.io.problem_files import load
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"

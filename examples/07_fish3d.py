@@ -16,9 +16,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy.optimize import brentq  # noqa: E402
 
-from fishocp.io import load  # noqa: E402
-from fishocp.models.fish3d import Fish3D  # noqa: E402
-from fishocp.problems.fish3d_maneuver import Fish3DManeuver  # noqa: E402
+from fishocp.applications.fish3d.maneuver import Fish3DManeuver
+from fishocp.io.problem_files import load
+from fishocp.models.fish3d import Fish3D
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = Path(__file__).resolve().parent / "out"

@@ -17,14 +17,14 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import fishocp  # noqa: E402
-from fishocp.models import BCD  # noqa: E402
-from fishocp.models.bcd_analysis import (  # noqa: E402
+from fishocp.applications.bcd.analysis import (
     instability_certificate,
     phase_portrait,
     plot_boundary_runs,
     plot_phase_portrait,
     velocity_boundary_runs,
 )
+from fishocp.models import BCD
 
 OUT = Path(__file__).resolve().parent / "out"
 ROOT = Path(__file__).resolve().parents[1]

@@ -4,45 +4,121 @@ The objects a user meets are models (:mod:`fishocp.models`), declarative
 problems with ``.solve()`` and the frozen solutions they return.  Equation and
 table numbers in the docs refer to the dissertation the toolbox implements
 ("From 2D to 3D Maneuverable Robotic Fish: A Systems Perspective").
+
+The package is layered (each layer imports only the ones below it)::
+
+    cli           the command line
+    io            problem files, exports
+    applications  the seed's robots: bcd, steering, fish3d, tomography
+    control       controllers: PETC, OSFC, PID, triggers, event-triggered MPC
+    problems      generic problems: MinTimeJerk, GainSynthesis, ...
+    methods, sim  numerical methods; simulation, sensors, channels
+    results       trajectories, simulation studies, comparisons
+    models        CasADi models
+    plot          figures
+    core          errors, statuses, validation, registries, problem/solution bases
+
+Names below are imported on first use, so ``import fishocp`` stays light.
 """
-from .errors import (
-    BackendUnavailable,
-    ConfigError,
-    FishocpError,
-    FishocpWarning,
-    ProblemError,
-    SolveFailed,
-    SolverNotFound,
-)
-from .status import Status
-from .solution import Solution, SolveStats
-from .trajectory import Arc, ArcKind, Samples, TrajectoryResiduals, TrajectorySolution
-from .problems import BCDMinTimeDepthChange, FeasibilityReport, MinTimeBatch, MinTimeJerk
-from . import solvers  # noqa: F401  (registers the backends)
-from . import depth, sim, sysid, tomography  # noqa: F401  (register their problem kinds and backends)
-from .depth import BCDTracking
-from .problems.steering_scenario import SteeringScenario
-from .control import EventTriggeredMPC
-from .problems.fish_calibration import FishCalibration
-from .sysid import SteeringIdentification, moesp
-from .tomography import Grid, Tomography, TomographyGrid, TomographySolution
-from .problems.gains import (LQR, ContinuousPoles, ContinuousSpec, GainAnalysis, GainSet, GainSynthesis, Kalman,
-                             Poles, analyse_gains)
-from .synthesis.lti import Convention
-from .synthesis.solution import GainAnalysisSolution, GainSolution
-from .compare import Comparison, compare
-from .io import load
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+from . import _legacy
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "FishocpError", "ProblemError", "ConfigError", "SolverNotFound", "BackendUnavailable", "SolveFailed",
-    "FishocpWarning", "Status", "Solution", "SolveStats", "Arc", "ArcKind", "Samples", "TrajectoryResiduals",
-    "TrajectorySolution", "MinTimeJerk", "MinTimeBatch", "BCDMinTimeDepthChange", "FeasibilityReport",
-    "compare", "Comparison", "load", "__version__",
-    "FishCalibration", "SteeringIdentification", "moesp",
-    "Grid", "TomographyGrid", "Tomography", "TomographySolution",
-    "GainSynthesis", "GainAnalysis", "GainSet", "analyse_gains", "Poles", "ContinuousPoles", "ContinuousSpec",
-    "LQR", "Kalman", "Convention", "GainSolution", "GainAnalysisSolution", "BCDTracking",
-    "SteeringScenario", "EventTriggeredMPC",
-]
+_EXPORTS: dict[str, str] = {
+    # core
+    "FishocpError": "fishocp.core.errors", "ProblemError": "fishocp.core.errors", "ConfigError": "fishocp.core.errors",
+    "SolverNotFound": "fishocp.core.errors", "BackendUnavailable": "fishocp.core.errors",
+    "SolveFailed": "fishocp.core.errors", "NoSolution": "fishocp.core.errors", "FishocpWarning": "fishocp.core.errors",
+    "Status": "fishocp.core.status", "Solution": "fishocp.core.solution", "SolveStats": "fishocp.core.solution",
+    # results
+    "Arc": "fishocp.results.trajectory", "ArcKind": "fishocp.results.trajectory", "Samples": "fishocp.results.trajectory",
+    "TrajectoryResiduals": "fishocp.results.trajectory", "TrajectorySolution": "fishocp.results.trajectory",
+    "SimulationSolution": "fishocp.results.simulation",
+    "compare": "fishocp.results.compare", "Comparison": "fishocp.results.compare",
+    # generic problems
+    "MinTimeJerk": "fishocp.problems.min_time_jerk", "MinTimeBatch": "fishocp.problems.min_time_jerk",
+    "GainSynthesis": "fishocp.problems.gains", "GainAnalysis": "fishocp.problems.gains",
+    "GainSet": "fishocp.problems.gains", "analyse_gains": "fishocp.problems.gains", "Poles": "fishocp.problems.gains",
+    "ContinuousPoles": "fishocp.problems.gains", "ContinuousSpec": "fishocp.problems.gains",
+    "LQR": "fishocp.problems.gains", "Kalman": "fishocp.problems.gains", "GainSolution": "fishocp.problems.gains",
+    "GainAnalysisSolution": "fishocp.problems.gains", "Convention": "fishocp.methods.lti.model",
+    "moesp": "fishocp.methods.subspace",
+    # controllers
+    "EventTriggeredMPC": "fishocp.control", "PETC": "fishocp.control", "PETCGains": "fishocp.control",
+    "OSFC": "fishocp.control", "PID": "fishocp.control", "PIDGains": "fishocp.control", "AHC": "fishocp.control",
+    # applications
+    "BCDMinTimeDepthChange": "fishocp.applications.bcd", "FeasibilityReport": "fishocp.applications.bcd",
+    "BCDTracking": "fishocp.applications.bcd",
+    "SteeringScenario": "fishocp.applications.steering", "FishCalibration": "fishocp.applications.steering",
+    "SteeringIdentification": "fishocp.applications.steering",
+    "Fish3DManeuver": "fishocp.applications.fish3d",
+    "Grid": "fishocp.applications.tomography", "TomographyGrid": "fishocp.applications.tomography",
+    "Tomography": "fishocp.applications.tomography", "TomographySolution": "fishocp.applications.tomography",
+    # files
+    "load": "fishocp.io.problem_files",
+}
+_SUBPACKAGES = ("core", "plot", "models", "results", "sim", "methods", "problems", "control", "applications", "io",
+                "cli")
+
+__all__ = [*_EXPORTS, "__version__"]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+        globals()[name] = value
+        return value
+    if name in _SUBPACKAGES:
+        return importlib.import_module(f"fishocp.{name}")
+    raise AttributeError(f"module 'fishocp' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_EXPORTS, *_SUBPACKAGES})
+
+
+_legacy.install()
+
+if TYPE_CHECKING:  # what static checkers and IDEs see
+    from fishocp.applications.bcd import BCDMinTimeDepthChange, BCDTracking, FeasibilityReport
+    from fishocp.applications.fish3d import Fish3DManeuver
+    from fishocp.applications.steering import FishCalibration, SteeringIdentification, SteeringScenario
+    from fishocp.applications.tomography import Grid, Tomography, TomographyGrid, TomographySolution
+    from fishocp.control import AHC, OSFC, PETC, PID, EventTriggeredMPC, PETCGains, PIDGains
+    from fishocp.core.errors import (
+        BackendUnavailable,
+        ConfigError,
+        FishocpError,
+        FishocpWarning,
+        NoSolution,
+        ProblemError,
+        SolveFailed,
+        SolverNotFound,
+    )
+    from fishocp.core.solution import Solution, SolveStats
+    from fishocp.core.status import Status
+    from fishocp.io.problem_files import load
+    from fishocp.methods.lti.model import Convention
+    from fishocp.methods.subspace import moesp
+    from fishocp.problems.gains import (
+        LQR,
+        ContinuousPoles,
+        ContinuousSpec,
+        GainAnalysis,
+        GainAnalysisSolution,
+        GainSet,
+        GainSolution,
+        GainSynthesis,
+        Kalman,
+        Poles,
+        analyse_gains,
+    )
+    from fishocp.problems.min_time_jerk import MinTimeBatch, MinTimeJerk
+    from fishocp.results.compare import Comparison, compare
+    from fishocp.results.simulation import SimulationSolution
+    from fishocp.results.trajectory import Arc, ArcKind, Samples, TrajectoryResiduals, TrajectorySolution

@@ -1,4 +1,4 @@
 """``python -m fishocp`` is the ``fishocp`` command."""
-from fishocp.cli import main
+from fishocp.cli.app import main
 
 main()

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 import fishocp
-from fishocp.depth import BCDTracking, DepthNMPC
+from fishocp.applications.bcd import BCDTracking, DepthNMPC
+from fishocp.applications.bcd.analysis import instability_certificate, phase_portrait, velocity_boundary_runs
 from fishocp.models import BCD
-from fishocp.models.bcd_analysis import instability_certificate, phase_portrait, velocity_boundary_runs
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -87,6 +87,7 @@ def test_bad_tracking_input(kwargs, field):
         BCDTracking(**(dict(start=5.0, target=5.05) | kwargs))
 
 
+@pytest.mark.cli
 def test_cli_simulate_json_on_the_short_move():
     out = subprocess.run([sys.executable, "-m", "fishocp.cli", "simulate", "problems/bcd_track_5m_to_5p05m.toml",
                           "--json"], capture_output=True, text=True, cwd=ROOT, timeout=300)

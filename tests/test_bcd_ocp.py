@@ -16,10 +16,10 @@ SEED_FILES = ["bcd_dive_5m_to_5p05m.toml", "bcd_dive_5m_to_6m.toml", "bcd_rise_0
 
 
 @pytest.fixture(scope="module", params=SEED_FILES)
-def solved(request):
-    spec = fishocp.io.read_problem_file(PROBLEMS / request.param)
-    problem = spec.problem
-    return problem, problem.solve(spec.solver, **spec.options)
+def solved(request, solved_file):
+    """The file's primary solve (its own solver and options), shared with the CLI tests."""
+    _, solutions = solved_file(request.param)
+    return solutions[0].problem, solutions[0]
 
 
 def test_converges_on_the_seed_files(solved):

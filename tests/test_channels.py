@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from fishocp import ProblemError
-from fishocp.sim.channels import (BernoulliLoss, ChannelSpec, Composite, ConstantRate, FixedDelay, GilbertElliott)
+from fishocp.sim.channels import BernoulliLoss, ChannelSpec, Composite, ConstantRate, FixedDelay, GilbertElliott
 
 
 def _slots(rate, n=60, dt=0.5):

@@ -11,9 +11,9 @@ import pytest
 from typer.testing import CliRunner
 
 import fishocp
-from fishocp.cli import app
-from fishocp.io import read_problem_file
-from fishocp.solvers.registry import Profile, parse_options, resolve
+from fishocp.cli.app import app
+from fishocp.core.registry import Profile, parse_options, resolve
+from fishocp.io.problem_files import read_problem_file
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEM_FILES = sorted((ROOT / "problems").glob("*.toml"))
@@ -51,10 +51,9 @@ def test_every_solver_profile_loads_and_its_options_are_valid(path):
 
 
 @pytest.mark.parametrize("path", MIN_TIME_FILES, ids=lambda p: p.name)
-def test_cli_json_on_the_real_files(path):
-    out = run_cli("solve", str(path), "--json")
-    assert out.returncode == 0, out.stderr
-    report = json.loads(out.stdout)  # exactly one JSON object
+def test_cli_json_on_the_real_files(path, solved_file):
+    """The report ``fishocp solve FILE --json`` prints, for every minimum-time file (solved once per run)."""
+    report = json.loads(json.dumps(solved_file(path)[0]))  # what --json prints
     for key in ("kind", "status", "solver", "final_time", "structure", "switch_times", "wall_time", "compare"):
         assert key in report
     assert report["status"] == "optimal"
@@ -63,6 +62,16 @@ def test_cli_json_on_the_real_files(path):
         assert entry["status"] == "optimal" and "comparison" in entry
 
 
+@pytest.mark.cli
+def test_cli_json_subprocess_prints_exactly_one_object():
+    """The real console entry point in its own interpreter: one JSON object on stdout, exit 0."""
+    out = run_cli("solve", "problems/min_time_jerk_seed_bbfbb.toml", "--json")
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    assert report["status"] == "optimal" and report["structure"] == "bang-off-bang"
+
+
+@pytest.mark.cli
 def test_cli_table_and_plot(tmp_path):
     png = tmp_path / "fig.png"
     out = run_cli("solve", "problems/min_time_jerk_seed_bbfbb.toml", "--plot", str(png))
@@ -71,6 +80,7 @@ def test_cli_table_and_plot(tmp_path):
     assert png.stat().st_size > 10_000
 
 
+@pytest.mark.cli
 def test_cli_solver_override_with_a_profile():
     out = run_cli("solve", "problems/min_time_jerk_seed_bbfbb.toml", "--solver", "solvers/ipopt_grid.toml", "--json")
     report = json.loads(out.stdout)
@@ -114,6 +124,7 @@ def test_missing_file_exit_2():
     assert out.returncode == 2 and "no such file" in out.stderr
 
 
+@pytest.mark.cli
 def test_failing_solver_exits_1_and_reports_the_status(tmp_path):
     path = write(tmp_path, GOOD + '[solve]\nsolver = "ipopt"\noptions = { max_iter = 1 }\n')
     out = run_cli("solve", str(path), "--json")

@@ -3,8 +3,8 @@ import math
 
 import numpy as np
 
+from fishocp.applications.steering.scenario import ControllerSpec, SteeringScenario, SubTask
 from fishocp.control.pid import AHC, PID
-from fishocp.problems.steering_scenario import ControllerSpec, SteeringScenario, SubTask
 from fishocp.sim.channels import ChannelSpec
 
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 import pytest
 
 import fishocp
+from fishocp.applications.steering.calibration import FishCalibration
 from fishocp.models.fish2d import CALIBRATED, Fish2D, Fish2DParams
-from fishocp.problems.fish_calibration import FishCalibration
 
 
 def test_calibration_reproduces_the_preset():

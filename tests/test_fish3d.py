@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 import fishocp
-import fishocp.problems.fish3d_maneuver  # noqa: F401  (registers the kind for the file tests)
-from fishocp.io import load
+import fishocp.applications.fish3d.maneuver
+from fishocp.applications.fish3d.maneuver import Fish3DManeuver, ManeuverPhase
+from fishocp.io.problem_files import load
 from fishocp.models.fish3d import Fish3D, Fish3DParams
-from fishocp.problems.fish3d_maneuver import Fish3DManeuver, ManeuverPhase
 from fishocp.sim import Method, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -159,7 +159,7 @@ def test_bad_model_inputs_raise_problem_error(fish):
 
 def test_cli_simulate_json_on_both_files():
     """The console entry point on both files, run side by side (each run is mostly interpreter start-up)."""
-    code = "import fishocp.problems.fish3d_maneuver, fishocp.cli; fishocp.cli.main()"
+    code = "import fishocp.applications.fish3d.maneuver, fishocp.cli; fishocp.cli.main()"
     procs = [subprocess.Popen([sys.executable, "-c", code, "simulate", str(path), "--json"], cwd=ROOT,
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for path in FILES]
     for path, proc in zip(FILES, procs):

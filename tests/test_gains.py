@@ -16,16 +16,22 @@ import scipy.linalg
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import fishocp.solvers.gains_backend  # noqa: F401  (registers the gain backends)
-from fishocp.errors import FishocpWarning
-from fishocp.io import load
+from fishocp.core.errors import FishocpWarning
+from fishocp.io.problem_files import load
+from fishocp.methods.lti.certificates import loop_matrices
+from fishocp.methods.lti.design import normalised_settling_time
+from fishocp.methods.lti.trigger_bound import lyapunov_difference
 from fishocp.models.steering import EQ_3_30_DENOMINATOR, EQ_3_30_NUMERATOR, steering_model
-from fishocp.problems.gains import (
-    LQR, ContinuousPoles, ContinuousSpec, GainAnalysis, GainSynthesis, Kalman, Poles, analyse_gains,
+from fishocp.problems.gains.problem import (
+    LQR,
+    ContinuousPoles,
+    ContinuousSpec,
+    GainAnalysis,
+    GainSynthesis,
+    Kalman,
+    Poles,
+    analyse_gains,
 )
-from fishocp.synthesis.certificates import loop_matrices
-from fishocp.synthesis.design import normalised_settling_time
-from fishocp.synthesis.trigger_bound import lyapunov_difference
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 
@@ -301,7 +307,7 @@ def test_transfer_function_model_and_lqr_default():
 
 def test_c_header_of_synthesis_has_every_array(osfc):
     """The firmware header names the sample time, dimensions and every gain of the set."""
-    from fishocp.synthesis.export import to_c_header
+    from fishocp.io.gains_export import to_c_header
 
     text = to_c_header(osfc)
     for token in ("osfc_dt = 0.5", "OSFC_N_STATES 3", "osfc_K[1][3]", "osfc_L[3][1]", "osfc_Kd[1][1]",

@@ -10,9 +10,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-import fishocp.cli as cli
-import fishocp.cli_gains  # noqa: F401  (adds the `gains` command to fishocp.cli.app)
-from fishocp.cli import app
+from fishocp.cli.app import app
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"
@@ -64,6 +62,7 @@ def test_yaml_matches_json():
     assert loaded["K"] == report["K"] and loaded["stable"] is True
 
 
+@pytest.mark.cli
 @pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 @pytest.mark.parametrize("name", ["gains_osfc_seed", "gains_analyse_seed"])
 def test_c_header_compiles(name, tmp_path):
@@ -113,7 +112,7 @@ def test_failed_design_exits_1(tmp_path):
     assert header.exit_code == 1
 
 
-@pytest.mark.skipif("cli_gains" not in Path(cli.__file__).read_text(), reason="fishocp.cli does not load cli_gains yet")
+@pytest.mark.cli
 @pytest.mark.parametrize("path", GAIN_FILES, ids=lambda p: p.stem)
 def test_console_script_on_real_files(path):
     """The real entry point (``python -m fishocp.cli gains FILE --json --require-stable``), as CI runs it.

@@ -7,10 +7,18 @@ import control
 import numpy as np
 import pytest
 
-import fishocp.solvers.gains_backend  # noqa: F401  (registers the gain backends)
-from fishocp.errors import ConfigError, ProblemError
-from fishocp.problems.gains import (
-    LQR, ContinuousPoles, ContinuousSpec, GainAnalysis, GainSet, GainSynthesis, Kalman, Poles, analyse_gains,
+import fishocp
+from fishocp.core.errors import ConfigError, ProblemError
+from fishocp.problems.gains.problem import (
+    LQR,
+    ContinuousPoles,
+    ContinuousSpec,
+    GainAnalysis,
+    GainSet,
+    GainSynthesis,
+    Kalman,
+    Poles,
+    analyse_gains,
 )
 
 UNCONTROLLABLE = control.ss(np.diag([0.5, 0.8]), [[1.0], [0.0]], [[1.0, 1.0]], 0, 0.1)
@@ -163,5 +171,5 @@ def test_place_only_reports_failure_as_status():
     sol = problem.solve(pole_method="place")
     assert not sol.ok and sol.status.value == "solver_error" and "repeated" in sol.message
     assert sol.K is None and sol.certificates is None and not sol.stable
-    with pytest.raises(ValueError, match="no gains"):
+    with pytest.raises(fishocp.NoSolution, match="no gains"):
         sol.closed_loop()

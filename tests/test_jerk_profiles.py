@@ -1,4 +1,4 @@
-"""Tests of the closed-form rest-to-rest jerk-limited profiles (fishocp.solvers.jerk_profiles)."""
+"""Tests of the closed-form rest-to-rest jerk-limited profiles (fishocp.methods.jerk_profiles)."""
 from __future__ import annotations
 
 import math
@@ -9,8 +9,8 @@ import ruckig
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fishocp.solvers import jerk_profiles as jp
-from fishocp.solvers.jerk_profiles import JerkProfile, Structure, solve_batch, solve_profile
+from fishocp.methods import jerk_profiles as jp
+from fishocp.methods.jerk_profiles import JerkProfile, Structure, solve_batch, solve_profile
 
 INF = math.inf
 RTOL = 1e-12

@@ -73,7 +73,7 @@ def test_refined_numeric_final_time_matches_analytic(name, solver):
     numeric = problem.solve(solver)
     assert numeric.ok, numeric.message
     assert numeric.stats.extras["refined"] is True
-    cmp = fishocp.compare(exact, numeric)
+    cmp = fishocp.results.compare(exact, numeric)
     assert abs(cmp.relative_final_time_difference) <= 1e-6
     assert numeric.structure == exact.structure
     assert cmp.switch_times_matched and cmp.max_switch_time_difference < 1e-6 * exact.final_time
@@ -180,8 +180,8 @@ def test_batch_matches_scalar_and_validates():
 def test_fishocp_compare_is_printable_and_refuses_failed_solutions():
     problem = SEED_MOVES["fig_5_12"]
     a, b = problem.solve(), problem.solve("ipopt", intervals=60, refine=False)
-    text = str(fishocp.compare(a, b))
+    text = str(fishocp.results.compare(a, b))
     assert "final time" in text and "bang-off-bang" in text
     failed = problem.solve("ipopt", max_iter=1)
     with pytest.raises(fishocp.ProblemError, match="sol_b"):
-        fishocp.compare(a, failed)
+        fishocp.results.compare(a, failed)

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import fishocp
-from fishocp.sysid import moesp, moesp_fit
+from fishocp.methods.subspace import moesp, moesp_fit
 
 
 def random_stable_system(rng: np.random.Generator, order: int = 3, dt: float = 0.5) -> control.StateSpace:

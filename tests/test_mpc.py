@@ -5,19 +5,15 @@ import numpy as np
 import pytest
 
 from fishocp import ProblemError
-from fishocp.control.loop import run_loop
-from fishocp.control.metrics import run_metrics
-from fishocp.control.mpc import (
-    EventTriggeredMPC,
-    EventTriggeredMPCLoop,
-    MPCCost,
-    petc_gain,
-)
+from fishocp.applications.steering.loop import run_loop
+from fishocp.applications.steering.metrics import run_metrics
+from fishocp.applications.steering.scenario import ControllerSpec, SteeringScenario, SubTask
+from fishocp.control.mpc.loop import EventTriggeredMPCLoop
+from fishocp.control.mpc.problem import EventTriggeredMPC, MPCCost, petc_gain
 from fishocp.control.petc import PETC, PETCGains
 from fishocp.control.triggers import CostRiseTrigger, PeriodicTrigger, StateErrorTrigger
-from fishocp.problems.steering_scenario import ControllerSpec, SteeringScenario, SubTask
+from fishocp.core.status import Status
 from fishocp.sim.channels import ChannelSpec
-from fishocp.status import Status
 
 
 def test_unconstrained_equals_lqr():
@@ -99,7 +95,7 @@ def test_table_4_1_mse_comparable_to_petc():
     """Table 4.1's scenario (2 Hz, then 0.3 Hz): MPC mean MSE within 25 % of the PETC's over 3 runs."""
     from pathlib import Path
 
-    from fishocp.io import load
+    from fishocp.io.problem_files import load
 
     sc = load(Path(__file__).resolve().parents[1] / "problems" / "steering_table_4_1.toml")
     settings, windows = sc.settings(), sc.windows()

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from fishocp import ProblemError, analyse_gains
+from fishocp.applications.steering.scenario import ControllerSpec, SteeringScenario, SubTask
 from fishocp.control.petc import PETC, PETCGains, straight_state
-from fishocp.problems.steering_scenario import ControllerSpec, SteeringScenario, SubTask
 from fishocp.sim.channels import ChannelSpec
 
 

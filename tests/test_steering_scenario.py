@@ -3,14 +3,13 @@ import json
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
 from fishocp import ConfigError, ProblemError
-from fishocp.io import load
-from fishocp.problems.steering_scenario import ControllerSpec, SteeringScenario, SubTask
-
-from pathlib import Path
+from fishocp.applications.steering.scenario import ControllerSpec, SteeringScenario, SubTask
+from fishocp.io.problem_files import load
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 
@@ -53,6 +52,7 @@ def test_unknown_key(tmp_path):
         load(f)
 
 
+@pytest.mark.cli
 def test_cli_json_fig_4_4():
     out = subprocess.run([*CLI, "simulate", str(PROBLEMS / "steering_petc_step.toml"), "--json", "--runs", "2"],
                          capture_output=True, text=True, timeout=60)
@@ -64,6 +64,7 @@ def test_cli_json_fig_4_4():
     assert r["runs"] == 2 and 5 <= r["triggers"] <= 44      # far fewer than one per sample... at most all 44
 
 
+@pytest.mark.cli
 def test_cli_bad_input_exit_2(tmp_path):
     f = tmp_path / "bad.toml"
     f.write_text('kind = "steering_scenario"\n[[controllers]]\nkind = "petc"\nsigma = -1.0\n')

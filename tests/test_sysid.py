@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 import fishocp
+from fishocp.applications.steering.identification import SteeringIdentification
 from fishocp.models.steering import steering_model
-from fishocp.sysid import SteeringIdentification
 
 SMALL = dict(bank=4, validations=10)
 

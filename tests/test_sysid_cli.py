@@ -6,10 +6,9 @@ import subprocess
 import sys
 
 import pytest
-
 from conftest import PROBLEMS, ROOT
 
-ENTRY = "import fishocp.sysid, fishocp.problems.fish_calibration, fishocp.cli; fishocp.cli.main()"
+ENTRY = "import fishocp.applications.steering, fishocp.applications.steering.calibration, fishocp.cli; fishocp.cli.main()"
 
 
 def _solve(name: str) -> dict:
@@ -19,6 +18,7 @@ def _solve(name: str) -> dict:
     return json.loads(proc.stdout)
 
 
+@pytest.mark.cli
 def test_cli_fish_calibration():
     out = _solve("fish_calibration.toml")
     assert out["status"] == "optimal"
@@ -27,6 +27,7 @@ def test_cli_fish_calibration():
     assert set(out["values"]) == {"k_f", "amplitude1", "amplitude2", "c_x", "c_y", "c_r"}
 
 
+@pytest.mark.cli
 def test_cli_steering_identification():
     out = _solve("steering_identification.toml")
     assert out["status"] == "optimal" and out["bank_size"] == 20
@@ -39,9 +40,8 @@ def test_cli_bad_value_exits_2_naming_the_field(tmp_path):
     """In-process (typer's runner) to keep the suite fast; the subprocess tests above cover the console path."""
     from typer.testing import CliRunner
 
-    import fishocp.problems.fish_calibration  # noqa: F401  (registers the kind)
-    import fishocp.sysid  # noqa: F401
-    from fishocp.cli import app
+    import fishocp.applications.steering  # noqa: F401
+    from fishocp.cli.app import app
 
     bad = tmp_path / "bad.toml"
     bad.write_text('kind = "steering_identification"\nbias_range = 0.9\n')

@@ -9,14 +9,24 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import fishocp.tomography as tomo
-from fishocp.errors import ConfigError, ProblemError
-from fishocp.status import Status
-from fishocp.tomography import (
-    Fan, FlowSpec, GriddedField, ParticleVehicle, RadialField, Scenario, Tomography, TomographyGrid, Trajectory,
-    UniformField, VortexField, integration_error,
+import fishocp.applications.tomography as tomo
+from fishocp.applications.tomography import (
+    Fan,
+    FlowSpec,
+    GriddedField,
+    ParticleVehicle,
+    RadialField,
+    Scenario,
+    Tomography,
+    TomographyGrid,
+    Trajectory,
+    UniformField,
+    VortexField,
+    integration_error,
 )
-from fishocp.tomography.solvers import KACZMARZ_STATUS, OSQP_STATUS
+from fishocp.applications.tomography.solvers import KACZMARZ_STATUS
+from fishocp.core.errors import ConfigError, ProblemError
+from fishocp.core.status import Status
 
 SOLVERS = [pytest.param("kaczmarz", id="kaczmarz"), pytest.param("osqp", id="osqp")]
 # Recovery tolerance (max |f - f_true|, m/s) on noise-free particle data in a piecewise-constant
@@ -231,12 +241,9 @@ def test_unvisited_cells_are_masked_or_filled(solver: str) -> None:
     np.testing.assert_allclose(filled.flow[:, 0], 0.1, atol=1e-6)
 
 
-def test_status_tables_are_explicit_and_complete() -> None:
-    from osqp import SolverStatus
-
-    assert set(OSQP_STATUS) == set(SolverStatus.__members__)
-    assert OSQP_STATUS["OSQP_SOLVED"] is Status.OPTIMAL and OSQP_STATUS["OSQP_MAX_ITER_REACHED"] is Status.ITERATION_LIMIT
+def test_kaczmarz_status_table_is_explicit() -> None:
     assert KACZMARZ_STATUS["max_sweeps"] is Status.ITERATION_LIMIT
+    assert KACZMARZ_STATUS["converged"] is Status.OPTIMAL
 
 
 def test_iteration_limit_returns_no_numbers(gridded_case) -> None:

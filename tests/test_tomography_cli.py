@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-import fishocp.tomography  # noqa: F401  (registers the kind until fishocp/__init__ imports it)
-from fishocp.cli import app
+import fishocp.applications.tomography  # noqa: F401  (registers the kind until fishocp/__init__ imports it)
+from fishocp.cli.app import app
 
 ROOT = Path(__file__).resolve().parents[1]
 FILES = sorted((ROOT / "problems").glob("tomography_*.toml"))
@@ -22,9 +22,10 @@ def test_the_three_files_exist() -> None:
                                        "tomography_pool_60cells.toml"]
 
 
+@pytest.mark.cli
 @pytest.mark.parametrize("path", FILES, ids=lambda p: p.stem)
 def test_cli_subprocess_json(path: Path) -> None:
-    cmd = [sys.executable, "-c", "import fishocp.tomography, fishocp.cli; fishocp.cli.main()", "solve", str(path), "--json"]
+    cmd = [sys.executable, "-c", "import fishocp.applications.tomography, fishocp.cli; fishocp.cli.main()", "solve", str(path), "--json"]
     run = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=60)
     assert run.returncode == 0, run.stderr
     report = json.loads(run.stdout)

@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
+from fishocp.applications.tomography import Fan, RadialField, Scenario, Tomography, TomographyGrid, UniformField
 from fishocp.models.base import Model
 from fishocp.models.flow_fish import AHCGains, FlowFish, FlowFishParams
-from fishocp.tomography import Fan, RadialField, Scenario, Tomography, TomographyGrid, UniformField
 
 HEADING_BAND = 0.3
 """rad: Sec. 6.3, Fig. 6.7b - with AHC the heading stays within +-0.3 rad of the entry heading."""

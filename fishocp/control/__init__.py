@@ -1,10 +1,15 @@
-"""Heading controllers under unreliable communication (Sec. 4.1-4.2, Eq. 6.18) and their metrics."""
-from .mpc import EventTriggeredMPC, EventTriggeredMPCLoop, MPCController, MPCPlan, StepResult
+"""Controllers for discrete LTI plants over unreliable links: PETC with predictors, OSFC, PID, triggers, event-triggered MPC.
+
+They run against any plant through the robot/remote interface of
+:func:`fishocp.applications.steering.loop.run_loop`; their defaults are the seed's
+steering model (Eq. 4.1) and gains (Eq. 4.20).
+"""
+from .mpc import EventTriggeredMPC, EventTriggeredMPCLoop, MPCController, MPCCost, MPCPlan, StepResult
 from .osfc import OSFC
 from .petc import PETC, PETCGains
 from .pid import AHC, PID, PIDGains
 from .triggers import CostRiseTrigger, PeriodicTrigger, StateErrorTrigger, TriggerKind
 
-__all__ = ["EventTriggeredMPC", "EventTriggeredMPCLoop", "MPCController", "MPCPlan", "StepResult", "OSFC", "PETC",
-           "PETCGains", "AHC", "PID", "PIDGains", "CostRiseTrigger", "PeriodicTrigger", "StateErrorTrigger",
+__all__ = ["EventTriggeredMPC", "EventTriggeredMPCLoop", "MPCController", "MPCCost", "MPCPlan", "StepResult", "OSFC",
+           "PETC", "PETCGains", "AHC", "PID", "PIDGains", "CostRiseTrigger", "PeriodicTrigger", "StateErrorTrigger",
            "TriggerKind"]

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from fishocp.methods.lti.model import DiscreteLTI, seed_steering_model
+
 from .petc import Observer, Packet, PETCGains, straight_state
 
 __all__ = ["HeldInput", "OSFC"]
@@ -47,18 +49,21 @@ class OSFC(HeldInput):
     ----------
     gains
         ``K, L, H`` (default Eq. 4.20).
+    model
+        The discrete single-input, single-output model of the observer (default Eq. 4.1).
     """
 
     name = "OSFC"
 
-    def __init__(self, gains: PETCGains | None = None) -> None:
+    def __init__(self, gains: PETCGains | None = None, model: DiscreteLTI | None = None) -> None:
         super().__init__()
         self.gains = gains or PETCGains.seed()
-        self.observer = Observer(self.gains)
+        self.model = model or seed_steering_model()
+        self.observer = Observer(self.gains, self.model)
 
     def reset(self, k: int, y: float) -> None:
         """Task divider: the observer restarts at the straight-swimming state for ``y``."""
-        self.observer.reset(straight_state(y))
+        self.observer.reset(straight_state(y, self.model))
 
     def remote_packet(self, k: int, y: float) -> Packet:
         """Every slot: ``u = -K x_bar(k) + H q_3(k)`` (Eq. 4.21, triggered)."""

@@ -20,7 +20,7 @@ One control sample ``k`` (sample time 0.5 s) runs, in order:
 
 The remote side holds Predictor-2/Integrator-2 as a *mirror* :class:`PredictorSide`
 fed with the same packet arrivals (known through the channel's acknowledgement), so
-the two copies are identical by construction (tested).  A packet delayed by ``d``
+the two copies are identical by construction.  A packet delayed by ``d``
 samples is propagated over those samples with the inputs the robot applied.
 """
 from __future__ import annotations
@@ -29,11 +29,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ProblemError
-from ..models.steering import STEERING_A, STEERING_B, STEERING_C
-from ..validation import require_finite
+from fishocp.core.errors import ProblemError
+from fishocp.core.validation import require_finite, require_nonnegative
+from fishocp.methods.lti.model import DiscreteLTI, seed_steering_model
 
-__all__ = ["PETCGains", "Packet", "PredictorSide", "Observer", "PETC", "straight_state"]
+__all__ = ["PETCGains", "Packet", "PredictorSide", "Observer", "PETC", "straight_state", "siso_matrices"]
 
 
 @dataclass(frozen=True)
@@ -43,11 +43,13 @@ class PETCGains:
     Attributes
     ----------
     K
-        State-feedback gain, 3 entries (rad of bias per unit state).
+        State-feedback gain, one entry per state (rad of bias per unit state).
     L
-        Observer gain, 3 entries.
+        Observer gain, one entry per state.
     H
         Integral gain (rad of bias per rad-sample of integrated heading error).
+
+    The defaults are Eq. 4.20, for the three states of the steering model Eq. 4.1.
     """
 
     K: tuple[float, ...] = (3.45, -3.04, 2.67)
@@ -56,11 +58,27 @@ class PETCGains:
 
     def __post_init__(self) -> None:
         for name in ("K", "L"):
-            arr = np.asarray(getattr(self, name), dtype=float)
-            if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-                raise ProblemError(f"`{name}` must be 3 finite numbers (got {getattr(self, name)!r})")
+            try:
+                arr = np.asarray(getattr(self, name), dtype=float)
+            except (TypeError, ValueError):
+                arr = np.empty(0)
+            if arr.ndim != 1 or arr.size == 0 or not np.all(np.isfinite(arr)):
+                raise ProblemError(f"`{name}` must be a non-empty list of finite numbers (got {getattr(self, name)!r})")
             object.__setattr__(self, name, tuple(float(v) for v in arr))
+        if len(self.K) != len(self.L):
+            raise ProblemError(f"`K` and `L` must have one entry per state (got {len(self.K)} and {len(self.L)})")
         require_finite("H", self.H)
+
+    def check_model(self, model: DiscreteLTI) -> None:
+        """Refuse a model whose state count differs from the gains'.
+
+        Raises
+        ------
+        ProblemError
+            ``len(K) != model.n``.
+        """
+        if len(self.K) != model.n:
+            raise ProblemError(f"`K` has {len(self.K)} entries but the model {model.name or ''} has {model.n} states")
 
     @classmethod
     def seed(cls) -> PETCGains:
@@ -77,12 +95,23 @@ class PETCGains:
         return cls(K=(3.7, -3.33, 2.93))
 
 
-def _matrices() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    return np.array(STEERING_A), np.array(STEERING_B).ravel(), np.array(STEERING_C).ravel()
+def siso_matrices(model: DiscreteLTI) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(A (n, n), b (n,), c (n,))`` of a single-input, single-output model.
+
+    Raises
+    ------
+    ProblemError
+        The model has more than one input or output.
+    """
+    if model.m != 1 or model.p != 1:
+        raise ProblemError(f"the controller needs a single-input, single-output model (got {model.m} inputs, "
+                           f"{model.p} outputs)")
+    A, B, C, _ = model.matrices()
+    return A, B[:, 0], C[0]
 
 
-def straight_state(y: float) -> np.ndarray:
-    """State of Eq. 4.1 for straight swimming with heading error ``y`` (rad).
+def straight_state(y: float, model: DiscreteLTI | None = None) -> np.ndarray:
+    """State of the model (default Eq. 4.1) for straight swimming with heading error ``y`` (rad).
 
     The eigenvector of ``A`` for its eigenvalue nearest 1 (the heading mode: ``psi``
     constant at zero bias), scaled so that ``C x = y``.  The task divider (Sec. 4.2.2)
@@ -90,7 +119,7 @@ def straight_state(y: float) -> np.ndarray:
     new reference leaves a heading error.  (Resetting to ``x = 0`` would tell the
     observer the error is zero, and its slow poles would take seconds to notice.)
     """
-    A, _, C = _matrices()
+    A, _, C = siso_matrices(model or seed_steering_model())
     w, v = np.linalg.eig(A)
     i = int(np.argmin(np.abs(w - 1.0)))
     vec = np.real(v[:, i])
@@ -127,10 +156,12 @@ class PredictorSide:
     Runs in the robot (``i = 1``) and, mirrored, in the remote controller (``i = 2``).
     """
 
-    def __init__(self, gains: PETCGains) -> None:
-        self.A, self.B, self.C = _matrices()
+    def __init__(self, gains: PETCGains, model: DiscreteLTI | None = None) -> None:
+        model = model or seed_steering_model()
+        gains.check_model(model)
+        self.A, self.B, self.C = siso_matrices(model)
         self.K, self.H = np.array(gains.K), gains.H
-        self.z, self.q = np.zeros(3), 0.0
+        self.z, self.q = np.zeros(model.n), 0.0
         self.pending_y: float | None = None
         self.history: dict[int, float] = {}
         self.k = 0
@@ -168,10 +199,12 @@ class PredictorSide:
 class Observer:
     """Remote observer Eq. 4.14 and Integrator-3 Eq. 4.17."""
 
-    def __init__(self, gains: PETCGains) -> None:
-        self.A, self.B, self.C = _matrices()
+    def __init__(self, gains: PETCGains, model: DiscreteLTI | None = None) -> None:
+        model = model or seed_steering_model()
+        gains.check_model(model)
+        self.A, self.B, self.C = siso_matrices(model)
         self.L = np.array(gains.L)
-        self.xbar, self.q3 = np.zeros(3), 0.0
+        self.xbar, self.q3 = np.zeros(model.n), 0.0
 
     def reset(self, xbar: np.ndarray) -> None:
         """Task divider: restart at ``xbar`` with ``q_3 = 0``."""
@@ -223,28 +256,30 @@ class PETC(MirroredRemote):
         ``K, L, H`` (default Eq. 4.20).
     sigma
         Threshold of Eq. 4.19, >= 0 (Fig. 4.4: 0.2).
+    model
+        The discrete single-input, single-output model the observer and predictors run
+        (default: the steering model Eq. 4.1).
 
     Notes
     -----
     ``sigma = 0`` triggers whenever ``z_2 != x_bar``; over a perfect channel the
-    loop is then the observed-state feedback ``u = -K x_bar + H q_3`` (tested).
+    loop is then the observed-state feedback ``u = -K x_bar + H q_3``.
     """
 
     name = "PETC"
 
-    def __init__(self, gains: PETCGains | None = None, sigma: float = 0.2) -> None:
+    def __init__(self, gains: PETCGains | None = None, sigma: float = 0.2, model: DiscreteLTI | None = None) -> None:
         self.gains = gains or PETCGains.seed()
-        if require_finite("sigma", sigma) < 0:
-            raise ProblemError(f"`sigma` must be >= 0 (got {sigma!r})")
-        self.sigma = float(sigma)
-        self.observer = Observer(self.gains)
-        self.mirror = PredictorSide(self.gains)
-        self.robot = PredictorSide(self.gains)
+        self.model = model or seed_steering_model()
+        self.sigma = require_nonnegative("sigma", sigma)
+        self.observer = Observer(self.gains, self.model)
+        self.mirror = PredictorSide(self.gains, self.model)
+        self.robot = PredictorSide(self.gains, self.model)
         self.event = (0.0, 0.0)
 
     def reset(self, k: int, y: float) -> None:
         """Task divider: observer and predictors restart at the straight-swimming state for ``y``."""
-        x0 = straight_state(y)
+        x0 = straight_state(y, self.model)
         self.observer.reset(x0)
         self.mirror.reset(k, x0)
         self.robot.reset(k, x0)

@@ -14,8 +14,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..models.flow_fish import AHCGains
-from ..validation import require_finite
+from fishocp.core.validation import require_finite
+from fishocp.models.flow_fish import AHCGains
+
 from .osfc import HeldInput
 from .petc import Packet
 

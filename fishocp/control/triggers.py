@@ -1,7 +1,7 @@
 """Event triggers of the dropout-aware MPC: when the remote side sends a new plan.
 
 Each trigger is a small frozen object with ``should_update(x, x_pred, t, ...)``
-(STYLE item 9): ``x`` is the observed (augmented) state, ``x_pred`` the state the
+: ``x`` is the observed (augmented) state, ``x_pred`` the state the
 robot's buffer/predictor assumes, both known to the remote side through its mirror.
 """
 from __future__ import annotations
@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ProblemError
-from ..validation import require_finite
+from fishocp.core.errors import ProblemError
+from fishocp.core.validation import require_nonnegative
 
 __all__ = ["TriggerKind", "StateErrorTrigger", "CostRiseTrigger", "PeriodicTrigger", "make_trigger"]
 
@@ -41,8 +41,7 @@ class StateErrorTrigger:
     sigma: float = 0.2
 
     def __post_init__(self) -> None:
-        if require_finite("sigma", self.sigma) < 0:
-            raise ProblemError(f"`sigma` must be >= 0 (got {self.sigma!r})")
+        require_nonnegative("sigma", self.sigma)
 
     def should_update(self, x: np.ndarray, x_pred: np.ndarray, t: float, *, plan_cost: float | None = None,
                       optimal_cost: float | None = None) -> bool:
@@ -74,8 +73,7 @@ class CostRiseTrigger:
 
     def __post_init__(self) -> None:
         for name in ("threshold", "floor", "sigma"):
-            if require_finite(name, getattr(self, name)) < 0:
-                raise ProblemError(f"`{name}` must be >= 0 (got {getattr(self, name)!r})")
+            require_nonnegative(name, getattr(self, name))
 
     def should_update(self, x: np.ndarray, x_pred: np.ndarray, t: float, *, plan_cost: float | None = None,
                       optimal_cost: float | None = None) -> bool:

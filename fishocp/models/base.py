@@ -2,7 +2,7 @@
 
 The dynamics ``f(x, u) -> xdot`` are written once, symbolically; numeric
 evaluation, simulation, linearisation and OCP transcription all call that same
-Function (DESIGN.md, "Model").
+Function.
 """
 from __future__ import annotations
 

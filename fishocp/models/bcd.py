@@ -28,10 +28,10 @@ from functools import cached_property
 
 import casadi as ca
 import numpy as np
-from scipy.optimize import brentq
 
-from ..validation import require_positive, require_real
-from ..errors import ProblemError
+from fishocp.core.errors import ProblemError
+from fishocp.core.validation import require_positive, require_real
+
 from .base import Model
 
 __all__ = ["BCDParams", "BCD"]
@@ -211,6 +211,8 @@ class BCD(Model):
         u_max
             Gas generation bound, m^3/s; default :attr:`BCDParams.u_max`.
         """
+        from scipy.optimize import brentq
+
         p = self.params
         u = p.u_max if u_max is None else require_positive("u_max", u_max)
         lin = p.rho * p.g * p.neutral_volume / p.p_atm

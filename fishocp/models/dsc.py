@@ -20,10 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import brentq
 
-from ..errors import ProblemError
-from ..validation import as_real_array, require_finite, require_in, require_positive
+from fishocp.core.errors import ProblemError
+from fishocp.core.validation import as_real_array, require_finite, require_in, require_positive
 
 __all__ = ["TravellingWave", "relative_angle", "DSC", "DSCDesign", "design_dsc", "distortion_table"]
 
@@ -65,6 +64,8 @@ class TravellingWave:
 
         ``x_0 = 0``; each ``x_{i+1} > x_i`` solves ``|p_{i+1} - p_i| = l_i`` on the wave.
         """
+        from scipy.optimize import brentq
+
         lengths = as_real_array("lengths", lengths)
         if lengths.ndim != 1 or np.any(lengths <= 0):
             raise ProblemError(f"`lengths` must be a 1-D array of positive lengths (got {lengths!r})")
@@ -212,6 +213,8 @@ def design_dsc(amplitude1: float, amplitude2: float, target: float = 0.5 * math.
     r2
         Plate radius, m (scales the mechanism, not its angles).
     """
+    from scipy.optimize import brentq
+
     target = require_finite("target", target)
     base = DSC.from_amplitudes(amplitude1, amplitude2, 0.0, r2)
     wrap = lambda a: (a + math.pi) % (2 * math.pi) - math.pi  # noqa: E731

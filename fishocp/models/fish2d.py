@@ -30,7 +30,7 @@ Sign conventions (and how the seed's equations are read)
   ``(u_bar, v_bar, r_bar)``, as the seed's simulator (Eq. 3.29) does.
 
 The lateral mean force ``F_yd`` vanishes identically: the half-period shift maps
-``a_i -> -a_i`` and flips ``F_yd`` (tested).
+``a_i -> -a_i`` and flips ``F_yd``.
 """
 from __future__ import annotations
 
@@ -43,8 +43,9 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from ..errors import ProblemError
-from ..validation import require_finite, require_in, require_positive
+from fishocp.core.errors import ProblemError
+from fishocp.core.validation import require_finite, require_in, require_nonnegative, require_positive
+
 from .base import Model
 
 __all__ = ["Damping", "Fish2DParams", "Fish2D", "ENVELOPE_FREQUENCY", "ENVELOPE_BIAS"]
@@ -138,8 +139,7 @@ class Fish2DParams:
                      "s_x", "s_y", "k_f", "rho"):
             require_positive(name, getattr(self, name))
         for name in ("k11", "k22", "k55", "v_c"):
-            if require_finite(name, getattr(self, name)) < 0:
-                raise ProblemError(f"`{name}` must be >= 0 (got {getattr(self, name)!r})")
+            require_nonnegative(name, getattr(self, name))
         require_in("amplitude1", self.amplitude1, 0.0, 0.5)
         require_in("amplitude2", self.amplitude2, 0.0, 0.5)
         require_finite("phase2", self.phase2)
@@ -164,7 +164,7 @@ class Fish2DParams:
     def seed_calibrated(cls) -> Fish2DParams:
         """Table 3.1 with ``k_F, A1, A2, c_x, c_y, c_r`` fitted to the measurements of Sec. 2.5.
 
-        Computed once by :class:`fishocp.problems.fish_calibration.FishCalibration`
+        Computed once by :class:`fishocp.applications.steering.calibration.FishCalibration`
         with its defaults (top speed 0.35 m/s at 3 Hz; turn rate 0.48 rad/s and
         radius 0.37 m at 0.5 rad bias, 2.4 Hz): :data:`CALIBRATED`.
         ``tests/test_fish2d_calibration.py`` re-runs the fit and checks these digits.
@@ -193,7 +193,7 @@ CALIBRATED: dict[str, float] = {
 
 Reproduces 0.35 m/s at 3 Hz and 0.48 rad/s, 0.37 m at 0.5 rad / 2.4 Hz to 4e-6
 (relative); the amplitudes stay at the 0.5 rad bound.  See
-:mod:`fishocp.problems.fish_calibration` for why the drag coefficients are fitted."""
+:mod:`fishocp.applications.steering.calibration` for why the drag coefficients are fitted."""
 
 
 class Fish2D(Model):

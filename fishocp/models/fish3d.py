@@ -65,11 +65,11 @@ from functools import cached_property
 
 import casadi as ca
 import numpy as np
-from scipy.optimize import brentq, root
 
-from ..errors import ProblemError
-from ..validation import require_finite, require_in, require_positive
-from .base import Model
+from fishocp.core.errors import ProblemError
+from fishocp.core.validation import require_finite, require_in, require_int, require_positive
+
+from .base import Model, rk4_step
 from .bcd import BCD, BCDParams, neutral_surface_volume
 
 __all__ = ["Fish3DParams", "Fish3D"]
@@ -338,6 +338,8 @@ class Fish3D(Model):
         ProblemError
             Non-positive frequency, or no steady forward motion is found.
         """
+        from scipy.optimize import brentq, root
+
         freq = require_positive("frequency", frequency)
         b = require_in("bias", bias, -math.pi / 2, math.pi / 2, closed=(False, False))
         fun = self._stroke_average
@@ -368,17 +370,16 @@ class Fish3D(Model):
         rest (neutral at 1 m, tail phase 0), averaged over whole strokes after
         ``settle_strokes``; m/s, m/s, rad/s.
         """
-        from ..sim.integrators import Method, simulate  # the sim package builds on the models
-
         freq = require_positive("frequency", frequency)
         b = require_in("bias", bias, -math.pi / 2, math.pi / 2, closed=(False, False))
         for name, value in (("settle_strokes", settle_strokes), ("average_strokes", average_strokes),
                             ("steps_per_stroke", steps_per_stroke)):
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ProblemError(f"`{name}` must be an integer >= 1 (got {value!r})")
+            require_int(name, value, minimum=1)
         n_avg = average_strokes * steps_per_stroke
         n = settle_strokes * steps_per_stroke + n_avg
-        sim = simulate(self, self.rest_state(1.0), np.tile([freq, b, 0.0, 0.0], (n, 1)),
-                       1.0 / (freq * steps_per_stroke), Method.RK4)
-        late = sim.x[-n_avg - 1:-1]
+        x, u = ca.SX.sym("x", self.nx), ca.SX.sym("u", self.nu)
+        step = ca.Function("rk4_step", [x, u], [rk4_step(self.f, x, u, 1.0 / (freq * steps_per_stroke))])
+        x0 = self.rest_state(1.0)
+        states = np.vstack([x0, np.asarray(step.mapaccum(n)(x0, np.tile([freq, b, 0.0, 0.0], (n, 1)).T)).T])
+        late = states[-n_avg - 1:-1]
         return float(late[:, 4].mean()), float(late[:, 5].mean()), float(late[:, 7].mean())

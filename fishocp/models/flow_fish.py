@@ -8,7 +8,7 @@ positive moment about Z turns X toward Y.  State
 ``x = [X, u, Y, v, psi, r]`` in the seed's row order of Eq. 6.15; input
 ``tau = [T_x, T_y, N_T]`` (N, N, N m), the actuation vector of Eq. 3.2.
 
-Seed readings (DESIGN.md: choose the physically consistent reading, say so)
+Seed readings (where the text is ambiguous, the physically consistent reading)
 --------------------------------------------------------------------------
 * Eq. 6.15 is printed garbled (rows "u u", "v v", "I_y", "Tr"); it is read as
   the six rows ``Xdot, udot, Ydot, vdot, psidot = r, rdot``.
@@ -54,8 +54,9 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..errors import ProblemError
-from ..validation import require_finite, require_positive
+from fishocp.core.errors import ProblemError
+from fishocp.core.validation import require_finite, require_positive
+
 from .base import Model
 
 __all__ = ["FlowFishParams", "AHCGains", "FlowFish", "wrap_angle"]
@@ -188,7 +189,7 @@ class FlowFish(Model):
     ----------
     flow
         Any object with ``symbolic(p) -> 2-vector`` (m/s) at position ``p`` (m),
-        e.g. a :class:`fishocp.tomography.fields.FlowField`; ``None`` is still water.
+        e.g. a :class:`fishocp.applications.tomography.fields.FlowField`; ``None`` is still water.
     params
         Physical parameters; default :meth:`FlowFishParams.seed`.
 

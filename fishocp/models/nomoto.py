@@ -9,7 +9,7 @@ Readings of the seed
 * ``r`` does not depend on ``v`` in Eq. 3.26 (its (2,1) entry is 0), so the
   numerator ``a1 s + a2 = a1 (s + Y_|v|/m1)`` cancels the pole ``-Y_|v|/m1`` of
   Eq. 3.27 exactly: ``r/delta = a1 / (s + N_|r|/m3)``.  Eq. 3.27 is kept as
-  printed; :attr:`NomotoModel.cancelled_pole` names the cancelled factor.
+  printed; the cancelled factor is the pole ``-Y_|v|/m1`` of :attr:`NomotoModel.poles`.
 * In the body frame of :mod:`fishocp.models.fish2d`, ``Y_delta = -k_F F_xd_bar``
   (a positive bias pushes the stern to starboard); the seed's ``Y_delta = k_F
   F_xd_bar`` is the same force in the tail-ward DSC frame.  ``N_delta = k_F d0
@@ -22,7 +22,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..validation import require_finite, require_positive
+from fishocp.core.validation import require_finite, require_positive
+
 from .fish2d import Fish2D
 
 if TYPE_CHECKING:
@@ -113,11 +114,6 @@ class NomotoModel:
         """``{-Y_|v|/m1, -N_|r|/m3}``, rad/s (Sec. 3.3)."""
         return np.array([-self.y_v / self.m1, -self.n_r / self.m3])
 
-    @property
-    def cancelled_pole(self) -> float:
-        """``-Y_|v|/m1``: the pole the numerator of Eq. 3.27 cancels, rad/s."""
-        return -self.y_v / self.m1
-
     def state_space(self) -> control.StateSpace:
         """Eq. 3.26: states ``[v, r]``, input ``delta``, outputs ``[v, r]`` (continuous time)."""
         a = np.array([[-self.y_v / self.m1, -self.m2 * self.u0 / self.m1], [0.0, -self.n_r / self.m3]])
@@ -145,16 +141,6 @@ class NomotoModel:
         import control
 
         return control.sample_system(self.heading_tf(), require_positive("dt", dt), method="zoh")
-
-    def discrete_yaw_rate_tf(self, dt: float = EQ_3_31_DT) -> control.TransferFunction:
-        """Eq. 3.27 discretised with a zero-order hold at ``dt`` s."""
-        import control
-
-        return control.sample_system(self.yaw_rate_tf(), require_positive("dt", dt), method="zoh")
-
-    def steady_turn_gain(self) -> float:
-        """``r/delta`` at s = 0, rad/s per rad: ``N_delta / N_|r|``."""
-        return self.n_delta / self.n_r
 
 
 def heading_rate_after_step(tf: control.TransferFunction, t_end: float = 10.0) -> float:

@@ -3,8 +3,7 @@
 Sign conventions
 ----------------
 - Input ``u = δ``: the bias angle of the tail-flapping pattern, rad.
-- Output ``y = ψ``: the heading (yaw) angle, rad, measured from the inertial X axis toward Y
-  (DESIGN.md, "Conventions").
+- Output ``y = ψ``: the heading (yaw) angle, rad, measured from the inertial X axis toward Y.
 - Sample time 0.5 s (2 Hz): the rate at which the identification experiment of Sec. 3.4 sent
   the bias input and at which the controllers of Chapter 4 run.
 

@@ -1,14 +1,15 @@
-"""Declarative problem classes, one module per problem family."""
-from .base import Problem
-from .bcd_depth import BCDMinTimeDepthChange, FeasibilityReport
-from .gain_specs import LQR, ContinuousPoles, ContinuousSpec, Kalman, NoiseEntry, Poles
-from .gains import GainAnalysis, GainSet, GainSynthesis, analyse_gains
-from .min_time import MinTimeBatch, MinTimeJerk
-from .ocp import MinTimeOCP
-from .steering_scenario import SteeringScenario
-from .fish3d_maneuver import Fish3DManeuver, ManeuverPhase
+"""Generic declarative problems: what is wanted, for any model.
 
-__all__ = ["Problem", "MinTimeJerk", "MinTimeBatch", "BCDMinTimeDepthChange", "FeasibilityReport", "MinTimeOCP",
+The seed's own problems (the BCD depth change, the steering scenarios, the
+tomography of the pool, ...) are in :mod:`fishocp.applications`.
+"""
+from fishocp.core.problem import Problem
+from fishocp.methods.min_time_ocp import MinTimeOCP
+
+from .gains.problem import GainAnalysis, GainSet, GainSynthesis, analyse_gains
+from .gains.specs import LQR, ContinuousPoles, ContinuousSpec, Kalman, NoiseEntry, Poles
+from .min_time_jerk import MinTimeBatch, MinTimeJerk
+
+__all__ = ["Problem", "MinTimeJerk", "MinTimeBatch", "MinTimeOCP",
            "GainSynthesis", "GainAnalysis", "GainSet", "analyse_gains",
-           "Poles", "ContinuousPoles", "ContinuousSpec", "LQR", "Kalman", "NoiseEntry", "SteeringScenario",
-           "Fish3DManeuver", "ManeuverPhase"]
+           "Poles", "ContinuousPoles", "ContinuousSpec", "LQR", "Kalman", "NoiseEntry"]

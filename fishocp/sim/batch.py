@@ -17,8 +17,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import ProblemError
-from ..models.base import Model
+from fishocp.core.errors import ProblemError
+from fishocp.core.validation import require_int
+from fishocp.models.base import Model
+
 from .integrators import Method, Simulation, check_inputs, step_function
 from .vectorize import numpy_function
 
@@ -51,8 +53,7 @@ def simulate_batch(model: Model, x0: ArrayLike, inputs: ArrayLike, dt: float,
         ``x`` of shape ``(n_runs, n_steps + 1, nx)``.
     """
     x0, inputs = check_inputs(model, x0, inputs, batched=True)
-    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
-        raise ProblemError(f"`threads` must be an integer >= 1 (got {threads!r})")
+    require_int('threads', threads, minimum=1)
     runs, n, nu = inputs.shape
     step = step_function(model, dt, method, substeps)  # validates method, dt, substeps
     method = Method(method)

@@ -25,8 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import ProblemError
-from ..validation import require_finite
+from fishocp.core.errors import ProblemError
+from fishocp.core.validation import require_finite, require_multiple, require_nonnegative
 
 __all__ = ["Channel", "Session", "Perfect", "ConstantRate", "BernoulliLoss", "GilbertElliott", "FixedDelay",
            "Composite", "ChannelSpec"]
@@ -223,16 +223,11 @@ class FixedDelay(Channel):
     delay: float = 0.5
 
     def __post_init__(self) -> None:
-        if require_finite("delay", self.delay) < 0:
-            raise ProblemError(f"`delay` must be >= 0 s (got {self.delay!r})")
+        require_nonnegative("delay", self.delay, 's')
 
     def steps(self, sample_time: float) -> int:
         """The delay in control samples."""
-        ratio = self.delay / sample_time
-        k = round(ratio)
-        if not math.isclose(ratio, k, abs_tol=1e-9):
-            raise ProblemError(f"`delay` = {self.delay!r} s must be a multiple of the sample time {sample_time!r} s")
-        return k
+        return require_multiple("delay", self.delay, sample_time, "the sample time", minimum=0)
 
     def session(self, rng: np.random.Generator, sample_time: float) -> Session:
         """A constant-delay session."""
@@ -320,8 +315,7 @@ class ChannelSpec:
             if not isinstance(self.burst, GilbertElliott):
                 raise ProblemError(f"`channels.burst` must be a GilbertElliott table (got {self.burst!r})")
             parts.append(self.burst)
-        if require_finite("channels.delay", self.delay) < 0:
-            raise ProblemError(f"`channels.delay` must be >= 0 s (got {self.delay!r})")
+        require_nonnegative("channels.delay", self.delay, 's')
         if self.delay > 0:
             parts.append(FixedDelay(self.delay))
         object.__setattr__(self, "parts", tuple(parts))

@@ -13,9 +13,9 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import ProblemError
-from ..models.base import Model, rk4_step
-from ..validation import as_real_array, require_positive
+from fishocp.core.errors import ProblemError
+from fishocp.core.validation import as_real_array, require_int, require_positive
+from fishocp.models.base import Model, rk4_step
 
 __all__ = ["Method", "step_function", "simulate", "Simulation"]
 
@@ -50,8 +50,7 @@ def step_function(model: Model, dt: float, method: Method | str = Method.RK2, su
     RK2 (Heun): ``k1 = f(x, u)``, ``k2 = f(x + h k1, u)``, ``x+ = x + h (k1 + k2) / 2``.
     """
     dt = require_positive("dt", dt)
-    if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
-        raise ProblemError(f"`substeps` must be an integer >= 1 (got {substeps!r})")
+    require_int('substeps', substeps, minimum=1)
     try:
         method = Method(method)
     except ValueError as exc:

@@ -7,14 +7,19 @@ explicit :class:`numpy.random.Generator` or integer seed.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import ProblemError
-from ..validation import as_real_array, require_finite, require_positive
+from fishocp.core.errors import ProblemError
+from fishocp.core.validation import (
+    as_real_array,
+    require_int,
+    require_multiple,
+    require_nonnegative,
+    require_positive,
+)
 
 __all__ = ["PositionSensor", "heading_from_positions", "as_generator"]
 
@@ -48,16 +53,11 @@ class PositionSensor:
 
     def __post_init__(self) -> None:
         require_positive("rate", self.rate)
-        if require_finite("noise", self.noise) < 0:
-            raise ProblemError(f"`noise` must be >= 0 m (got {self.noise!r})")
+        require_nonnegative("noise", self.noise, 'm')
 
     def stride(self, dt: float) -> int:
         """Simulation steps per sensor sample; ``1 / rate`` must be a multiple of ``dt``."""
-        ratio = 1.0 / (self.rate * require_positive("dt", dt))
-        k = round(ratio)
-        if k < 1 or not math.isclose(ratio, k, rel_tol=1e-9):
-            raise ProblemError(f"sensor period 1/`rate` = {1 / self.rate:g} s must be a multiple of `dt` = {dt:g} s")
-        return k
+        return require_multiple("1/rate", 1.0 / self.rate, require_positive("dt", dt), "`dt`")
 
     def measure(self, t: ArrayLike, x: ArrayLike, dt: float, rng: np.random.Generator | int) -> tuple[np.ndarray, np.ndarray]:
         """Sample ``x`` (``(..., n_t, nx)`` on the grid ``t``) at :attr:`rate` and add noise.
@@ -91,8 +91,7 @@ def heading_from_positions(xy: ArrayLike, lag: int = 1) -> np.ndarray:
         Shape ``(..., n - lag)``: the heading at samples ``lag, ..., n-1``.
     """
     xy = as_real_array("xy", xy)
-    if isinstance(lag, bool) or not isinstance(lag, int) or lag < 1:
-        raise ProblemError(f"`lag` must be an integer >= 1 (got {lag!r})")
+    require_int('lag', lag, minimum=1)
     if xy.ndim < 2 or xy.shape[-1] != 2 or xy.shape[-2] <= lag:
         raise ProblemError(f"`xy` must have shape (..., n > lag, 2) (got {xy.shape}, lag {lag})")
     d = xy[..., lag:, :] - xy[..., :-lag, :]

@@ -12,7 +12,7 @@ from collections.abc import Callable
 import casadi as ca
 import numpy as np
 
-from ..errors import ProblemError
+from fishocp.core.errors import ProblemError
 
 __all__ = ["numpy_function"]
 

@@ -1,0 +1,303 @@
+"""Tracking the minimum-time depth plan on the nonlinear BCD (Sec. 5.2.4, Fig. 5.11-5.13).
+
+The plan is the closed-form virtual profile of Eq. 5.25-5.37
+(:meth:`BCDMinTimeDepthChange.virtual`).  The plant is Eq. 5.16 integrated by
+RK4 with fine sub-steps from the model's own CasADi Function; the actuator
+saturates at ``|u| <= u_max``.  Depth is measured with Gaussian noise once per
+control interval; depth and velocity are estimated by a steady-state Kalman
+filter whose prediction is the model's own step (gain from the double
+integrator's Riccati equation).
+"""
+from __future__ import annotations
+
+import enum
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import casadi as ca
+import numpy as np
+
+from fishocp.core.errors import ProblemError
+from fishocp.core.problem import Scenario
+from fishocp.core.solution import SolveStats
+from fishocp.core.status import Status
+from fishocp.core.validation import require_finite, require_in, require_int, require_positive
+from fishocp.models.base import rk4_step
+from fishocp.models.bcd import BCD, BCDParams
+from fishocp.results.simulation import SimulationSolution
+
+from .depth_change import BCDMinTimeDepthChange
+from .nmpc import DepthNMPC
+from .pda import PDAGains, PDATracker
+
+__all__ = ["TrackingController", "BCDTracking"]
+
+
+class PlanKind(enum.StrEnum):
+    """Which jerk-limited plan is tracked."""
+
+    VIRTUAL = "virtual"
+    """The virtual plan of Eq. 5.25-5.37 (:meth:`BCDMinTimeDepthChange.virtual`)."""
+    SAFE_VIRTUAL = "safe_virtual"
+    """The fastest virtual plan within the input bound (:meth:`BCDMinTimeDepthChange.safe_virtual`)."""
+
+
+class TrackingController(enum.StrEnum):
+    """Depth-tracking controllers."""
+
+    NMPC = "nmpc"
+    """Nonlinear MPC on Eq. 5.16 (IPOPT, warm-started)."""
+    PDA = "pda"
+    """PD + acceleration feedforward through the inverse dynamics."""
+
+
+@dataclass(frozen=True)
+class BCDTracking(Scenario):
+    """Closed-loop tracking of the virtual minimum-time plan by the nonlinear BCD.
+
+    Parameters
+    ----------
+    start, target
+        Depths of the move, m (>= 0).
+    params
+        Device parameters (Table 5.2 by default; ``[params]`` overrides in files).
+    plan_safety, velocity_safety
+        ``K_s`` of the plan's jerk bound (Eq. 5.27) and the fraction of ``x2max``
+        it may reach (Eq. 5.36); see :class:`BCDMinTimeDepthChange`.
+    plans
+        Which plans to track: the seed's virtual plan and/or the safe one.
+    controllers
+        Which controllers to run.
+    dt
+        Control (and measurement) interval, s.
+    horizon
+        NMPC horizon, intervals.
+    depth_noise
+        Standard deviation of the depth sensor, m.
+    settle_time
+        Simulated time after the plan ends, s.
+    runs
+        Monte Carlo runs (sensor-noise realisations) per controller.
+    seed
+        Seed of the noise.
+    pda
+        Gains of the PDA baseline.
+    """
+
+    kind: ClassVar[str] = "bcd_tracking"
+
+    start: float
+    target: float
+    params: BCDParams = field(default_factory=BCDParams.seed)
+    plan_safety: float = 0.3
+    velocity_safety: float = 1.0
+    plans: tuple[PlanKind, ...] = (PlanKind.VIRTUAL, PlanKind.SAFE_VIRTUAL)
+    controllers: tuple[TrackingController, ...] = (TrackingController.NMPC, TrackingController.PDA)
+    dt: float = 0.2
+    horizon: int = 50
+    depth_noise: float = 1e-3
+    settle_time: float = 20.0
+    runs: int = 1
+    seed: int = 0
+    pda: PDAGains = field(default_factory=PDAGains)
+
+    def __post_init__(self) -> None:
+        # the move itself is validated by the planning problem
+        BCDMinTimeDepthChange(self.start, self.target, self.params, self.plan_safety, self.velocity_safety)
+        if not self.controllers:
+            raise ProblemError("`controllers` must name at least one controller (nmpc, pda)")
+        for name, enum_type in (("controllers", TrackingController), ("plans", PlanKind)):
+            try:  # names are accepted as well as members
+                object.__setattr__(self, name, tuple(enum_type(c) for c in getattr(self, name)))
+            except ValueError as exc:
+                raise ProblemError(f"`{name}`: {exc}; allowed: {[m.value for m in enum_type]}") from exc
+        if not self.plans:
+            raise ProblemError("`plans` must name at least one plan (virtual, safe_virtual)")
+        require_positive("dt", self.dt)
+        require_int('horizon', self.horizon, minimum=1)
+        require_finite("depth_noise", self.depth_noise)
+        if self.depth_noise < 0:
+            raise ProblemError(f"`depth_noise` must be >= 0 m (got {self.depth_noise!r})")
+        require_in("settle_time", self.settle_time, 0.0, 1e6, closed=(True, True))
+        require_int('runs', self.runs, minimum=1)
+
+    @property
+    def planning_problem(self) -> BCDMinTimeDepthChange:
+        """The depth-change problem whose virtual plan is tracked."""
+        return BCDMinTimeDepthChange(self.start, self.target, self.params, self.plan_safety, self.velocity_safety)
+
+    def simulate(self, *, runs: int | None = None, progress: Callable[[int, int], None] | None = None) -> SimulationSolution:
+        """Run every (plan, controller) pair ``runs`` times; metrics per pair, traces of the first run.
+
+        A run stops early when the device is lost: deeper than 2 m past the move,
+        above the surface, or faster than 3 ``x2max`` (past the velocity boundary
+        the electrolyser cannot arrest the dive, Sec. 5.2.2).
+        """
+        runs = self.runs if runs is None else runs
+        if runs < 1:
+            raise ProblemError(f"`runs` must be >= 1 (got {runs!r})")
+        start = time.perf_counter()
+        planning = self.planning_problem
+        model = planning.model
+        x2max = model.max_descent_velocity()
+        plant = _plant_step(model, self.dt, substeps=10)
+        results, traces, done = [], {}, 0
+        total = len(self.plans) * len(self.controllers) * runs
+        rng = np.random.default_rng(self.seed)
+        lost_runs = 0
+        for plan_kind in self.plans:
+            plan = getattr(planning, plan_kind.value)().solve("analytic")
+            n_steps = int(np.ceil((plan.final_time + self.settle_time) / self.dt))
+            t = np.arange(n_steps + self.horizon + 1) * self.dt
+            ref = plan.sample(t)
+            _, u_ref = (np.asarray(v).ravel() for v in model.inverse_dynamics(ref.position, ref.velocity,
+                                                                            ref.acceleration, ref.jerk))
+            limits = (min(self.start, self.target) - 2.0, max(self.start, self.target) + 2.0, 3 * x2max)
+            for controller in self.controllers:
+                make = self._controller(controller, model, x2max)
+                metrics = []
+                for r in range(runs):
+                    noise = rng.normal(0.0, self.depth_noise, n_steps + 1)
+                    run = _run(make(), controller, model, plant, ref, u_ref, noise, n_steps, self.horizon, self.dt,
+                               limits, self.depth_noise)
+                    metrics.append(_metrics(run, ref, model, x2max, self.target))
+                    lost_runs += run["lost"]
+                    if r == 0:
+                        traces[f"{plan_kind.value}/{controller.value}"] = dict(run, t=t[: len(run["x"])],
+                                                                              reference=ref)
+                    done += 1
+                    if progress is not None:
+                        progress(done, total)
+                results.append(_summary(plan_kind, plan, controller, metrics))
+        message = "actuator saturates at |u| <= u_max"
+        if lost_runs:
+            message += f"; the device was lost (sank past the velocity boundary) in {lost_runs} run(s)"
+        return SimulationSolution(
+            problem=self, status=Status.OPTIMAL, solver="+".join(c.value for c in self.controllers),
+            message=message, stats=SolveStats(wall_time=time.perf_counter() - start), results=tuple(results),
+            runs=runs, traces={"x2max": x2max, "u_max": self.params.u_max, "runs": traces}, plotter=_plot)
+
+    def _controller(self, controller: TrackingController, model: BCD, x2max: float):
+        u_max = self.params.u_max
+        if controller is TrackingController.NMPC:
+            nmpc = DepthNMPC(model, self.dt, self.horizon, u_max, self.velocity_safety * x2max)
+
+            def fresh():
+                nmpc.reset()
+                return nmpc
+            return fresh
+        return lambda: PDATracker(model, self.pda, u_max)
+
+
+def _plant_step(model: BCD, dt: float, substeps: int) -> ca.Function:
+    x, u = ca.SX.sym("x", model.nx), ca.SX.sym("u", model.nu)
+    return ca.Function("plant", [x, u], [rk4_step(model.f, x, u, dt, substeps)])
+
+
+def _kalman_gain(model: BCD, depth: float, dt: float, noise: float) -> np.ndarray:
+    """Steady-state Kalman gain for (depth, velocity) of the BCD linearised at neutral rest at ``depth``.
+
+    The plant is unstable (eigenvalue ``+sqrt(c2/P)``, Eq. 5.18): a gain designed for
+    a double integrator leaves the estimation error unstable, so the gain comes from
+    the model's own linearisation, discretised exactly.
+    """
+    from scipy.linalg import expm, solve_discrete_are
+
+    x_eq, u_eq = model.equilibrium(depth)
+    a = expm(np.asarray(model.linearize(x_eq, u_eq).A)[:2, :2] * dt)
+    c = np.array([[1.0, 0.0]])
+    q = np.diag([1e-10, 1e-8])  # unmodelled effects: ~1e-4 m/s^2 per step
+    r = np.array([[max(noise, 1e-6) ** 2]])
+    p = solve_discrete_are(a.T, c.T, q, r)
+    return (p @ c.T @ np.linalg.inv(c @ p @ c.T + r)).ravel()
+
+
+def _run(ctrl, kind, model, plant, ref, u_ref, noise, n_steps, horizon, dt, limits, depth_noise) -> dict[str, Any]:
+    x = model.equilibrium(ref.position[0])[0]
+    est = x[:2].copy()
+    gain = _kalman_gain(model, ref.position[0], dt, depth_noise)
+    xs, us, ests, step_times, failed, lost = [x.copy()], [], [], [], 0, False
+    for k in range(n_steps):
+        z_meas = x[0] + noise[k]
+        est = est + gain * (z_meas - est[0])
+        ests.append(est.copy())
+        if kind is TrackingController.NMPC:
+            res = ctrl.step(np.array([est[0], est[1], x[2]]), ref.position[k:k + horizon + 1],
+                            ref.velocity[k:k + horizon + 1], u_ref[k:k + horizon])
+            step_times.append(res.solve_time)
+            if res.status.has_solution:
+                u = res.u
+            else:  # keep the plan's feedforward for this step, count the failure
+                failed += 1
+                u = float(np.clip(u_ref[k], -ctrl.u_bound, ctrl.u_bound))
+        else:
+            u = ctrl.step(est[0], est[1], x[2], ref.position[k], ref.velocity[k], ref.acceleration[k], u_ref[k])
+        # predict with the plant model itself (the gas volume is known: it integrates the commanded rate)
+        est = np.asarray(plant(np.array([est[0], est[1], x[2]]), u)).ravel()[:2]
+        x = np.asarray(plant(x, u)).ravel()
+        xs.append(x.copy())
+        us.append(u)
+        if not (limits[0] <= x[0] <= limits[1] and x[0] >= 0.0 and abs(x[1]) <= limits[2]):
+            lost = True
+            break
+    return {"x": np.asarray(xs), "u": np.asarray(us), "estimate": np.asarray(ests), "step_times": np.asarray(step_times), "failed_steps": failed,
+            "lost": lost}
+
+
+def _metrics(run, ref, model, x2max, target) -> dict[str, float]:
+    z = run["x"][:, 0]
+    err = z - ref.position[: len(z)]
+    return {"tracking_rmse": float(np.sqrt(np.mean(err**2))),
+            "peak_input_ratio": float(np.max(np.abs(run["u"])) / model.params.u_max),
+            "peak_velocity_ratio": float(np.max(np.abs(run["x"][:, 1])) / x2max),
+            "final_error": float(abs(z[-1] - target)),
+            "failed_steps": float(run["failed_steps"]), "lost": float(run["lost"]),
+            "median_step_time": float(np.median(run["step_times"])) if run["step_times"].size else float("nan")}
+
+
+def _summary(plan_kind: PlanKind, plan: Any, controller: TrackingController, metrics: list[dict[str, float]]) -> dict[str, Any]:
+    kept = [m for m in metrics if not m["lost"]]
+    out: dict[str, Any] = {"plan": plan_kind.value, "controller": controller.value, "runs": len(metrics),
+                           "plan_time": plan.final_time, "lost": int(sum(m["lost"] for m in metrics))}
+    for key in ("tracking_rmse", "final_error"):  # over the runs that kept the device
+        out[key] = float(np.mean([m[key] for m in kept])) if kept else None
+    for key in ("peak_input_ratio", "peak_velocity_ratio"):
+        out[key] = float(max(m[key] for m in metrics))
+    out["failed_steps"] = int(sum(m["failed_steps"] for m in metrics))
+    if controller is TrackingController.NMPC:
+        out["median_step_time"] = float(np.median([m["median_step_time"] for m in metrics]))
+    return out
+
+
+def _plot(solution: SimulationSolution, ax: Any = None) -> Any:
+    import matplotlib.pyplot as plt
+
+    tr = solution.traces
+    if ax is None:
+        _, ax = plt.subplots(3, 1, sharex=True, figsize=(8, 7.5), layout="constrained")
+    drawn_refs = set()
+    for name, run in tr["runs"].items():
+        plan = name.split("/")[0]
+        t = run["t"]
+        if plan not in drawn_refs:
+            full_t = np.arange(len(run["reference"].position)) * solution.problem.dt
+            keep = full_t <= t[-1] + 1e-9 if len(t) else slice(None)
+            ax[0].plot(full_t[keep], run["reference"].position[keep], "--", color="gray", label=f"{plan} plan")
+            ax[1].plot(full_t[keep], run["reference"].velocity[keep], "--", color="gray")
+            drawn_refs.add(plan)
+        label = name + (" (lost)" if run["lost"] else "")
+        ax[0].plot(t, run["x"][:, 0], label=label)
+        ax[1].plot(t, run["x"][:, 1], label=label)
+        ax[2].step(t[:-1], run["u"] / tr["u_max"], where="post", label=label)
+    for sign in (1, -1):
+        ax[1].axhline(sign * tr["x2max"], color="red", linestyle="--", linewidth=1)
+        ax[2].axhline(sign, color="red", linestyle="--", linewidth=1)
+    ax[0].invert_yaxis()
+    for axis, label in zip(ax, ("depth [m]", "velocity [m/s]", "u / u_max")):
+        axis.set_ylabel(label)
+        axis.grid(True, alpha=0.3)
+    ax[0].legend(fontsize="x-small")
+    ax[2].set_xlabel("time [s]")
+    return ax

@@ -1,0 +1,219 @@
+"""One closed-loop run: nonlinear fish, camera, remote controller, channel, robot (Fig. 4.2).
+
+The plant is :class:`~fishocp.models.fish2d.Fish2D` integrated with the seed's RK2
+(Sec. 4.2.3) at constant flapping frequency; the servo limits the bias to
+``|delta| <= bias_max`` (the only saturation: commands beyond it are counted as
+bound violations by :mod:`fishocp.applications.steering.metrics`).  The camera samples positions
+with Gaussian noise; the heading is the chord angle of two camera samples
+(:func:`fishocp.sim.sensors.heading_from_positions`), unwrapped, and held while the chord is
+shorter than four noise widths.  The controller
+runs every ``sample_time`` (0.5 s, the model's) from the end of the straight swim.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import casadi as ca
+import numpy as np
+
+from fishocp.control.petc import Packet
+from fishocp.models.fish2d import Fish2D
+from fishocp.sim.channels import ChannelSpec
+from fishocp.sim.integrators import Method, step_function
+from fishocp.sim.sensors import heading_from_positions
+
+__all__ = ["LoopController", "LoopSettings", "SubTaskWindow", "RunTrace", "run_loop"]
+
+
+class LoopController(Protocol):
+    """What :func:`run_loop` needs from a controller (remote side + robot side + mirror)."""
+
+    name: str
+    event: tuple[float, float]
+
+    def reset(self, k: int, y: float) -> None: ...
+    def remote_packet(self, k: int, y: float) -> Packet | None: ...
+    def deliver(self, packet: Packet, k: int) -> None: ...
+    def robot_input(self) -> float: ...
+    def mirror_input(self) -> float: ...
+    def advance(self, u_robot: float, u_mirror: float, y: float) -> None: ...
+
+
+@dataclass(frozen=True)
+class SubTaskWindow:
+    """A sub-task in absolute time: ``[start, end)`` s, heading ``psi_d`` rad, channel rate Hz or None."""
+
+    start: float
+    end: float
+    psi_d: float
+    rate: float | None = None
+
+
+@dataclass(frozen=True)
+class LoopSettings:
+    """Plant, sensing and timing of a run (validated by the scenario problem).
+
+    Attributes
+    ----------
+    model
+        The plant.
+    frequency
+        Flapping frequency, Hz.
+    bias_max
+        Servo limit, rad.
+    sample_time
+        Controller sample time, s.
+    camera_rate
+        Camera rate, Hz.
+    position_noise
+        Standard deviation of the camera position noise, m.
+    heading_lag
+        Camera samples spanned by the heading chord.
+    substeps
+        RK2 steps per camera sample.
+    """
+
+    model: Fish2D
+    frequency: float = 2.0
+    bias_max: float = 0.5
+    sample_time: float = 0.5
+    camera_rate: float = 10.0
+    position_noise: float = 0.02
+    heading_lag: int = 5
+    substeps: int = 2
+    _step: ca.Function | None = field(default=None, init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        step = step_function(self.model, 1.0 / self.camera_rate, Method.RK2, self.substeps)
+        object.__setattr__(self, "_step", step)
+
+    @property
+    def camera_per_sample(self) -> int:
+        """Camera samples per controller sample."""
+        return round(self.sample_time * self.camera_rate)
+
+    def plant_step(self) -> ca.Function:
+        """The RK2 step over one camera period, accumulated over one controller sample."""
+        return self._step.mapaccum(self.camera_per_sample)  # type: ignore[union-attr]
+
+
+@dataclass
+class RunTrace:
+    """Samples of one run at the controller instants (arrays filled by :func:`run_loop`).
+
+    ``t`` (s), true heading ``psi`` and measured ``psi_meas`` (rad), reference ``psi_d``,
+    commanded ``u_cmd`` and applied ``u`` bias (rad), ``sent``/``received`` flags,
+    ``event`` = ``(||z_2 - x_bar||, sigma ||x_bar||)`` where defined, the sub-task index
+    (-1 before the controller starts), and the camera-rate path ``xy`` (m).
+    """
+
+    t: np.ndarray
+    psi: np.ndarray
+    psi_meas: np.ndarray
+    psi_d: np.ndarray
+    u_cmd: np.ndarray
+    u: np.ndarray
+    sent: np.ndarray
+    received: np.ndarray
+    event: np.ndarray
+    subtask: np.ndarray
+    xy: np.ndarray
+    mirror_gap: np.ndarray
+    extras: dict[str, Any] = field(default_factory=dict)
+
+
+def run_loop(controller: LoopController, settings: LoopSettings, windows: Sequence[SubTaskWindow],
+             channel: ChannelSpec, rng: np.random.Generator,
+             on_step: Callable[[LoopController, int], None] | None = None) -> RunTrace:
+    """Simulate one closed-loop run.
+
+    Parameters
+    ----------
+    controller
+        A fresh controller (PETC, OSFC, PID, AHC, event-triggered MPC).
+    settings
+        Plant and sensing.
+    windows
+        Sub-tasks in absolute time; the controller is idle (bias 0) before the first.
+    channel
+        Remote -> robot channel; a sub-task's ``rate`` overrides the channel's.
+    rng
+        The run's generator (camera noise first, then channel draws, in time order).
+    on_step
+        Called after each controller sample (tests inspect the predictor copies).
+
+    Returns
+    -------
+    RunTrace
+    """
+    ts, bmax = settings.sample_time, settings.bias_max
+    n = int(round(windows[-1].end / ts))
+    per = settings.camera_per_sample
+    step = settings.plant_step()
+    lag = settings.heading_lag
+    x = np.zeros(6)  # standstill at the origin, heading 0 (Sec. 4.2.3)
+    cam = [np.zeros(2) + settings.position_noise * rng.standard_normal(2)]
+    tr = RunTrace(*(np.zeros(n) for _ in range(8)), event=np.full((n, 2), np.nan), subtask=np.full(n, -1),
+                  xy=np.zeros((n * per + 1, 2)), mirror_gap=np.zeros(n))
+    tr.xy[0] = x[[0, 2]]
+    starts = [int(round(w.start / ts)) for w in windows]
+    ends = [int(round(w.end / ts)) for w in windows]
+    inbox: dict[int, list[Packet]] = {}
+    session = None
+    psi_meas = 0.0
+    active = -1
+    for k in range(n):
+        t = k * ts
+        # camera: heading from the chord of two noisy positions, unwrapped; a chord shorter than
+        # four noise widths (the fish at standstill) carries no heading and is skipped, else the
+        # unwrapping random-walks by multiples of 2 pi before the fish starts swimming
+        if len(cam) > lag and np.hypot(*(cam[-1] - cam[-1 - lag])) > 4 * settings.position_noise:
+            h = float(heading_from_positions(np.array([cam[-1 - lag], cam[-1]]))[0])
+            psi_meas = psi_meas + math.remainder(h - psi_meas, 2 * math.pi)
+        for i, (s, e) in enumerate(zip(starts, ends)):
+            if s <= k < e:
+                if active != i:
+                    active = i
+                    session = channel.channel(windows[i].rate, start=t).session(rng, ts)
+                    inbox.clear()
+                    controller.reset(k, psi_meas - windows[i].psi_d)
+                break
+        tr.t[k], tr.psi[k], tr.psi_meas[k] = t, x[4], psi_meas
+        if active < 0:
+            u_cmd = u_mirror = 0.0
+        else:
+            w = windows[active]
+            y = psi_meas - w.psi_d
+            tr.psi_d[k], tr.subtask[k] = w.psi_d, active
+            packet = controller.remote_packet(k, y)
+            tr.event[k] = getattr(controller, "event", (np.nan, np.nan))
+            if packet is not None and session is not None and session.can_send(t):
+                tr.sent[k] = 1.0
+                delay = session.send(t)
+                if delay is not None:
+                    inbox.setdefault(k + delay, []).append(packet)
+            for arrived in inbox.pop(k, []):
+                controller.deliver(arrived, k)
+                tr.received[k] = 1.0
+            u_cmd, u_mirror = controller.robot_input(), controller.mirror_input()
+        u = min(max(u_cmd, -bmax), bmax)
+        um = min(max(u_mirror, -bmax), bmax)
+        if active >= 0:
+            controller.advance(u, um, psi_meas - windows[active].psi_d)
+            tr.mirror_gap[k] = abs(u - um)
+        tr.u_cmd[k], tr.u[k] = u_cmd, u
+        if on_step is not None:
+            on_step(controller, k)
+        traj = np.asarray(step(x, np.array([settings.frequency, u])))  # (6, per)
+        x = traj[:, -1].copy()
+        tr.xy[k * per + 1:(k + 1) * per + 1] = traj[[0, 2], :].T
+        noisy = traj[[0, 2], :].T + settings.position_noise * rng.standard_normal((per, 2))
+        cam.extend(noisy)
+        if len(cam) > 4 * lag + per:
+            del cam[: len(cam) - (lag + 1)]
+    if hasattr(controller, "stats"):
+        tr.extras.update(controller.stats())
+    return tr

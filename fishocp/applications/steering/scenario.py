@@ -1,0 +1,364 @@
+"""Heading control of the nonlinear fish under unreliable communication (Sec. 4.2.2-4.2.4).
+
+:class:`SteeringScenario` is declarative: plant (Fish2D at constant flapping
+frequency, servo limit), sensing (camera positions with noise, heading from
+positions), a list of controllers, a list of channels and a schedule of sub-tasks
+(task divider, Sec. 4.2.2).  :meth:`SteeringScenario.simulate` runs every
+(controller, channel) entry ``runs`` times (Monte Carlo over seeds) and returns a
+:class:`~fishocp.results.simulation.SimulationSolution`.
+
+Run ``r`` of channel ``c`` uses ``numpy.random.default_rng([seed, c, r])`` for every
+controller: common random numbers, so controllers are compared on the same noise.
+"""
+from __future__ import annotations
+
+import enum
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from fishocp.control.mpc.loop import EventTriggeredMPCLoop
+from fishocp.control.mpc.problem import EventTriggeredMPC
+from fishocp.control.osfc import OSFC
+from fishocp.control.petc import PETC, PETCGains
+from fishocp.control.pid import AHC, PID, PIDGains
+from fishocp.control.triggers import TriggerKind, make_trigger
+from fishocp.core.errors import ProblemError
+from fishocp.core.problem import Scenario
+from fishocp.core.solution import SolveStats
+from fishocp.core.status import Status
+from fishocp.core.validation import require_finite, require_int, require_nonnegative
+from fishocp.models.fish2d import Fish2D, Fish2DParams
+from fishocp.models.flow_fish import AHCGains
+from fishocp.results.simulation import SimulationSolution
+from fishocp.sim.channels import ChannelSpec
+
+from .loop import LoopSettings, RunTrace, SubTaskWindow, run_loop
+from .metrics import run_metrics
+
+__all__ = ["SteeringScenario", "SubTask", "ControllerSpec", "ControllerKind", "PlantParams"]
+
+
+class ControllerKind(enum.StrEnum):
+    """Which heading controller an entry runs."""
+
+    PETC = "petc"
+    """Eq. 4.14-4.19."""
+    OSFC = "osfc"
+    """Eq. 4.21 (zero-order hold)."""
+    PID = "pid"
+    """Sec. 4.2.4."""
+    AHC = "ahc"
+    """Eq. 6.18."""
+    MPC = "mpc"
+    """Dropout-aware event-triggered MPC (:mod:`fishocp.control.mpc`)."""
+
+
+class PlantParams(enum.StrEnum):
+    """Parameter preset of the Fish2D plant."""
+
+    SEED = "seed"
+    """Table 3.1."""
+    SEED_CALIBRATED = "seed_calibrated"
+    """Table 3.1 fitted to Sec. 2.5 (the model the steering model was identified on)."""
+
+
+def _positive(name: str, value: float) -> float:
+    if require_finite(name, value) <= 0:
+        raise ProblemError(f"`{name}` must be > 0 (got {value!r})")
+    return value
+
+
+@dataclass(frozen=True)
+class SubTask:
+    """One sub-task of the task divider (Sec. 4.2.2).
+
+    Attributes
+    ----------
+    psi_d
+        Desired heading, rad.
+    duration
+        Length, s (> 0).
+    rate
+        Channel rate during this sub-task, Hz; ``None`` keeps the channel's.
+    """
+
+    psi_d: float
+    duration: float
+    rate: float | None = None
+
+    def __post_init__(self) -> None:
+        require_finite("schedule.psi_d", self.psi_d)
+        _positive("schedule.duration", self.duration)
+        if self.rate is not None:
+            _positive("schedule.rate", self.rate)
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """One controller entry (``[[controllers]]`` tables); fields unused by a kind keep their defaults.
+
+    Attributes
+    ----------
+    kind
+        :class:`ControllerKind`.
+    name
+        Label in results; default the kind in capitals (with sigma for PETC).
+    sigma
+        Trigger threshold of Eq. 4.19 (PETC, MPC state-error trigger), >= 0.
+    K, L, H
+        Gains of Eq. 4.20 (PETC, OSFC, MPC observer/fallback).
+    kp, ki, kd
+        PID gains (Sec. 4.2.4).
+    ahc_kp, ahc_ki
+        AHC gains (Eq. 6.18, Sec. 6.3).
+    horizon, output_weight, input_weight, rate_max
+        MPC horizon (samples), weights and optional rate bound (rad per sample).
+    trigger, cost_threshold, cost_floor
+        MPC trigger kind and cost-rise parameters.
+    """
+
+    kind: ControllerKind
+    name: str = ""
+    sigma: float = 0.2
+    K: tuple[float, ...] = PETCGains.K
+    L: tuple[float, ...] = PETCGains.L
+    H: float = PETCGains.H
+    kp: float = PIDGains.kp
+    ki: float = PIDGains.ki
+    kd: float = PIDGains.kd
+    ahc_kp: float = AHCGains.kp
+    ahc_ki: float = AHCGains.ki
+    horizon: int = 20
+    output_weight: float = 1.0
+    input_weight: float = 30.0
+    rate_max: float | None = None
+    trigger: TriggerKind = TriggerKind.STATE_ERROR
+    cost_threshold: float = 0.5
+    cost_floor: float = 0.05
+
+    def __post_init__(self) -> None:
+        try:
+            object.__setattr__(self, "kind", ControllerKind(self.kind))
+        except ValueError as exc:
+            raise ProblemError(f"`controllers.kind` must be one of {[k.value for k in ControllerKind]} (got {self.kind!r})") from exc
+        require_nonnegative("controllers.sigma", self.sigma)
+        require_int('controllers.horizon', self.horizon, minimum=1)
+        PETCGains(self.K, self.L, self.H)
+        PIDGains(self.kp, self.ki, self.kd)
+        AHCGains(self.ahc_kp, self.ahc_ki)
+        make_trigger(self.trigger, self.sigma, self.cost_threshold, self.cost_floor)
+        if self.kind is ControllerKind.MPC:
+            self.mpc()
+        if not self.name:
+            label = self.kind.value.upper() + (f" σ={self.sigma:g}" if self.kind is ControllerKind.PETC else "")
+            object.__setattr__(self, "name", label)
+
+    def gains(self) -> PETCGains:
+        """The ``K, L, H`` of this entry."""
+        return PETCGains(self.K, self.L, self.H)
+
+    def mpc(self) -> EventTriggeredMPC:
+        """The MPC problem of an MPC entry."""
+        return EventTriggeredMPC(horizon=self.horizon, output_weight=self.output_weight,
+                                 input_weight=self.input_weight, rate_max=self.rate_max,
+                                 trigger=make_trigger(self.trigger, self.sigma, self.cost_threshold, self.cost_floor))
+
+    def factory(self) -> Callable[[], Any]:
+        """A function returning a fresh loop controller (an MPC compiles once, here)."""
+        k = self.kind
+        if k is ControllerKind.PETC:
+            return lambda: PETC(self.gains(), self.sigma)
+        if k is ControllerKind.OSFC:
+            return lambda: OSFC(self.gains())
+        if k is ControllerKind.PID:
+            return lambda: PID(PIDGains(self.kp, self.ki, self.kd))
+        if k is ControllerKind.AHC:
+            return lambda: AHC(AHCGains(self.ahc_kp, self.ahc_ki))
+        compiled = self.mpc().compile()
+        return lambda: EventTriggeredMPCLoop(compiled, self.gains())
+
+
+@dataclass(frozen=True, kw_only=True)
+class SteeringScenario(Scenario):
+    """Closed-loop heading control of the nonlinear fish over a channel (Sec. 4.2.3-4.2.4).
+
+    Parameters
+    ----------
+    controllers
+        Controller entries (>= 1).
+    channels
+        Channel entries (>= 1); every controller runs over every channel.
+    schedule
+        Sub-tasks (>= 1), run one after another after the straight swim.
+    frequency
+        Flapping frequency, Hz (Sec. 4.2.3: 2 Hz).
+    bias_max
+        Servo limit, rad (0.5 rad).
+    straight
+        Straight swimming before the controller starts, s (Sec. 4.2.3: 3 s).
+    sample_time
+        Controller sample time, s (the steering model's 0.5 s).
+    camera_rate
+        Camera rate, Hz (a multiple of ``1 / sample_time``).
+    position_noise
+        Standard deviation of the position noise, m (Sec. 4.2.3: 0.02 m).
+    heading_lag
+        Camera samples spanned by the heading chord (>= 1).
+    params
+        Plant preset.
+    runs
+        Monte Carlo runs per entry (>= 1).
+    seed
+        Base seed.
+    steady_after
+        Start of the steady-state window within each sub-task, s (>= 0).
+    settle_band
+        Settling band, rad (> 0).
+    """
+
+    kind: ClassVar[str] = "steering_scenario"
+
+    controllers: tuple[ControllerSpec, ...]
+    channels: tuple[ChannelSpec, ...] = (ChannelSpec(name="CCR 2 Hz", rate=2.0),)
+    schedule: tuple[SubTask, ...] = (SubTask(psi_d=math.pi / 4, duration=22.0),)
+    frequency: float = 2.0
+    bias_max: float = 0.5
+    straight: float = 3.0
+    sample_time: float = 0.5
+    camera_rate: float = 10.0
+    position_noise: float = 0.02
+    heading_lag: int = 5
+    params: PlantParams = PlantParams.SEED_CALIBRATED
+    runs: int = 1
+    seed: int = 0
+    steady_after: float = 10.0
+    settle_band: float = 0.15
+
+    def __post_init__(self) -> None:
+        for name, cls in (("controllers", ControllerSpec), ("channels", ChannelSpec), ("schedule", SubTask)):
+            items = getattr(self, name)
+            if isinstance(items, cls):
+                items = (items,)
+            items = tuple(items)
+            if not items:
+                raise ProblemError(f"`{name}` must hold at least one entry (got none)")
+            if not all(isinstance(i, cls) for i in items):
+                raise ProblemError(f"`{name}` entries must be {cls.__name__} (got {items!r})")
+            object.__setattr__(self, name, items)
+        for name in ("frequency", "bias_max", "sample_time", "camera_rate", "settle_band"):
+            _positive(name, getattr(self, name))
+        for name in ("straight", "position_noise", "steady_after"):
+            require_nonnegative(name, getattr(self, name))
+        per = self.sample_time * self.camera_rate
+        if abs(per - round(per)) > 1e-9 or round(per) < 1:
+            raise ProblemError(f"`camera_rate` * `sample_time` must be a whole number >= 1 (got {per:g})")
+        for name in ("heading_lag", "runs"):
+            v = getattr(self, name)
+            require_int(name, v, minimum=1)
+        require_int('seed', self.seed, minimum=0)
+        object.__setattr__(self, "params", PlantParams(self.params))
+        for c in self.channels:
+            if c.delay > 0:
+                c.channel().session(np.random.default_rng(0), self.sample_time)  # delay multiple of the sample time
+        for s in (self.straight, *(t.duration for t in self.schedule)):
+            if abs(s / self.sample_time - round(s / self.sample_time)) > 1e-9:
+                raise ProblemError(f"`straight` and `schedule.duration` must be multiples of `sample_time` = "
+                                   f"{self.sample_time:g} s (got {s:g})")
+
+    def windows(self) -> list[SubTaskWindow]:
+        """The sub-tasks in absolute time."""
+        out, t = [], self.straight
+        for s in self.schedule:
+            out.append(SubTaskWindow(t, t + s.duration, s.psi_d, s.rate))
+            t += s.duration
+        return out
+
+    def settings(self) -> LoopSettings:
+        """Plant and sensing of the runs."""
+        params = getattr(Fish2DParams, self.params.value)()
+        return LoopSettings(model=Fish2D(params), frequency=self.frequency, bias_max=self.bias_max,
+                            sample_time=self.sample_time, camera_rate=self.camera_rate,
+                            position_noise=self.position_noise, heading_lag=self.heading_lag)
+
+    def run(self, controller: int = 0, channel: int = 0, run: int = 0, settings: LoopSettings | None = None,
+            on_step: Callable[[Any, int], None] | None = None) -> RunTrace:
+        """One run of entry (``controller``, ``channel``) with seed ``[seed, channel, run]``."""
+        settings = settings or self.settings()
+        ctl = self.controllers[controller].factory()()
+        rng = np.random.default_rng([self.seed, channel, run])
+        return run_loop(ctl, settings, self.windows(), self.channels[channel], rng, on_step=on_step)
+
+    def simulate(self, *, runs: int | None = None, progress: Callable[[int, int], None] | None = None) -> SimulationSolution:
+        """Monte Carlo over seeds for every (controller, channel) entry.
+
+        Parameters
+        ----------
+        runs
+            Overrides :attr:`runs` (>= 1).
+        progress
+            ``progress(done, total)`` after each run.
+
+        Returns
+        -------
+        SimulationSolution
+            ``results``: one entry per (controller, channel) with ``controller``, ``channel``,
+            ``runs``, ``triggers`` (mean), ``triggers_subtasks``, ``transmissions``,
+            ``mse_total``, ``mse_subtasks``, ``settling_time``, ``overshoot``,
+            ``max_abs_bias``, ``bias_violations`` (mean per run), ``solver_failures``.
+        """
+        runs = self.runs if runs is None else runs
+        require_int('runs', runs, minimum=1)
+        t0 = time.perf_counter()
+        settings = self.settings()
+        windows = self.windows()
+        total, done = len(self.controllers) * len(self.channels) * runs, 0
+        results, traces = [], {}
+        for ci, cspec in enumerate(self.controllers):
+            make = cspec.factory()
+            for hi, chan in enumerate(self.channels):
+                ms, failures = [], 0
+                for r in range(runs):
+                    tr = run_loop(make(), settings, windows, chan, np.random.default_rng([self.seed, hi, r]))
+                    ms.append(run_metrics(tr, len(windows), self.sample_time, self.bias_max, self.steady_after,
+                                          self.settle_band))
+                    failures += int(tr.extras.get("solver_failures", 0))
+                    if r == 0:
+                        traces[(cspec.name, chan.name)] = tr
+                    done += 1
+                    if progress is not None:
+                        progress(done, total)
+                results.append({
+                    "controller": cspec.name, "channel": chan.name, "runs": runs,
+                    "triggers": float(np.mean([sum(m.triggers) for m in ms])),
+                    "triggers_subtasks": np.mean([m.triggers for m in ms], axis=0).tolist(),
+                    "transmissions": float(np.mean([m.transmissions for m in ms])),
+                    "mse_total": float(np.mean([m.mse_total for m in ms])),
+                    "mse_subtasks": np.mean([m.mse for m in ms], axis=0).tolist(),
+                    "settling_time": _nanmean([m.settling for m in ms]),
+                    "overshoot": np.mean([m.overshoot for m in ms], axis=0).tolist(),
+                    "max_abs_bias": float(max(m.max_abs_bias for m in ms)),
+                    "bias_violations": float(np.mean([m.bias_violations for m in ms])),
+                    "solver_failures": failures,
+                })
+        from .plot import plot_traces
+
+        return SimulationSolution(
+            problem=self, status=Status.OPTIMAL, solver="fish2d-rk2",
+            message=f"{len(results)} entries x {runs} runs",
+            stats=SolveStats(wall_time=time.perf_counter() - t0), results=tuple(results), runs=runs,
+            traces={"runs": traces, "windows": windows, "sigma": {c.name: c.sigma for c in self.controllers},
+                    "bias_max": self.bias_max}, plotter=plot_traces)
+
+
+def _nanmean(rows: list[tuple[float, ...]]) -> list[float | None]:
+    arr = np.array(rows, dtype=float)
+    out = []
+    for col in arr.T:
+        ok = col[np.isfinite(col)]
+        out.append(float(ok.mean()) if ok.size else None)
+    return out

@@ -1,0 +1,58 @@
+"""Solver-independent solve status.
+
+Each backend maps its native return codes to :class:`Status` through one
+explicit table; unknown codes map to :attr:`Status.SOLVER_ERROR`.
+"""
+from __future__ import annotations
+
+import enum
+from collections.abc import Mapping
+
+__all__ = ["Status", "map_status"]
+
+
+class Status(enum.StrEnum):
+    """Outcome of a solve.
+
+    Members are strings, so they print and serialise as themselves.
+    """
+
+    OPTIMAL = "optimal"
+    """Converged to the requested tolerance."""
+    OPTIMAL_INACCURATE = "optimal_inaccurate"
+    """Converged only to a looser, acceptable tolerance."""
+    FEASIBLE = "feasible"
+    """A feasible point without an optimality certificate."""
+    INFEASIBLE = "infeasible"
+    """The solver reports the problem (locally) infeasible."""
+    UNBOUNDED = "unbounded"
+    """The solver certifies an unbounded objective (a dual infeasibility certificate)."""
+    ITERATION_LIMIT = "iteration_limit"
+    """Stopped at the iteration limit."""
+    TIME_LIMIT = "time_limit"
+    """Stopped at the wall-time limit."""
+    SOLVER_ERROR = "solver_error"
+    """The solver failed (numerical trouble, invalid options, unknown code)."""
+
+    @property
+    def has_solution(self) -> bool:
+        """Whether a solution that can be used exists (possibly inaccurate)."""
+        return self in (Status.OPTIMAL, Status.OPTIMAL_INACCURATE, Status.FEASIBLE)
+
+    @property
+    def is_inaccurate(self) -> bool:
+        """Whether the solution is usable but not at the requested accuracy."""
+        return self in (Status.OPTIMAL_INACCURATE, Status.FEASIBLE)
+
+
+def map_status(table: Mapping[str, Status], code: str) -> Status:
+    """Look up a native return code; unknown codes are solver errors.
+
+    Parameters
+    ----------
+    table
+        The backend's explicit code table.
+    code
+        The backend's native return code.
+    """
+    return table.get(code, Status.SOLVER_ERROR)

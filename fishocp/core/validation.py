@@ -1,0 +1,108 @@
+"""Validation helpers: each raises :class:`~fishocp.core.errors.ProblemError` naming field, value and rule."""
+from __future__ import annotations
+
+import math
+import numbers
+from typing import Any
+
+import numpy as np
+
+from .errors import ProblemError
+
+__all__ = ["require_finite", "require_positive", "require_nonnegative", "require_in", "require_real", "require_int",
+           "require_bool", "require_multiple", "as_real_array"]
+
+
+def require_real(name: str, value: Any) -> float:
+    """A real number (not bool, not NaN); returns it as float."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ProblemError(f"`{name}` must be a real number (got {value!r})")
+    v = float(value)
+    if math.isnan(v):
+        raise ProblemError(f"`{name}` must not be NaN (got {value!r})")
+    return v
+
+
+def require_finite(name: str, value: Any) -> float:
+    """A finite real number."""
+    v = require_real(name, value)
+    if not math.isfinite(v):
+        raise ProblemError(f"`{name}` must be finite (got {value!r})")
+    return v
+
+
+def require_positive(name: str, value: Any, *, allow_inf: bool = False) -> float:
+    """A real number > 0 (``inf`` allowed only when ``allow_inf``)."""
+    v = require_real(name, value)
+    if math.isinf(v) and not (allow_inf and v > 0):
+        raise ProblemError(f"`{name}` must be finite and > 0 (got {value!r})")
+    if not v > 0:
+        raise ProblemError(f"`{name}` must be > 0 (got {value!r})")
+    return v
+
+
+def require_nonnegative(name: str, value: Any, unit: str = "") -> float:
+    """A finite real number >= 0 (``unit`` is named in the message, e.g. ``"s"``)."""
+    v = require_finite(name, value)
+    if v < 0:
+        raise ProblemError(f"`{name}` must be >= 0{' ' + unit if unit else ''} (got {value!r})")
+    return v
+
+
+def require_int(name: str, value: Any, *, minimum: int | None = None, maximum: int | None = None) -> int:
+    """An integer (Python or numpy, not bool) within ``[minimum, maximum]``; returns it as int."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
+        raise ProblemError(f"`{name}` must be an integer (got {value!r})")
+    v = int(value)
+    if minimum is not None and v < minimum:
+        raise ProblemError(f"`{name}` must be an integer >= {minimum} (got {value!r})")
+    if maximum is not None and v > maximum:
+        raise ProblemError(f"`{name}` must be an integer <= {maximum} (got {value!r})")
+    return v
+
+
+def require_bool(name: str, value: Any) -> bool:
+    """``True`` or ``False`` (numpy booleans accepted)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ProblemError(f"`{name}` must be true or false (got {value!r})")
+    return bool(value)
+
+
+def require_multiple(name: str, value: float, unit: float, unit_name: str, *, minimum: int = 1,
+                     rtol: float = 1e-9) -> int:
+    """``value / unit`` as a whole number >= ``minimum`` (e.g. a duration in samples of ``unit`` s).
+
+    The tolerance ``rtol`` (relative to the quotient, at least 1) absorbs the rounding
+    of decimal inputs such as 0.1 s; the message names both quantities.
+    """
+    v = require_nonnegative(name, value) if minimum <= 0 else require_positive(name, value)
+    ratio = v / unit
+    count = round(ratio)
+    if count < minimum or abs(ratio - count) > rtol * max(1.0, ratio):
+        raise ProblemError(f"`{name}` = {value!r} must be a whole multiple of {unit_name} = {unit!r}")
+    return int(count)
+
+
+def require_in(name: str, value: Any, low: float, high: float, *, closed: tuple[bool, bool] = (False, True)) -> float:
+    """A real number in the interval (low, high], by default; ``closed`` picks the ends."""
+    v = require_finite(name, value)
+    lo_ok = v >= low if closed[0] else v > low
+    hi_ok = v <= high if closed[1] else v < high
+    if not (lo_ok and hi_ok):
+        left = "[" if closed[0] else "("
+        right = "]" if closed[1] else ")"
+        raise ProblemError(f"`{name}` must be in {left}{low:g}, {high:g}{right} (got {value!r})")
+    return v
+
+
+def as_real_array(name: str, value: Any, *, finite: bool = True) -> np.ndarray:
+    """A float array with no NaN (and no inf when ``finite``)."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ProblemError(f"`{name}` must be an array of real numbers (got {value!r})") from exc
+    if np.isnan(arr).any():
+        raise ProblemError(f"`{name}` must not contain NaN")
+    if finite and not np.isfinite(arr).all():
+        raise ProblemError(f"`{name}` must be finite")
+    return arr

@@ -1,0 +1,20 @@
+"""Files: problem files <-> problem objects, and gain exports (YAML, JSON, C header).
+
+The names below are imported on first use.
+"""
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_EXPORTS = {"load": "problem_files", "read_problem_file": "problem_files", "ProblemFile": "problem_files",
+            "CompareSpec": "problem_files", "ExportFormat": "export_format", "export": "gains_export",
+            "to_c_header": "gains_export", "to_json": "gains_export", "to_yaml": "gains_export"}
+
+__all__ = list(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(f"fishocp.io.{_EXPORTS[name]}"), name)
+    raise AttributeError(f"module 'fishocp.io' has no attribute {name!r}")

@@ -1,0 +1,382 @@
+"""Closed-form rest-to-rest minimum-time profiles for the triple integrator.
+
+The plant is ``p' = v, v' = a, a' = j`` with ``|j| <= J``, ``|a| <= A`` and
+``|v| <= V`` (``A`` and ``V`` may be ``inf``), moved from ``p0`` at rest to
+``p1`` at rest (dissertation Eqs. 5.25 and 5.33-5.37).  The optimal profile is
+symmetric and is described by three phase lengths: the jerk phase ``Tj``, the
+constant-acceleration plateau ``Ta >= 0`` and the cruise ``Tv >= 0``, laid out
+as ``[Tj, Ta, Tj, Tv, Tj, Ta, Tj]`` with jerks ``[+J, 0, -J, 0, -J, 0, +J]``
+(signs flipped when ``p1 < p0``).  Every formula is explicit: no iteration and
+no root-finding loop.
+"""
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from fishocp.core.errors import ProblemError
+
+__all__ = ["Structure", "JerkProfile", "solve_profile", "solve_batch"]
+
+
+class Structure(enum.StrEnum):
+    """Switching structure of a rest-to-rest profile (jerk signs for ``p1 > p0``)."""
+
+    BANG_BANG = "bang-bang"  # +J, -J, +J
+    BANG_OFF_BANG = "bang-off-bang"  # +J, -J, 0, -J, +J (velocity bound reached, Eq. 5.37)
+    BANG_BANG_ACC = "bang-bang-acc"  # +J, 0, -J, 0, +J (acceleration plateau, no cruise)
+    BANG_OFF_BANG_ACC = "bang-off-bang-acc"  # +J, 0, -J, 0, -J, 0, +J (plateau and cruise)
+
+
+_STRUCTURES = list(Structure)
+# Unit jerk pattern of the 7-slot layout [Tj, Ta, Tj, Tv, Tj, Ta, Tj].
+_SLOT_JERK = np.array([1.0, 0.0, -1.0, 0.0, -1.0, 0.0, 1.0])
+# A bound that is touched to within this relative margin counts as touched, not exceeded:
+# the simpler structure is used, instead of a plateau or cruise made of rounding error
+# (~1e-16 T).  The bound is then overshot by at most ~1e-15 relative.
+_TOUCH = 1.0 + 16.0 * np.finfo(float).eps
+
+
+def _phase_times(
+    dist: np.ndarray, jerk: np.ndarray, acc: np.ndarray, vel: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Phase lengths ``(Tj, Ta, Tv)`` in s for distances ``dist >= 0`` (elementwise).
+
+    Both branches of every ``np.where`` are evaluated; an infinite bound can give
+    ``inf``/``nan`` in the branch that is not selected, hence the ``errstate``.
+    """
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        # --- No cruise (Tv = 0): the velocity peak follows from the distance. ---
+        tj_acc = acc / jerk  # jerk phase when the acceleration bound is reached
+        d_acc = 2.0 * acc * tj_acc**2  # distance that exactly touches |a| = A (2 A^3 / J^2)
+        acc_active = dist > d_acc * _TOUCH
+        # A inactive: D = 2 J Tj^3 (cube-root case, vp = (D sqrt(J) / 2)^(2/3)).
+        tj_free = np.cbrt(dist / (2.0 * jerk))
+        # A active: vp^2 / A + vp A / J = D.  With s = sqrt(Tj^2 + 4 D / A) the
+        # plateau is Ta = (s - 3 Tj) / 2, written without cancellation as below.
+        s = np.sqrt(tj_acc**2 + 4.0 * dist / acc)
+        ta_free = 2.0 * (dist - d_acc) / (acc * (s + 3.0 * tj_acc))
+        tj = np.where(acc_active, tj_acc, tj_free)
+        ta = np.where(acc_active, ta_free, 0.0)
+
+        # --- Velocity bound: vp = V, cruise when the distance allows it. ---
+        vj = vel * jerk
+        acc_at_vel = vj > acc * acc * _TOUCH  # reaching V needs an acceleration plateau (V > A^2 / J)
+        tj_vel = np.where(acc_at_vel, tj_acc, np.sqrt(vel / jerk))
+        ta_vel = np.where(acc_at_vel, (vj - acc * acc) / (acc * jerk), 0.0)
+        d_vel = vel * (2.0 * tj_vel + ta_vel)  # distance that exactly touches |v| = V
+        cruise = dist > d_vel * _TOUCH
+        tv = np.where(cruise, (dist - d_vel) / vel, 0.0)
+        tj = np.where(cruise, tj_vel, tj)
+        ta = np.where(cruise, ta_vel, ta)
+    return tj, ta, tv
+
+
+@dataclass(frozen=True, eq=False)
+class JerkProfile:
+    """One rest-to-rest profile: arcs of constant jerk.
+
+    Attributes
+    ----------
+    start, target : float
+        Initial and final position, m (both at rest).
+    jerk_max, acceleration_max, velocity_max : float
+        Bounds ``J`` (m/s^3), ``A`` (m/s^2) and ``V`` (m/s); ``A`` and ``V`` may be ``inf``.
+    structure : Structure
+        Switching structure.
+    durations : numpy.ndarray
+        ``(n_arcs,)`` arc durations, s, all ``> 0`` (read-only).
+    jerks : numpy.ndarray
+        ``(n_arcs,)`` signed jerk on each arc, m/s^3 (read-only).
+    """
+
+    start: float
+    target: float
+    jerk_max: float
+    acceleration_max: float
+    velocity_max: float
+    structure: Structure
+    durations: np.ndarray
+    jerks: np.ndarray
+
+    @property
+    def final_time(self) -> float:
+        """Minimum transfer time ``T``, s (sum of the arc durations)."""
+        return float(np.sum(self.durations))
+
+    @property
+    def switch_times(self) -> np.ndarray:
+        """Interior switching instants, s, shape ``(n_arcs - 1,)``."""
+        return np.cumsum(self.durations)[:-1]
+
+    @property
+    def _direction(self) -> float:
+        return 1.0 if self.target > self.start else -1.0
+
+    @property
+    def peak_acceleration(self) -> float:
+        """Signed acceleration on the first plateau (or at the first switch), m/s^2."""
+        return self._direction * self.jerk_max * float(self.durations[0])
+
+    @property
+    def peak_velocity(self) -> float:
+        """Signed velocity at mid-manoeuvre, ``J Tj (Tj + Ta)``, m/s."""
+        tj = float(self.durations[0])
+        ta = float(self.durations[1]) if self.structure in _HAS_PLATEAU else 0.0
+        return self._direction * self.jerk_max * tj * (tj + ta)
+
+    def knots(self) -> tuple[np.ndarray, np.ndarray]:
+        """States at the arc boundaries, propagated exactly arc by arc.
+
+        Returns
+        -------
+        times : numpy.ndarray
+            ``(n_arcs + 1,)`` boundary instants, s, from 0 to ``final_time``.
+        states : numpy.ndarray
+            ``(n_arcs + 1, 3)`` columns position (m), velocity (m/s), acceleration (m/s^2).
+        """
+        times = np.concatenate(([0.0], np.cumsum(self.durations)))
+        states = np.zeros((self.durations.size + 1, 3))
+        x = np.zeros(3)  # displacement from ``start`` keeps the propagation well scaled
+        for k, (dt, j) in enumerate(zip(self.durations, self.jerks)):
+            x = _propagate(x, j, dt)
+            states[k + 1] = x
+        states[:, 0] += self.start
+        return times, states
+
+    def evaluate(self, t: ArrayLike) -> np.ndarray:
+        """Exact piecewise-polynomial trajectory.
+
+        Parameters
+        ----------
+        t : array_like
+            Times, s (any shape; flattened).  Before 0 the robot is at ``start``
+            at rest, after ``final_time`` at ``target`` at rest; the jerk is 0 outside
+            ``[0, final_time]``.  A switch instant belongs to the arc that starts there.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(n_t, 4)`` columns position (m), velocity (m/s), acceleration (m/s^2), jerk (m/s^3).
+        """
+        tt = np.asarray(t, dtype=float).ravel()
+        times, states = self.knots()
+        t_end = times[-1]
+        k = np.clip(np.searchsorted(times, tt, side="right") - 1, 0, self.durations.size - 1)
+        dt = np.clip(tt, 0.0, t_end) - times[k]
+        out = np.empty((tt.size, 4))
+        out[:, :3] = _propagate(states[k], self.jerks[k], dt)
+        out[:, 3] = self.jerks[k]
+        out[tt < 0.0] = (self.start, 0.0, 0.0, 0.0)
+        out[tt > t_end] = (self.target, 0.0, 0.0, 0.0)
+        return out
+
+
+_HAS_PLATEAU = (Structure.BANG_BANG_ACC, Structure.BANG_OFF_BANG_ACC)
+
+
+def _propagate(x: np.ndarray, j: ArrayLike, dt: ArrayLike) -> np.ndarray:
+    """State(s) ``[p, v, a]`` (last axis) after time ``dt`` under constant jerk ``j``."""
+    x = np.asarray(x, dtype=float)
+    j = np.asarray(j, dtype=float)
+    dt = np.asarray(dt, dtype=float)
+    p, v, a = x[..., 0], x[..., 1], x[..., 2]
+    return np.stack(
+        (
+            p + v * dt + a * dt**2 / 2.0 + j * dt**3 / 6.0,
+            v + a * dt + j * dt**2 / 2.0,
+            a + j * dt,
+        ),
+        axis=-1,
+    )
+
+
+def _check_bound(name: str, value: float, *, allow_inf: bool) -> float:
+    v = float(value)
+    if not v > 0.0 or (math.isinf(v) and not allow_inf):  # ``not >`` also rejects NaN
+        kind = "> 0" if allow_inf else "finite and > 0"
+        raise ProblemError(f"`{name}` must be {kind} (got {value!r})")
+    return v
+
+
+def solve_profile(
+    start: float,
+    target: float,
+    jerk_max: float,
+    acceleration_max: float = math.inf,
+    velocity_max: float = math.inf,
+) -> JerkProfile:
+    """Minimum-time rest-to-rest profile from ``start`` to ``target``.
+
+    Parameters
+    ----------
+    start, target : float
+        Initial and final position, m; finite and different.
+    jerk_max : float
+        Jerk bound ``J``, m/s^3; finite, ``> 0``.
+    acceleration_max : float, optional
+        Acceleration bound ``A``, m/s^2; ``> 0``, ``inf`` (default) for none.
+    velocity_max : float, optional
+        Velocity bound ``V``, m/s; ``> 0``, ``inf`` (default) for none.
+
+    Returns
+    -------
+    JerkProfile
+        The profile; the two middle ``-J`` arcs are merged when no cruise separates them.
+
+    Raises
+    ------
+    ProblemError
+        If ``start == target``, a position is not finite, or a bound is NaN or ``<= 0``.
+    """
+    p0, p1 = float(start), float(target)
+    if not (math.isfinite(p0) and math.isfinite(p1)):
+        raise ProblemError(f"`start` and `target` must be finite (got {start!r}, {target!r})")
+    if p0 == p1:
+        raise ProblemError(f"`target` must differ from `start` (both {start!r})")
+    jm = _check_bound("jerk_max", jerk_max, allow_inf=False)
+    am = _check_bound("acceleration_max", acceleration_max, allow_inf=True)
+    vm = _check_bound("velocity_max", velocity_max, allow_inf=True)
+
+    tj, ta, tv = (float(x) for x in _phase_times(*(np.float64(x) for x in (abs(p1 - p0), jm, am, vm))))
+    structure = _STRUCTURES[int(tv > 0.0) + 2 * int(ta > 0.0)]
+    if tv > 0.0:
+        slots, unit = np.array([tj, ta, tj, tv, tj, ta, tj]), _SLOT_JERK
+    else:  # no cruise: the two middle -J arcs form one arc of 2 Tj
+        slots, unit = np.array([tj, ta, 2.0 * tj, ta, tj]), np.array([1.0, 0.0, -1.0, 0.0, 1.0])
+    keep = (unit != 0.0) | (slots > 0.0)  # drop the empty plateaus
+    sign = 1.0 if p1 > p0 else -1.0
+    durations = slots[keep]
+    jerks = sign * jm * unit[keep] + 0.0  # + 0.0 turns -0.0 into 0.0
+    durations.setflags(write=False)
+    jerks.setflags(write=False)
+    return JerkProfile(p0, p1, jm, am, vm, structure, durations, jerks)
+
+
+# Rows per block of :func:`solve_batch`.  A block's slices of the inputs and outputs and
+# its work arrays (~1.2 MB together) stay in a core's L2 cache, so the ~25 elementwise
+# passes over it run at cache speed instead of streaming every temporary through main
+# memory; the Python-level loop costs ~2 ms per 10^6 rows.
+_BLOCK = 8192
+
+
+def solve_batch(
+    start: ArrayLike,
+    target: ArrayLike,
+    jerk_max: ArrayLike,
+    acceleration_max: ArrayLike = math.inf,
+    velocity_max: ArrayLike = math.inf,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Vectorised :func:`solve_profile` for many instances (no Python loop per instance).
+
+    The inputs are broadcast together and flattened to ``n`` instances.  Nothing is
+    validated: callers check the bounds (finite ``J > 0``, ``A, V > 0``) first.  A
+    row with ``start == target`` gets ``final_time`` 0, code 0 and zero durations.
+
+    The rows are processed in blocks of a few thousand with preallocated work arrays.
+    A block whose acceleration bounds are all ``inf`` (the buoyancy device has none)
+    skips the plateau formulas, which cannot apply there; any other block is evaluated
+    by the same expressions as :func:`solve_profile`.  Both give bit-for-bit the
+    numbers of evaluating those expressions on the whole batch.
+
+    Parameters
+    ----------
+    start, target : array_like
+        Initial and final positions, m.
+    jerk_max : array_like
+        Jerk bounds ``J``, m/s^3.
+    acceleration_max, velocity_max : array_like, optional
+        Bounds ``A`` (m/s^2) and ``V`` (m/s); ``inf`` (default) for none.
+
+    Returns
+    -------
+    final_time : numpy.ndarray
+        ``(n,)`` minimum transfer times, s.
+    structure_code : numpy.ndarray
+        ``(n,)`` int8 index into ``list(Structure)``.
+    durations : numpy.ndarray
+        ``(n, 7)`` slot lengths ``[Tj, Ta, Tj, Tv, Tj, Ta, Tj]``, s; the slot jerks are
+        ``[+J, 0, -J, 0, -J, 0, +J]`` times ``sign(target - start)``.
+    """
+    arrays = [np.asarray(x, dtype=float) for x in (start, target, jerk_max, acceleration_max, velocity_max)]
+    shape = np.broadcast_shapes(*(a.shape for a in arrays))
+    n = math.prod(shape)
+    # Broadcast views, not copies: a scalar bound stays a stride-0 array.
+    p0, p1, jm, am, vm = (np.broadcast_to(a, shape).reshape(n) for a in arrays)
+    final_time = np.empty(n)
+    code = np.empty(n, dtype=np.int8)
+    durations = np.empty((n, 7))
+    size = min(_BLOCK, n)
+    work = [np.empty(size) for _ in range(5)]
+    mask = np.empty(size, dtype=bool)
+    # An infinite bound gives inf/nan in intermediate values that are never selected.
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for lo in range(0, n, _BLOCK):
+            hi = min(lo + _BLOCK, n)
+            if hi - lo != size:  # the last, shorter block
+                size = hi - lo
+                work, mask = [w[:size] for w in work], mask[:size]
+            rows = slice(lo, hi)
+            _solve_block(p0[rows], p1[rows], jm[rows], am[rows], vm[rows],
+                         final_time[rows], code[rows], durations[rows], work, mask)
+    return final_time, code, durations
+
+
+def _solve_block(
+    p0: np.ndarray, p1: np.ndarray, jm: np.ndarray, am: np.ndarray, vm: np.ndarray,
+    final_time: np.ndarray, code: np.ndarray, durations: np.ndarray,
+    work: list[np.ndarray], mask: np.ndarray,
+) -> None:
+    """One block of :func:`solve_batch`, written into the output slices."""
+    dist, tj, tj_vel, d_vel, tmp = work
+    np.subtract(p1, p0, out=dist)
+    np.abs(dist, out=dist)
+    if np.less(am, np.inf, out=mask).any():
+        # Some acceleration bound is finite: every formula of _phase_times is needed.
+        tj_, ta, tv = _phase_times(dist, jm, am, vm)
+        np.multiply(tj_, 4.0, out=final_time)
+        final_time += 2.0 * ta
+        final_time += tv
+        code[...] = (tv > 0.0) + 2 * (ta > 0.0)
+        np.stack((tj_, ta, tj_, tv, tj_, ta, tj_), axis=1, out=durations)
+        return
+    # A = inf (or NaN) throughout: in _phase_times the plateau branch is never taken
+    # (d_acc = inf) and reaching V never needs a plateau, so Ta = 0 and the cruise test
+    # uses tj_vel = sqrt(V / J).  The operations below are those of _phase_times for
+    # this case, in the same order, hence the same roundings (the test suite checks
+    # equality with _phase_times on the whole batch).
+    cruise = mask
+    np.divide(vm, jm, out=tj_vel)
+    np.sqrt(tj_vel, out=tj_vel)
+    np.multiply(tj_vel, 2.0, out=d_vel)
+    np.multiply(vm, d_vel, out=d_vel)  # d_vel = V (2 tj_vel + 0)
+    np.multiply(d_vel, _TOUCH, out=tmp)
+    np.greater(dist, tmp, out=cruise)
+    np.multiply(jm, 2.0, out=tj)
+    np.divide(dist, tj, out=tj)
+    np.cbrt(tj, out=tj)  # tj_free = (D / 2J)^(1/3)
+    np.putmask(tj, cruise, tj_vel)
+    # Tv = (D - d_vel) / V on cruising rows, else +0.0, without np.where.  On cruising
+    # rows the quotient is > 0 and passes unchanged.  Off them it is tiny (within the
+    # touch margin), <= 0, or NaN (V = inf), never +inf (that needs D = inf, which
+    # cruises): fmax makes it finite, the mask product makes it +-0.0, and + 0.0 gives +0.0.
+    tv = tmp
+    np.subtract(dist, d_vel, out=tv)
+    np.divide(tv, vm, out=tv)
+    np.fmax(tv, 0.0, out=tv)
+    np.multiply(tv, cruise, out=tv)
+    tv += 0.0
+    np.multiply(tj, 4.0, out=final_time)  # 4 Tj + 2 Ta + Tv with Ta = 0
+    final_time += tv
+    np.greater(tv, 0.0, out=code.view(np.bool_))
+    durations[:, 0] = tj
+    durations[:, 1] = 0.0
+    durations[:, 2] = tj
+    durations[:, 3] = tv
+    durations[:, 4] = tj
+    durations[:, 5] = 0.0
+    durations[:, 6] = tj

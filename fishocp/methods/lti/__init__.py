@@ -1,0 +1,1 @@
+"""Linear time-invariant design: the model wrapper, pole placement / LQR / Kalman, certificates, trigger bounds."""

@@ -1,0 +1,66 @@
+"""The transcription-independent description of a minimum-time rest-to-rest OCP.
+
+Problems that are minimum-time moves of a CasADi model (MinTimeJerk on the
+triple integrator, BCDMinTimeDepthChange on the nonlinear BCD) describe
+themselves by a :class:`MinTimeOCP`; the numerical backends and the
+solver-independent residual checks work on it alone.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fishocp.models.base import Model
+
+__all__ = ["MinTimeOCP", "describes_min_time_ocp"]
+
+
+@dataclass(frozen=True, eq=False)
+class MinTimeOCP:
+    """``min T  s.t.  x' = f(x, u),  x(0) = x0,  x(T) = xf,  u_lb <= u <= u_ub,  x_lb <= x <= x_ub``.
+
+    Attributes
+    ----------
+    model
+        The model whose ``f`` is transcribed.
+    x0, xf
+        Initial and final states, shape (nx,).
+    u_lb, u_ub
+        Input bounds, shape (nu,) (finite).
+    x_lb, x_ub
+        State bounds, shape (nx,) (``-inf``/``inf`` where free).
+    x_scale, u_scale
+        Typical magnitudes for scaling the NLP (decision variables are divided by them).
+    time_guess
+        Initial guess of the final time, s.
+    guess
+        Optional ``guess(t) -> (x (n, nx), u (n, nu))`` for ``t`` in ``[0, time_guess]``.
+    time_max
+        Upper bound on the final time, s, when a feasible plan of that duration is
+        known (it keeps the free final time from wandering on unstable plants).
+    """
+
+    model: Model
+    x0: np.ndarray
+    xf: np.ndarray
+    u_lb: np.ndarray
+    u_ub: np.ndarray
+    x_lb: np.ndarray
+    x_ub: np.ndarray
+    x_scale: np.ndarray
+    u_scale: np.ndarray
+    time_guess: float
+    guess: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = field(default=None, repr=False)
+    time_max: float = np.inf
+
+
+def describes_min_time_ocp(problem: object) -> bool:
+    """Whether ``problem`` describes itself by ``ocp() -> MinTimeOCP`` (and the kinematics the solutions need).
+
+    The support test of the numerical minimum-time backends: any problem with
+    ``ocp()``, ``kinematics(x, u)`` and ``derived_quantities(x, u)`` can be solved
+    by them, whatever its class.
+    """
+    return all(callable(getattr(problem, name, None)) for name in ("ocp", "kinematics", "derived_quantities"))

@@ -1,0 +1,143 @@
+"""One place that calls CasADi's NLP solvers and maps their return codes to :class:`Status`."""
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from fishocp.core.errors import ConfigError
+from fishocp.core.status import Status, map_status
+
+__all__ = ["NLP", "NLPResult", "solve_nlp", "ipopt_options", "nlp_status", "IPOPT_STATUS", "FATROP_STATUS"]
+
+IPOPT_STATUS: dict[str, Status] = {
+    "Solve_Succeeded": Status.OPTIMAL,
+    "Solved_To_Acceptable_Level": Status.OPTIMAL_INACCURATE,
+    "Feasible_Point_Found": Status.FEASIBLE,
+    "Infeasible_Problem_Detected": Status.INFEASIBLE,
+    "Maximum_Iterations_Exceeded": Status.ITERATION_LIMIT,
+    "Maximum_CpuTime_Exceeded": Status.TIME_LIMIT,
+    "Maximum_WallTime_Exceeded": Status.TIME_LIMIT,
+    "Search_Direction_Becomes_Too_Small": Status.OPTIMAL_INACCURATE,
+    "Diverging_Iterates": Status.SOLVER_ERROR,
+    "Restoration_Failed": Status.SOLVER_ERROR,
+    "Error_In_Step_Computation": Status.SOLVER_ERROR,
+    "Invalid_Number_Detected": Status.SOLVER_ERROR,
+    "Not_Enough_Degrees_Of_Freedom": Status.SOLVER_ERROR,
+    "Invalid_Option": Status.SOLVER_ERROR,
+    "User_Requested_Stop": Status.SOLVER_ERROR,
+}
+"""IPOPT ``return_status`` (as CasADi reports it) -> Status."""
+
+FATROP_STATUS: dict[str, Status] = {
+    "0": Status.OPTIMAL,  # fatrop's own return code for convergence
+    "Solve_Succeeded": Status.OPTIMAL,
+    "Acceptable": Status.OPTIMAL_INACCURATE,
+    "Maximum_Iterations_Exceeded": Status.ITERATION_LIMIT,
+    "Infeasible_Problem_Detected": Status.INFEASIBLE,
+}
+"""fatrop ``return_status`` -> Status (others: solver error)."""
+
+_TABLES = {"ipopt": IPOPT_STATUS, "fatrop": FATROP_STATUS}
+
+
+def nlp_status(plugin: str, native: str) -> Status:
+    """Map the ``return_status`` of CasADi plugin ``plugin`` through its table."""
+    return map_status(_TABLES[plugin], native)
+
+
+def ipopt_options(tol: float, max_iter: int, *, warm_start: bool = False, bound_push: float = 1e-9,
+                  mu_init: float = 1e-6, **extra: Any) -> dict[str, Any]:
+    """The ``nlpsol`` options fishocp runs IPOPT with (quiet, no exception on failure).
+
+    ``bound_relax_factor = 0``: IPOPT's default relaxes every bound by 1e-8, and the
+    returned inputs would overshoot their bounds by that much (seen on the BCD, where
+    1e-8 of the scaled bound is still 3e-15 m^3/s too much); with the NLP scaled so that
+    bounds are O(1), convergence is unaffected.  ``warm_start`` starts from a given
+    primal-dual point (``warm_start_init_point`` with small bound pushes and ``mu_init``).
+    ``extra`` entries override IPOPT options by name.
+    """
+    inner: dict[str, Any] = {"print_level": 0, "sb": "yes", "tol": tol, "max_iter": max_iter,
+                             "mu_strategy": "adaptive", "acceptable_tol": max(tol * 1e3, 1e-8),
+                             "bound_relax_factor": 0.0}
+    if warm_start:
+        inner.update(warm_start_init_point="yes", warm_start_bound_push=bound_push,
+                     warm_start_mult_bound_push=bound_push, mu_init=mu_init)
+    inner.update(extra)
+    return {"ipopt": inner, "print_time": False, "error_on_fail": False}
+
+
+@dataclass(frozen=True, eq=False)
+class NLP:
+    """A scaled NLP ``min f(w) s.t. lbg <= g(w) <= ubg, lbw <= w <= ubw`` (CasADi SX or MX)."""
+
+    w: ca.SX | ca.MX
+    f: ca.SX | ca.MX
+    g: ca.SX | ca.MX
+    lbw: np.ndarray
+    ubw: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+
+
+@dataclass(frozen=True)
+class NLPResult:
+    """Outcome of one NLP solve: optimum (or last iterate), status and solver statistics."""
+
+    w: np.ndarray
+    lam_g: np.ndarray
+    status: Status
+    native_status: str
+    iterations: int | None
+    wall_time: float
+    message: str
+
+
+def solve_nlp(nlp: NLP, w0: np.ndarray, plugin: str, *, tol: float, max_iter: int,
+              plugin_options: Mapping[str, Any] | None = None, lam_g0: np.ndarray | None = None) -> NLPResult:
+    """Build and solve ``nlp`` with CasADi plugin ``plugin`` (``"ipopt"`` or ``"fatrop"``).
+
+    IPOPT runs with :func:`ipopt_options` (warm-started when ``lam_g0`` is given);
+    ``plugin_options`` override the plugin's options by name.
+    """
+    extra = dict(plugin_options or {})
+    if plugin == "ipopt":
+        opts: dict[str, Any] = ipopt_options(tol, max_iter, warm_start=lam_g0 is not None, **extra)
+    elif plugin == "fatrop":
+        inner = {"print_level": 0, "tol": tol, "max_iter": max_iter}
+        inner.update(extra)
+        opts = {"fatrop": inner, "structure_detection": "auto", "print_time": False, "error_on_fail": False,
+                "expand": True, "equality": [bool(lo == hi) for lo, hi in zip(nlp.lbg, nlp.ubg)]}
+    else:  # pragma: no cover - guarded by the registry
+        raise ConfigError(f"unknown NLP plugin {plugin!r}")
+    problem = {"x": nlp.w, "f": nlp.f, "g": nlp.g}
+    try:
+        solver = ca.nlpsol("fishocp_nlp", plugin, problem, opts)
+    except RuntimeError as exc:
+        raise ConfigError(f"{plugin}: could not build the solver: {exc}") from exc
+    args: dict[str, Any] = dict(x0=w0, lbx=nlp.lbw, ubx=nlp.ubw, lbg=nlp.lbg, ubg=nlp.ubg)
+    if lam_g0 is not None:
+        args["lam_g0"] = lam_g0
+    start = time.perf_counter()
+    try:
+        out = solver(**args)
+    except RuntimeError as exc:
+        return NLPResult(np.asarray(w0, float), np.zeros(nlp.g.shape[0]), Status.SOLVER_ERROR, "exception",
+                         None, time.perf_counter() - start, str(exc))
+    wall = time.perf_counter() - start
+    stats = solver.stats()
+    native = str(stats.get("return_status", "unknown"))
+    status = nlp_status(plugin, native)
+    iterations = stats.get("iter_count")
+    return NLPResult(np.asarray(out["x"], float).ravel(), np.asarray(out["lam_g"], float).ravel(), status, native,
+                     int(iterations) if iterations is not None else None, wall, _describe(plugin, native))
+
+
+def _describe(plugin: str, native: str) -> str:
+    if native.isdigit():
+        return f"{plugin} return code {native}"
+    return native.replace("_", " ")

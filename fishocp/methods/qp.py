@@ -1,0 +1,148 @@
+"""Convex QPs through OSQP: set up once, update, warm-start, solve; one status table.
+
+``min 1/2 w' P w + q' w  s.t.  l <= A w <= u`` with ``P`` positive semidefinite.
+:class:`QPSolver` keeps one OSQP workspace: MPC controllers update ``q``, ``l``
+and ``u`` each step and solve from the previous solution; :func:`solve_qp`
+solves one QP cold.  Every OSQP outcome is mapped through :data:`OSQP_STATUS`,
+and a failure is a status, never an exception.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+
+from fishocp.core.errors import ConfigError
+from fishocp.core.status import Status, map_status
+
+__all__ = ["OSQP_STATUS", "QPResult", "QPSolver", "solve_qp"]
+
+OSQP_STATUS: dict[str, Status] = {
+    "OSQP_SOLVED": Status.OPTIMAL,
+    "OSQP_SOLVED_INACCURATE": Status.OPTIMAL_INACCURATE,
+    "OSQP_PRIMAL_INFEASIBLE": Status.INFEASIBLE,
+    "OSQP_PRIMAL_INFEASIBLE_INACCURATE": Status.INFEASIBLE,
+    "OSQP_DUAL_INFEASIBLE": Status.UNBOUNDED,
+    "OSQP_DUAL_INFEASIBLE_INACCURATE": Status.UNBOUNDED,
+    "OSQP_MAX_ITER_REACHED": Status.ITERATION_LIMIT,
+    "OSQP_TIME_LIMIT_REACHED": Status.TIME_LIMIT,
+    "OSQP_NON_CVX": Status.SOLVER_ERROR,
+    "OSQP_SIGINT": Status.SOLVER_ERROR,
+    "OSQP_UNSOLVED": Status.SOLVER_ERROR,
+}
+"""OSQP ``SolverStatus`` name -> Status; anything else is a solver error.
+
+Dual infeasibility certifies an unbounded objective; a QP with a positive definite
+Hessian (every MPC and regularised least-squares QP here) can only report it from a
+numerical failure, which the ``unbounded`` status then names.
+"""
+
+
+@dataclass(frozen=True)
+class QPResult:
+    """Outcome of one QP solve.
+
+    Attributes
+    ----------
+    x
+        Primal solution (or last iterate) ``w``; ``None`` when OSQP returned none.
+    y
+        Multipliers of ``l <= A w <= u``.
+    status
+        Mapped status.
+    native_status
+        OSQP's own status name.
+    iterations
+        ADMM iterations.
+    solve_time
+        Wall time of the solve call, s.
+    objective
+        ``1/2 w' P w + q' w`` at ``x`` (``nan`` without a solution).
+    """
+
+    x: np.ndarray | None
+    y: np.ndarray | None
+    status: Status
+    native_status: str
+    iterations: int
+    solve_time: float
+    objective: float
+
+
+_DEFAULTS: dict[str, Any] = {"verbose": False, "polishing": False, "warm_starting": True, "max_iter": 4000}
+
+
+class QPSolver:
+    """One OSQP workspace for a QP whose matrices are fixed and whose vectors change.
+
+    Parameters
+    ----------
+    P
+        Hessian (only its upper triangle is used), (n, n).
+    q
+        Linear term, (n,).
+    A
+        Constraint matrix, (m, n).
+    l, u
+        Constraint bounds, (m,) (``-inf`` / ``inf`` where open).
+    **settings
+        OSQP settings (``eps_abs``, ``eps_rel``, ``max_iter``, ``polishing``,
+        ``time_limit``, ...); defaults: quiet, warm starting, no polishing, 4000 iterations.
+
+    Raises
+    ------
+    ConfigError
+        OSQP refused the data or a setting (its message is kept).
+    """
+
+    def __init__(self, P: Any, q: np.ndarray, A: Any, l: np.ndarray, u: np.ndarray, **settings: Any) -> None:
+        import osqp
+
+        self.n = int(np.shape(q)[0])
+        self._P = sp.triu(sp.csc_matrix(P), format="csc")
+        self._P_full = (self._P + self._P.T - sp.diags(self._P.diagonal())).tocsr()
+        self._q = np.asarray(q, float).copy()
+        self._solver = osqp.OSQP()
+        try:
+            self._solver.setup(self._P, self._q, sp.csc_matrix(A), np.asarray(l, float), np.asarray(u, float),
+                               **{**_DEFAULTS, **settings})
+        except (ValueError, TypeError, osqp.OSQPException) as exc:  # OSQPException carries OSQP's error code
+            raise ConfigError(f"OSQP refused the QP or its settings: {type(exc).__name__} {exc}") from exc
+        self._names = {s.value: s.name for s in osqp.SolverStatus}
+
+    def update(self, *, q: np.ndarray | None = None, l: np.ndarray | None = None, u: np.ndarray | None = None) -> None:
+        """Replace the vectors of the QP in place (the matrices stay)."""
+        changes = {k: np.asarray(v, float) for k, v in (("q", q), ("l", l), ("u", u)) if v is not None}
+        if "q" in changes:
+            self._q = changes["q"].copy()
+        self._solver.update(**changes)
+
+    def warm_start(self, x: np.ndarray | None = None, y: np.ndarray | None = None) -> None:
+        """Start the next solve from ``x`` (and multipliers ``y``)."""
+        self._solver.warm_start(x=x, y=y)
+
+    def solve(self) -> QPResult:
+        """Solve the current QP; failures come back as a status."""
+        start = time.perf_counter()
+        res = self._solver.solve(raise_error=False)
+        elapsed = time.perf_counter() - start
+        native = self._names.get(res.info.status_val, "OSQP_UNSOLVED")
+        status = map_status(OSQP_STATUS, native)
+        x = None if res.x is None or not np.all(np.isfinite(res.x)) else np.asarray(res.x, float)
+        objective = float(0.5 * x @ (self._P_full @ x) + self._q @ x) if x is not None else float("nan")
+        if x is None and status.has_solution:
+            status = Status.SOLVER_ERROR
+        y = None if res.y is None else np.asarray(res.y, float)
+        return QPResult(x, y, status, native, int(res.info.iter), elapsed, objective)
+
+
+def solve_qp(P: Any, q: np.ndarray, A: Any, l: np.ndarray, u: np.ndarray, *, x0: np.ndarray | None = None,
+             **settings: Any) -> QPResult:
+    """Solve one QP with a fresh OSQP workspace, optionally from ``x0``; see :class:`QPSolver`."""
+    solver = QPSolver(P, q, A, l, u, **settings)
+    if x0 is not None:
+        solver.warm_start(x=np.asarray(x0, float))
+    return solver.solve()

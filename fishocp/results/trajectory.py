@@ -1,0 +1,267 @@
+"""Trajectory solutions of optimal-control problems: arcs, sampling, residuals, export.
+
+A :class:`TrajectorySolution` stores nodes ``t, x, u`` and a flow map that
+reproduces the trajectory between nodes exactly as the method that produced it
+(closed-form polynomials for the analytic backend, the transcription's own
+integrator for numerical backends).
+"""
+from __future__ import annotations
+
+import enum
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from fishocp.core.errors import NoSolution
+from fishocp.core.serialize import jsonable
+from fishocp.core.solution import Solution
+
+__all__ = ["ArcKind", "Arc", "Samples", "TrajectoryResiduals", "TrajectorySolution", "structure_name"]
+
+
+class ArcKind(enum.StrEnum):
+    """What holds the input on an arc."""
+
+    UPPER = "upper"
+    """Input at its upper bound (``+J`` bang)."""
+    LOWER = "lower"
+    """Input at its lower bound (``-J`` bang)."""
+    BOUNDARY = "boundary"
+    """A state constraint is active; the input keeps the state on it ("off" arc of Eq. 5.37)."""
+    FREE = "free"
+    """Input strictly inside its bounds (interior or singular arc)."""
+
+    @property
+    def symbol(self) -> str:
+        """Short symbol used in structure names: ``+``, ``-``, ``0``, ``~``."""
+        return {"upper": "+", "lower": "-", "boundary": "0", "free": "~"}[self.value]
+
+
+@dataclass(frozen=True)
+class Arc:
+    """One arc of a trajectory.
+
+    Attributes
+    ----------
+    kind
+        What holds the input.
+    start, duration
+        Start time and duration, s.
+    """
+
+    kind: ArcKind
+    start: float
+    duration: float
+
+    @property
+    def end(self) -> float:
+        """End time, s."""
+        return self.start + self.duration
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dictionary."""
+        return {"kind": self.kind.value, "start": self.start, "duration": self.duration}
+
+
+_NAMED = {
+    "+-+": "bang-bang",
+    "+-0-+": "bang-off-bang",
+    "+0-0+": "bang-bang-acc",
+    "+0-0-0+": "bang-off-bang-acc",
+}
+
+
+def structure_name(arcs: Sequence[Arc], direction: float = 1.0) -> str:
+    """Name an arc sequence: ``bang-bang`` (+,-,+), ``bang-off-bang`` (+,-,0,-,+, Eq. 5.37), ...
+
+    ``direction < 0`` (a rise) mirrors the signs first.  A sequence without a
+    name is spelled out by its symbols, e.g. ``"-,+,~,+"``.
+    """
+    flip = {"+": "-", "-": "+"}
+    symbols = [a.kind.symbol for a in arcs]
+    if direction < 0:
+        symbols = [flip.get(s, s) for s in symbols]
+    return _NAMED.get("".join(symbols), ",".join(symbols))
+
+
+@dataclass(frozen=True)
+class Samples:
+    """Named arrays of a sampled trajectory: ``samples.t``, ``samples.<state or input name>``."""
+
+    t: np.ndarray
+    values: Mapping[str, np.ndarray]
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        try:
+            return self.__dict__["values"][name]
+        except KeyError:
+            raise AttributeError(f"no sampled quantity {name!r}; have {sorted(self.__dict__['values'])}") from None
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.values[name]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Names of the sampled quantities."""
+        return tuple(self.values)
+
+
+@dataclass(frozen=True)
+class TrajectoryResiduals:
+    """Solver-independent checks of a trajectory.
+
+    The trajectory is re-integrated interval by interval with a tight-tolerance
+    Runge-Kutta method (scipy DOP853), independent of the transcription.
+
+    Attributes
+    ----------
+    dynamics_defect
+        Largest scaled mismatch between a node and the re-integration from the previous node.
+    boundary_defect
+        Largest scaled mismatch of the initial and final states.
+    input_violation
+        Largest amount by which the input leaves its bounds (same unit as the input; 0 when inside).
+    state_violation
+        Largest amount by which a state leaves its bounds (0 when inside).
+    """
+
+    dynamics_defect: float
+    boundary_defect: float
+    input_violation: float
+    state_violation: float
+
+    def ok(self, tol: float = 1e-6) -> bool:
+        """All defects below ``tol`` (scaled) and no bound violated."""
+        return self.dynamics_defect <= tol and self.boundary_defect <= tol and self.input_violation <= 0 and self.state_violation <= 0
+
+    def to_dict(self) -> dict[str, float]:
+        """JSON-safe dictionary."""
+        return jsonable(self.__dict__)
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrajectorySolution(Solution):
+    """A solved trajectory.  On failure the arrays are ``None``.
+
+    Attributes
+    ----------
+    t, x, u
+        Nodes: times (n_t,), states (n_t, nx) and inputs (n_t, nu); ``u[k]`` acts
+        on ``[t[k], t[k+1])`` (the last row repeats the last input).
+    state_names, input_names
+        Names from the model.
+    structure
+        Name of the arc sequence (:func:`structure_name`).
+    switch_times
+        Interior switching instants, s.
+    arcs
+        The detected or analytic arcs.
+    last_iterate
+        On failure, the solver's last iterate ``(t, x, u)`` for diagnosis, else ``None``.
+    """
+
+    t: np.ndarray | None = None
+    x: np.ndarray | None = None
+    u: np.ndarray | None = None
+    state_names: tuple[str, ...] = ()
+    input_names: tuple[str, ...] = ()
+    structure: str | None = None
+    switch_times: np.ndarray | None = None
+    arcs: tuple[Arc, ...] = ()
+    last_iterate: tuple[np.ndarray, np.ndarray, np.ndarray] | None = field(default=None, repr=False)
+    flow: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def final_time(self) -> float | None:
+        """Duration of the move, s (``None`` on failure)."""
+        return None if self.t is None else float(self.t[-1] - self.t[0])
+
+    def sample(self, t: ArrayLike) -> Samples:
+        """States and inputs at times ``t`` (s), with the method's own interpolation.
+
+        Raises
+        ------
+        NoSolution
+            When the solve failed (there is no trajectory).
+        """
+        if self.flow is None:
+            raise NoSolution(f"no trajectory: the solve ended with status {self.status.value}")
+        tt = np.atleast_1d(np.asarray(t, float))
+        x, u = self.flow(tt)
+        values = {n: x[:, i] for i, n in enumerate(self.state_names)}
+        values.update({n: u[:, i] for i, n in enumerate(self.input_names)})
+        values.update(self.problem.derived_quantities(x, u))
+        return Samples(tt, values)
+
+    def kinematics(self, t: ArrayLike) -> np.ndarray:
+        """Position, velocity and acceleration at ``t``: (n, 3) array, for :func:`fishocp.results.compare`."""
+        tt = np.atleast_1d(np.asarray(t, float))
+        x, u = self.flow(tt)
+        return self.problem.kinematics(x, u)
+
+    def residuals(self) -> TrajectoryResiduals:
+        """Re-integrate and check dynamics, boundary conditions and bounds (solver-independent).
+
+        Every interval is integrated from its start node by CVODES (variable-order
+        BDF, relative and absolute tolerance 1e-12 on scaled states) under the
+        interval's input -- constant, or the boundary feedback law on boundary arcs.
+        """
+        if self.x is None:
+            raise NoSolution(f"no trajectory: the solve ended with status {self.status.value}")
+        ocp = self.problem.ocp()
+        xs = ocp.x_scale
+        h = np.diff(self.t)
+        laws = getattr(self.flow, "laws", {}) or {}
+        ends = np.empty((len(h), ocp.model.nx))
+        groups: dict[int | None, list[int]] = {}
+        for k in range(len(h)):
+            law = laws.get(k)
+            groups.setdefault(None if law is None else id(law), []).append(k)
+        law_by_id = {id(law): law for law in laws.values()}
+        for key, idx in groups.items():
+            step = _reintegrator(ocp.model, xs, law_by_id.get(key)).map(len(idx))
+            p = np.vstack([self.u[idx].T, h[idx][None, :]])
+            ends[idx] = (np.asarray(step(x0=(self.x[idx] / xs).T, p=p)["xf"]).T) * xs
+        defect = float(np.max(np.abs(ends - self.x[1:]) / xs)) if len(h) else 0.0
+        bc = max(float(np.max(np.abs(self.x[0] - ocp.x0) / xs)), float(np.max(np.abs(self.x[-1] - ocp.xf) / xs)))
+        u_viol = float(max(0.0, np.max(self.u - ocp.u_ub), np.max(ocp.u_lb - self.u)))
+        with np.errstate(invalid="ignore"):
+            x_viol = float(max(0.0, np.nanmax(self.x - ocp.x_ub), np.nanmax(ocp.x_lb - self.x)))
+        return TrajectoryResiduals(defect, bc, u_viol, x_viol)
+
+    def to_dict(self, *, samples: bool = False) -> dict[str, Any]:
+        """JSON-safe dictionary; ``samples=True`` adds the node arrays."""
+        out = super().to_dict()
+        out.update(
+            final_time=self.final_time,
+            structure=self.structure,
+            switch_times=self.switch_times,
+            arcs=[a.to_dict() for a in self.arcs],
+        )
+        if samples and self.t is not None:
+            out["trajectory"] = {"t": self.t, **{n: self.x[:, i] for i, n in enumerate(self.state_names)},
+                                 **{n: self.u[:, i] for i, n in enumerate(self.input_names)}}
+        return jsonable(out)
+
+    def plot(self, ax: Any = None) -> Any:
+        """Draw the trajectory (see :func:`fishocp.plot.plot_trajectory`); returns the axes."""
+        from fishocp.plot.trajectory import plot_trajectory
+
+        return plot_trajectory(self, ax=ax)
+
+
+def _reintegrator(model: Any, x_scale: np.ndarray, law: Any = None) -> Any:
+    """CVODES over one interval of length ``h`` (a parameter), in scaled states, ``p = [u, h]``."""
+    import casadi as ca
+
+    x = ca.SX.sym("x", model.nx)
+    u = ca.SX.sym("u", model.nu)
+    h = ca.SX.sym("h")
+    x_phys = x * x_scale
+    u_used = law(x_phys) if law is not None else u
+    ode = h * model.f(x_phys, u_used) / x_scale
+    dae = {"x": x, "p": ca.vertcat(u, h), "ode": ode}
+    return ca.integrator("residual_flow", "cvodes", dae, 0.0, 1.0, {"reltol": 1e-12, "abstol": 1e-12})
