@@ -15,7 +15,7 @@ from types import ModuleType
 
 __all__ = ["ALIASES", "install"]
 
-ALIASES: dict[str, str] = {
+ALIASES: dict[str, str | tuple[str, ...]] = {
     "fishocp.errors": "fishocp.core.errors",
     "fishocp.status": "fishocp.core.status",
     "fishocp.validation": "fishocp.core.validation",
@@ -48,7 +48,7 @@ ALIASES: dict[str, str] = {
     "fishocp.synthesis.trigger_bound": "fishocp.methods.lti.trigger_bound",
     "fishocp.synthesis.solution": "fishocp.problems.gains.solution",
     "fishocp.synthesis.export": "fishocp.io.gains_export",
-    "fishocp.sysid": "fishocp.applications.steering",
+    "fishocp.sysid": ("fishocp.applications.steering", "fishocp.methods.subspace"),
     "fishocp.sysid.moesp": "fishocp.methods.subspace",
     "fishocp.sysid.identification": "fishocp.applications.steering.identification",
     "fishocp.depth": "fishocp.applications.bcd",
@@ -64,22 +64,39 @@ ALIASES: dict[str, str] = {
     "fishocp.cli_gains": "fishocp.cli.gains",
     "fishocp.cli_simulate": "fishocp.cli.simulate",
 }
-"""Old module path -> module of the current layout."""
+"""Old module path -> module of the current layout (or the modules whose names an old package gathered)."""
 
 
 class _AliasLoader(importlib.abc.Loader):
-    def __init__(self, target: str) -> None:
+    def __init__(self, target: str | tuple[str, ...]) -> None:
         self.target = target
 
     def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType:
-        warnings.warn(f"{spec.name} is now {self.target}; import it from there", DeprecationWarning, stacklevel=4)
+        where = self.target if isinstance(self.target, str) else " and ".join(self.target)
+        warnings.warn(f"{spec.name} is now {where}; import it from there", DeprecationWarning, stacklevel=4)
+        if isinstance(self.target, tuple):
+            return _gathered(spec.name, self.target)
         module = importlib.import_module(self.target)
         self._own_spec = module.__spec__
         return module
 
     def exec_module(self, module: ModuleType) -> None:
         """The target module is already executed; give it back its own spec (the import system replaced it)."""
-        module.__spec__ = self._own_spec
+        if isinstance(self.target, str):
+            module.__spec__ = self._own_spec
+
+
+def _gathered(name: str, sources: tuple[str, ...]) -> ModuleType:
+    """A module whose public names are those of ``sources`` (an old package split between layers)."""
+    module = ModuleType(name, f"Names of {name}, now in {', '.join(sources)}.")
+    names: list[str] = []
+    for source in sources:
+        target = importlib.import_module(source)
+        for attr in getattr(target, "__all__", ()):
+            setattr(module, attr, getattr(target, attr))
+            names.append(attr)
+    module.__all__ = names
+    return module
 
 
 class _AliasFinder(importlib.abc.MetaPathFinder):

@@ -80,3 +80,27 @@ def test_installed_console_script_smoke():
     assert out.returncode == 0
     for command in ("solve", "gains", "simulate"):
         assert command in out.stdout
+
+
+# Public names of the packages of the earlier layout (their __all__ on 2026-12-14).  The five application
+# problems that fishocp.problems re-exported live in fishocp.applications now (and stay fishocp.<Name>).
+LEGACY_NAMES = {
+    'fishocp.models': ['AHCGains', 'BCD', 'BCDParams', 'DSC', 'DSCDesign', 'Damping', 'Fish2D', 'Fish2DParams', 'Fish3D', 'Fish3DParams', 'FlowFish', 'FlowFishParams', 'Model', 'NomotoModel', 'TravellingWave', 'TripleIntegrator', 'compare_with_eq_3_31', 'design_dsc', 'distortion_table', 'relative_angle', 'rk4_step'],
+    'fishocp.sim': ['Method', 'PositionSensor', 'Simulation', 'as_generator', 'channels', 'heading_from_positions', 'simulate', 'simulate_batch', 'step_function'],
+    'fishocp.control': ['AHC', 'CostRiseTrigger', 'EventTriggeredMPC', 'EventTriggeredMPCLoop', 'MPCController', 'MPCPlan', 'OSFC', 'PETC', 'PETCGains', 'PID', 'PIDGains', 'PeriodicTrigger', 'StateErrorTrigger', 'StepResult', 'TriggerKind'],
+    'fishocp.depth': ['BCDTracking', 'DepthNMPC', 'NMPCStep', 'PDAGains', 'PDATracker', 'PlanKind', 'TrackingController'],
+    'fishocp.sysid': ['IdentificationResiduals', 'MoespFit', 'MoespOptions', 'SteeringIdentification', 'SteeringIdentificationSolution', 'moesp', 'moesp_fit', 'simulate_mse'],
+    'fishocp.tomography': ['Fan', 'FishVehicle', 'FlowField', 'FlowSpec', 'Grid', 'GriddedField', 'KaczmarzOptions', 'OsqpOptions', 'ParticleVehicle', 'RadialField', 'Scenario', 'Tomography', 'TomographyGrid', 'TomographyResiduals', 'TomographySolution', 'Trajectory', 'Traversal', 'UniformField', 'VehicleKind', 'VortexField', 'integration_error'],
+    'fishocp.problems': ['ContinuousPoles', 'ContinuousSpec', 'GainAnalysis', 'GainSet', 'GainSynthesis', 'Kalman', 'LQR', 'MinTimeBatch', 'MinTimeJerk', 'MinTimeOCP', 'NoiseEntry', 'Poles', 'Problem', 'analyse_gains'],
+    'fishocp.solvers': ['Backend', 'Profile', 'backends_for', 'register_backend', 'resolve'],
+    'fishocp.io': ['CompareSpec', 'ProblemFile', 'from_mapping', 'load', 'problem_kinds', 'read_problem_file', 'read_toml', 'register_kind'],
+}
+
+
+@pytest.mark.parametrize("module", sorted(LEGACY_NAMES))
+def test_names_of_the_earlier_packages_still_resolve(module):
+    """Every name the earlier packages exported is still an attribute of the same import path."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        imported = importlib.import_module(module)
+    assert [n for n in LEGACY_NAMES[module] if not hasattr(imported, n)] == []
