@@ -11,7 +11,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Self
 
-from .errors import SolveFailed
+from .errors import NoSolution, SolveFailed
 from .serialize import jsonable
 from .status import Status
 
@@ -92,6 +92,16 @@ class Solution:
                 f"{self.solver} returned status {self.status.value!s}: {self.message}", self
             )
         return self
+
+    def plot(self, ax: Any = None) -> Any:
+        """Draw the solution; families that have a figure override this.
+
+        Raises
+        ------
+        NoSolution
+            This kind of solution has no figure.
+        """
+        raise NoSolution(f"no figure for a {type(self).__name__}")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe summary shared by all solutions (subclasses extend it)."""
