@@ -47,6 +47,8 @@ _EXPORTS: dict[str, str] = {
     "ContinuousPoles": "fishocp.problems.gains", "ContinuousSpec": "fishocp.problems.gains",
     "LQR": "fishocp.problems.gains", "Kalman": "fishocp.problems.gains", "GainSolution": "fishocp.problems.gains",
     "GainAnalysisSolution": "fishocp.problems.gains", "Convention": "fishocp.methods.lti.model",
+    "PartialPoles": "fishocp.problems.gains", "TimeVaryingKalman": "fishocp.problems.gains",
+    "Discretisation": "fishocp.problems.gains", "LTIModel": "fishocp.methods.lti.model",
     "moesp": "fishocp.methods.subspace",
     # controllers
     "EventTriggeredMPC": "fishocp.control", "PETC": "fishocp.control", "PETCGains": "fishocp.control",
@@ -103,19 +105,22 @@ if TYPE_CHECKING:  # what static checkers and IDEs see
     from fishocp.core.solution import Solution, SolveStats
     from fishocp.core.status import Status
     from fishocp.io.problem_files import load
-    from fishocp.methods.lti.model import Convention
+    from fishocp.methods.lti.model import Convention, LTIModel
     from fishocp.methods.subspace import moesp
     from fishocp.problems.gains import (
         LQR,
         ContinuousPoles,
         ContinuousSpec,
+        Discretisation,
         GainAnalysis,
         GainAnalysisSolution,
         GainSet,
         GainSolution,
         GainSynthesis,
         Kalman,
+        PartialPoles,
         Poles,
+        TimeVaryingKalman,
         analyse_gains,
     )
     from fishocp.problems.min_time_jerk import MinTimeBatch, MinTimeJerk

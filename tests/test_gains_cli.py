@@ -102,14 +102,22 @@ def test_bad_file_exits_2_with_json_error(tmp_path):
 
 
 def test_failed_design_exits_1(tmp_path):
-    path = tmp_path / "repeated.toml"
-    path.write_text('kind = "gain_synthesis"\nmodel = "steering_seed"\n[feedback]\nmethod = "poles"\n'
-                    'poles = [0.5, 0.5, 0.2]\n[solve]\nsolver = "control"\noptions = { pole_method = "place" }\n')
+    """A numerical failure (no stabilising Riccati solution) is a failing status and exit 1; repeated
+    poles beyond rank(B) are bad input (exit 2)."""
+    path = tmp_path / "undetectable.toml"
+    path.write_text('kind = "gain_synthesis"\nmodel = { A = [[0.0]], B = [[1.0]], C = [[1.0]], dt = 0.0 }\n'
+                    '[feedback]\nmethod = "lqr"\nQ = 0.0\nR = 1.0\n')
     result = runner.invoke(app, ["gains", str(path), "--json"])
     assert result.exit_code == 1
-    assert json.loads(result.stdout)["status"] == "solver_error"
+    report = json.loads(result.stdout)
+    assert report["status"] == "solver_error" and "does not stabilise" in report["message"]
     header = runner.invoke(app, ["gains", str(path), "--format", "c-header"])
     assert header.exit_code == 1
+    repeated = tmp_path / "repeated.toml"
+    repeated.write_text('kind = "gain_synthesis"\nmodel = "steering_seed"\n[feedback]\nmethod = "poles"\n'
+                        'poles = [0.5, 0.5, 0.2]\n[solve]\nsolver = "control"\noptions = { pole_method = "place" }\n')
+    result = runner.invoke(app, ["gains", str(repeated), "--json"])
+    assert result.exit_code == 2 and "`feedback.poles` repeats 0.5" in json.loads(result.stdout)["error"]["message"]
 
 
 @pytest.mark.cli

@@ -106,14 +106,31 @@ def test_negative_definite_weights():
         GainSynthesis(model="steering_seed", feedback=Poles([0.1, 0.2, 0.3]), observer=Kalman(W=1.0, V=0.0))
 
 
-def test_continuous_time_model_refused():
+def test_time_base_rules():
+    """A continuous model takes its poles in s; dt=True needs the problem's `dt`; bad time bases are named."""
     sys_c = control.ss([[-1.0]], [[1.0]], [[1.0]], 0)
-    with pytest.raises(ProblemError, match=r"discrete-time model .* control.c2d"):
+    with pytest.raises(ProblemError, match=r"pole\(s\) 0.5 in the closed right half-plane"):
         GainSynthesis(model=sys_c, feedback=Poles([0.5]))
-    with pytest.raises(ProblemError, match="`model.dt` must be a finite sample time > 0"):
-        GainSynthesis(model={"A": [[0.5]], "B": [[1.0]], "C": [[1.0]], "dt": 0.0}, feedback=Poles([0.1]))
+    assert GainSynthesis(model=sys_c, feedback=Poles([-2.0])).model.continuous
+    sys_true = control.ss([[0.5]], [[1.0]], [[1.0]], 0, True)
+    with pytest.raises(ProblemError, match=r"unspecified sample time \(dt=True\); give the sample time as the "
+                                           r"problem's `dt` \(e.g. GainSynthesis\(model=sys, dt=0.5"):
+        GainSynthesis(model=sys_true, feedback=Poles([0.1]))
+    assert GainSynthesis(model=sys_true, feedback=Poles([0.1]), dt=0.25).model.dt == 0.25
+    with pytest.raises(ProblemError, match="`dt` must be a finite sample time > 0 s"):
+        GainSynthesis(model=sys_true, feedback=Poles([0.1]), dt=0.0)
+    with pytest.raises(ProblemError, match=r"`dt` = 0.5 overrides only an unspecified sample time"):
+        GainSynthesis(model=control.ss([[0.5]], [[1.0]], [[1.0]], 0, 0.1), feedback=Poles([0.1]), dt=0.5)
+    with pytest.raises(ProblemError, match="`dt` = 0.5 overrides only the unspecified sample time"):
+        GainSynthesis(model="steering_seed", feedback=Poles([0.1, 0.2, 0.3]), dt=0.5)
+    with pytest.raises(ProblemError, match=r"`model.dt` must be 0 \(continuous time\) or a finite sample time > 0"):
+        GainSynthesis(model={"A": [[0.5]], "B": [[1.0]], "C": [[1.0]], "dt": -0.1}, feedback=Poles([0.1]))
+    table = GainSynthesis(model={"A": [[0.5]], "B": [[1.0]], "C": [[1.0]], "dt": 0.0}, feedback=Poles([-1.0]))
+    assert table.model.continuous
     with pytest.raises(ProblemError, match="preset 'nope' is unknown"):
         GainSynthesis(model="nope", feedback=Poles([0.1]))
+    with pytest.raises(ProblemError, match="`discretise` applies to a continuous-time model"):
+        GainSynthesis(model="steering_seed", feedback=Poles([0.1, 0.2, 0.3]), discretise={"dt": 0.5})
 
 
 def test_spec_values():
@@ -165,11 +182,40 @@ def test_unknown_solver_option():
         problem.solve(pole_method="magic")
 
 
-def test_place_only_reports_failure_as_status():
-    """With pole_method = "place", a repeated pole is a failed solve (status, message), not an exception."""
+def test_repeated_poles_beyond_input_count_name_the_field():
+    """A pole repeated more often than rank(B) is bad input for control.place: ProblemError naming the field.
+
+    With the default pole method a single-input pair falls back to Ackermann's formula (the
+    critically damped spec of Sec. 4.1 needs it); with ``pole_method = "place"`` or several
+    inputs the request is refused before python-control is called.
+    """
     problem = GainSynthesis(model="steering_seed", feedback=Poles([0.5, 0.5, 0.2]))
-    sol = problem.solve(pole_method="place")
-    assert not sol.ok and sol.status.value == "solver_error" and "repeated" in sol.message
+    with pytest.raises(ProblemError, match=r"`feedback.poles` repeats 0.5 \(2 times\), more often than the 1 "
+                                           r"independent input\(s\) \(rank B = 1\)"):
+        problem.solve(pole_method="place")
+    mimo = control.ss([[0.5, 1.0, 0.0], [0.0, 0.6, 1.0], [0.0, 0.0, 0.7]], [[1.0, 0.0], [0.0, 0.0], [0.0, 1.0]],
+                      np.eye(3), 0, 0.1)
+    with pytest.raises(ProblemError, match=r"`feedback.poles` repeats 0.2 \(3 times\).*rank B = 2"):
+        GainSynthesis(model=mimo, feedback=Poles([0.2, 0.2, 0.2])).solve()
+    with pytest.raises(ProblemError, match="`feedback`: pole_method 'acker' .* single-input only"):
+        GainSynthesis(model=mimo, feedback=Poles([0.1, 0.2, 0.3]), observer=Poles([0.1, 0.2, 0.3])).solve(
+            pole_method="acker")
+
+
+def test_numerical_failure_is_a_status():
+    """LQR whose weight leaves an integrator unobservable has no stabilising Riccati solution.
+
+    scipy returns K = 0 (the loop keeps its pole at s = 0): the certificate fails, so the status
+    is solver_error with the pole named; slycot raises, and its message is the status message.
+    """
+    plant = control.ss([[0.0]], [[1.0]], [[1.0]], 0)
+    problem = GainSynthesis(model=plant, feedback=LQR(Q=0.0, R=1.0))
+    sol = problem.solve()
+    assert not sol.ok and sol.status.value == "solver_error" and "does not stabilise the loop: pole(s) 0" in sol.message
     assert sol.K is None and sol.certificates is None and not sol.stable
     with pytest.raises(fishocp.NoSolution, match="no gains"):
         sol.closed_loop()
+    pytest.importorskip("slycot")
+    sol = problem.solve(riccati_method="slycot")
+    assert sol.status.value == "solver_error" and "SlycotArithmeticError" in sol.message
+    assert "Hamiltonian" in sol.message

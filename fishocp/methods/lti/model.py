@@ -1,13 +1,14 @@
-"""Discrete LTI models as immutable values, gain conventions, and matrix validation helpers.
+"""LTI models as immutable values, gain conventions, and matrix validation helpers.
 
-A :class:`DiscreteLTI` is what a gain problem stores: the matrices of
-``x(k+1) = A x(k) + B u(k)``, ``y(k) = C x(k) + D u(k)`` as tuples (hashable, comparable,
-JSON-safe) and the sample time.  It is built from a ``control.StateSpace`` /
-``control.TransferFunction`` with a sample time, a preset name, or a table of matrices.
+An :class:`LTIModel` is what a gain problem stores: the matrices of
+``x' = A x + B u`` (continuous time, ``dt = 0``) or ``x(k+1) = A x(k) + B u(k)`` (sample
+time ``dt > 0``), ``y = C x + D u``, as tuples (hashable, comparable, JSON-safe), the time
+base and the signal names.  :class:`DiscreteLTI` is the discrete-time kind.  Models are built
+from a ``control.StateSpace`` / ``control.TransferFunction``, a preset name, or a table of
+matrices.
 """
 from __future__ import annotations
 
-import enum
 import math
 import os
 import sys
@@ -21,146 +22,50 @@ import numpy as np
 
 from fishocp.core.errors import FishocpWarning, ProblemError
 
+from .matrices import Convention, Matrix, as_matrix, matrix_tuple, weight_matrix
+
 if TYPE_CHECKING:
     import control
 
 __all__ = [
     "Convention",
+    "LTIModel",
     "DiscreteLTI",
     "Matrix",
     "as_matrix",
     "matrix_tuple",
     "weight_matrix",
     "as_model",
+    "as_lti_model",
+    "model_to_dict",
     "MODEL_PRESETS",
     "warn_user",
 ]
 
-Matrix = tuple[tuple[float, ...], ...]
-"""A real matrix stored row by row (what TOML arrays of arrays give)."""
+def _labels(field: str, value: Any, size: int) -> tuple[str, ...]:
+    """Signal names: empty (python-control's defaults) or ``size`` distinct non-empty strings."""
+    if isinstance(value, str) or not hasattr(value, "__iter__"):
+        raise ProblemError(f"`{field}` must be a list of signal names (got {value!r})")
+    names = tuple(value)
+    if not names:
+        return ()
+    if len(names) != size or not all(isinstance(x, str) and x for x in names):
+        raise ProblemError(f"`{field}` must list {size} non-empty signal names (got {list(names)!r})")
+    if len(set(names)) != size:
+        raise ProblemError(f"`{field}` must not repeat a name (got {list(names)!r})")
+    return names
 
 
-class Convention(enum.StrEnum):
-    """Sign convention of a state-feedback gain K.
-
-    The seed uses both: ``u = K x̄ + K_d ψ_d`` in Eq. 4.3 (OSFC) and ``u = -K x + H q`` in
-    Eq. 4.7 / 4.18 (PETC).  Only the sign of K changes; the integral gain H and the reference
-    gain K_d always enter with a plus sign: ``u = ∓K x + H q + K_d r``.
-    """
-
-    NEGATIVE = "u=-Kx"
-    """``u = -K x + H q + K_d r`` (python-control, Eq. 4.7 / 4.18)."""
-    POSITIVE = "u=Kx"
-    """``u = K x + H q + K_d r`` (Eq. 4.3)."""
-
-    @property
-    def sign(self) -> float:
-        """Factor turning a gain in this convention into the ``u = -K x`` gain: -1 or +1."""
-        return 1.0 if self is Convention.NEGATIVE else -1.0
-
-    @classmethod
-    def parse(cls, value: Any, name: str = "convention") -> Convention:
-        """A Convention from itself or its string value.
-
-        Raises
-        ------
-        ProblemError
-            ``value`` is not ``"u=-Kx"`` or ``"u=Kx"``.
-        """
-        if isinstance(value, cls):
-            return value
-        try:
-            return cls(str(value).replace(" ", ""))
-        except ValueError:
-            raise ProblemError(f"`{name}` must be one of {[m.value for m in cls]} (got {value!r})") from None
-
-
-def as_matrix(name: str, value: Any, shape: tuple[int, int] | None = None, *,
-              row_if_1d: bool = True) -> np.ndarray:
-    """A finite real 2-D array; scalars become 1×1, 1-D arrays one row (or one column).
-
-    Parameters
-    ----------
-    name
-        Field name for error messages.
-    value
-        Scalar, sequence or array.
-    shape
-        Required shape, or None.
-    row_if_1d
-        Read a 1-D input as a row (True) or a column (False).
-
-    Raises
-    ------
-    ProblemError
-        Not real, not finite, more than two dimensions, or the wrong shape.
-    """
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ProblemError(f"`{name}` must be a real matrix (got {value!r})") from None
-    if arr.ndim == 0:
-        arr = arr.reshape(1, 1)
-    elif arr.ndim == 1:
-        arr = arr[None, :] if row_if_1d else arr[:, None]
-    elif arr.ndim > 2:
-        raise ProblemError(f"`{name}` must be at most two-dimensional (got shape {arr.shape})")
-    if not np.isfinite(arr).all():
-        raise ProblemError(f"`{name}` must have finite entries (got {value!r})")
-    if shape is not None and arr.shape != shape:
-        raise ProblemError(f"`{name}` must have shape {shape} (got {arr.shape})")
-    return arr
-
-
-def matrix_tuple(arr: np.ndarray) -> Matrix:
-    """Rows of a 2-D array as a tuple of tuples of floats."""
-    return tuple(tuple(float(v) for v in row) for row in np.atleast_2d(arr))
-
-
-def weight_matrix(name: str, value: Any, size: int, *, definite: bool) -> np.ndarray:
-    """A symmetric weight (``Q``, ``R``, covariances) from a scalar (× I), a diagonal or a matrix.
-
-    Parameters
-    ----------
-    name
-        Field name for error messages.
-    value
-        Scalar ``q`` (meaning ``q I``), 1-D diagonal of length ``size``, or ``size × size`` matrix.
-    size
-        Required dimension.
-    definite
-        Require positive definite (True) or positive semidefinite (False).
-
-    Raises
-    ------
-    ProblemError
-        Wrong size, not symmetric, or not (semi)definite; the message gives the smallest eigenvalue.
-    """
-    arr = np.asarray(value, dtype=float) if not isinstance(value, np.ndarray) else value.astype(float)
-    if not np.isfinite(arr).all():
-        raise ProblemError(f"`{name}` must have finite entries (got {value!r})")
-    if arr.ndim == 0:
-        arr = float(arr) * np.eye(size)
-    elif arr.ndim == 1:
-        if arr.size != size:
-            raise ProblemError(f"`{name}` given as a diagonal must have {size} entries (got {arr.size})")
-        arr = np.diag(arr)
-    elif arr.shape != (size, size):
-        raise ProblemError(f"`{name}` must be {size}×{size} (got shape {arr.shape})")
-    scale = max(1.0, float(np.abs(arr).max()))
-    if not np.allclose(arr, arr.T, rtol=0.0, atol=1e-12 * scale):
-        raise ProblemError(f"`{name}` must be symmetric (largest asymmetry {np.abs(arr - arr.T).max():.3g})")
-    smallest = float(np.linalg.eigvalsh((arr + arr.T) / 2).min())
-    if definite and not smallest > 0:
-        raise ProblemError(f"`{name}` must be symmetric positive definite; smallest eigenvalue {smallest:.6g}")
-    if not definite and smallest < -1e-12 * scale:
-        raise ProblemError(f"`{name}` must be symmetric positive semidefinite; smallest eigenvalue {smallest:.6g}")
-    return (arr + arr.T) / 2
+def _default_labels(prefix: str, size: int) -> tuple[str, ...]:
+    return tuple(f"{prefix}[{i}]" for i in range(size))
 
 
 @dataclass(frozen=True, kw_only=True)
-class DiscreteLTI:
-    """A discrete-time LTI model ``x(k+1) = A x + B u``, ``y = C x + D u``.
+class LTIModel:
+    """A linear time-invariant model, continuous (``dt = 0``) or discrete (``dt > 0``).
+
+    ``x' = A x + B u`` (continuous) or ``x(k+1) = A x(k) + B u(k)`` (discrete, Eq. 4.1),
+    ``y = C x + D u``.
 
     Attributes
     ----------
@@ -169,9 +74,12 @@ class DiscreteLTI:
     D
         Feedthrough (p, m); empty means zero.
     dt
-        Sample time, s (> 0).
+        Time base: 0 for continuous time, else the sample time, s.
     name
         Preset name or label (provenance only).
+    states, inputs, outputs
+        Signal names (empty: python-control's ``x[i]``, ``u[i]``, ``y[i]``); kept in every
+        python-control system built from the model.
     """
 
     A: Matrix
@@ -180,6 +88,9 @@ class DiscreteLTI:
     D: Matrix = ()
     dt: float
     name: str = ""
+    states: tuple[str, ...] = ()
+    inputs: tuple[str, ...] = ()
+    outputs: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         a = as_matrix("model.A", self.A)
@@ -193,12 +104,21 @@ class DiscreteLTI:
         if c.shape[1] != n:
             raise ProblemError(f"`model.C` must have {n} columns like A (got shape {c.shape})")
         d = np.zeros((c.shape[0], b.shape[1])) if len(self.D) == 0 else as_matrix("model.D", self.D, (c.shape[0], b.shape[1]))
-        if isinstance(self.dt, bool) or not isinstance(self.dt, (int, float)) or not (math.isfinite(self.dt) and self.dt > 0):
-            raise ProblemError(f"`model.dt` must be a finite sample time > 0 s (got {self.dt!r}); "
-                               "discretise continuous models explicitly, e.g. control.c2d(sys, dt)")
+        self._check_dt()
         for name, arr in (("A", a), ("B", b), ("C", c), ("D", d)):
             object.__setattr__(self, name, matrix_tuple(arr))
         object.__setattr__(self, "dt", float(self.dt))
+        for field, size in (("states", n), ("inputs", b.shape[1]), ("outputs", c.shape[0])):
+            object.__setattr__(self, field, _labels(f"model.{field}", getattr(self, field), size))
+
+    def _check_dt(self) -> None:
+        if isinstance(self.dt, bool) or not isinstance(self.dt, (int, float)) or not (math.isfinite(self.dt) and self.dt >= 0):
+            raise ProblemError(f"`model.dt` must be 0 (continuous time) or a finite sample time > 0 s (got {self.dt!r})")
+
+    @property
+    def continuous(self) -> bool:
+        """Whether the model is continuous-time (``dt = 0``)."""
+        return self.dt == 0
 
     @property
     def n(self) -> int:
@@ -215,34 +135,155 @@ class DiscreteLTI:
         """Number of outputs."""
         return len(self.C)
 
+    @property
+    def state_labels(self) -> tuple[str, ...]:
+        """State names (``x[i]`` unless given)."""
+        return self.states or _default_labels("x", self.n)
+
+    @property
+    def input_labels(self) -> tuple[str, ...]:
+        """Input names (``u[i]`` unless given)."""
+        return self.inputs or _default_labels("u", self.m)
+
+    @property
+    def output_labels(self) -> tuple[str, ...]:
+        """Output names (``y[i]`` unless given)."""
+        return self.outputs or _default_labels("y", self.p)
+
     def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(A, B, C, D)`` as float arrays."""
         return tuple(np.array(getattr(self, k), dtype=float) for k in "ABCD")  # type: ignore[return-value]
 
     def ss(self) -> control.StateSpace:
-        """The model as a discrete ``control.StateSpace`` with its sample time."""
+        """The model as a ``control.StateSpace`` with its time base and signal names."""
         import control  # lazily: python-control is heavy to import
 
-        return control.ss(*self.matrices(), self.dt, name=self.name or None)
+        return control.ss(*self.matrices(), self.dt, name=self.name or None, states=list(self.state_labels),
+                          inputs=list(self.input_labels), outputs=list(self.output_labels))
+
+    def with_matrices(self, A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, dt: float,
+                      name: str = "") -> LTIModel:
+        """A model with the same signal names and new matrices / time base (e.g. after ``c2d``)."""
+        return make_model(A=matrix_tuple(A), B=matrix_tuple(B), C=matrix_tuple(C), D=matrix_tuple(D), dt=dt,
+                          name=name or self.name, states=self.states, inputs=self.inputs, outputs=self.outputs)
 
     @classmethod
-    def from_lti(cls, system: control.StateSpace | control.TransferFunction, name: str = "") -> DiscreteLTI:
+    def from_lti(cls, system: control.StateSpace | control.TransferFunction, name: str = "",
+                 dt: float | None = None) -> LTIModel:
         """Convert a python-control model (transfer functions via ``control.ss``: its own realisation).
+
+        Parameters
+        ----------
+        system
+            Continuous (``dt = 0``) or discrete (``dt > 0``) model; ``dt = True`` (discrete,
+            sample time unspecified) and ``dt = None`` (time base unspecified) need ``dt``.
+        dt
+            Sample time, s, for a model with ``dt = True`` (or the time base, 0 or > 0, for
+            ``dt = None``); must be None for a model whose time base is numeric.
+
+        Raises
+        ------
+        ProblemError
+            An unspecified sample time without ``dt``, or ``dt`` given for a model that has one.
+        """
+        import control
+
+        sys_dt = system.dt
+        if sys_dt is True or sys_dt is None:
+            what = ("discrete-time with an unspecified sample time (dt=True)" if sys_dt is True
+                    else "of unspecified time base (dt=None)")
+            if dt is None:
+                raise ProblemError(f"`model` is {what}; give the sample time as the problem's `dt` "
+                                   "(e.g. GainSynthesis(model=sys, dt=0.5, ...)) or build the model with it, "
+                                   "e.g. control.ss(A, B, C, D, 0.5)" + ("" if sys_dt is True else "; dt=0 for continuous time"))
+            dt = require_dt("dt", dt, allow_zero=sys_dt is None)
+        elif dt is not None:
+            raise ProblemError(f"`dt` = {dt!r} overrides only an unspecified sample time (dt=True), but `model` has "
+                               f"dt = {sys_dt!r}; leave `dt` out (to discretise a continuous design use `discretise`)")
+        else:
+            dt = float(sys_dt)
+        s = control.ss(system)
+        labels = {}
+        for field, attr, prefix in (("states", "state_labels", "x"), ("inputs", "input_labels", "u"),
+                                    ("outputs", "output_labels", "y")):
+            names = tuple(getattr(s, attr))
+            labels[field] = () if names == _default_labels(prefix, len(names)) else names
+        return make_model(A=matrix_tuple(s.A), B=matrix_tuple(s.B), C=matrix_tuple(s.C), D=matrix_tuple(s.D),
+                          dt=dt, name=name or _system_name(system), **labels)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON/TOML-safe table (signal names only when given); :func:`as_lti_model` reads it back."""
+        return model_to_dict(self)
+
+
+@dataclass(frozen=True, kw_only=True)
+class DiscreteLTI(LTIModel):
+    """A discrete-time LTI model ``x(k+1) = A x + B u``, ``y = C x + D u`` (``dt > 0``).
+
+    Attributes
+    ----------
+    dt
+        Sample time, s (> 0).
+    """
+
+    dt: float
+
+    def _check_dt(self) -> None:
+        if isinstance(self.dt, bool) or not isinstance(self.dt, (int, float)) or not (math.isfinite(self.dt) and self.dt > 0):
+            raise ProblemError(f"`model.dt` must be a finite sample time > 0 s (got {self.dt!r}); "
+                               "discretise continuous models explicitly, e.g. control.c2d(sys, dt)")
+
+    @classmethod
+    def from_lti(cls, system: control.StateSpace | control.TransferFunction, name: str = "",
+                 dt: float | None = None) -> DiscreteLTI:
+        """Convert a discrete python-control model (see :meth:`LTIModel.from_lti`).
 
         Raises
         ------
         ProblemError
             The model is continuous-time or has no numeric sample time.
         """
-        dt = system.dt
-        if dt is None or dt is True or dt == 0:
-            raise ProblemError(f"`model` must be a discrete-time model with a numeric sample time (got dt={dt!r}); "
+        sys_dt = system.dt
+        if dt is None and (sys_dt is None or sys_dt is True or sys_dt == 0):
+            raise ProblemError(f"`model` must be a discrete-time model with a numeric sample time (got dt={sys_dt!r}); "
                                "discretise explicitly, e.g. control.c2d(sys, 0.5)")
-        import control
+        model = LTIModel.from_lti(system, name, dt)
+        if not isinstance(model, DiscreteLTI):
+            raise ProblemError("`model` must be a discrete-time model (got a continuous-time one); "
+                               "discretise explicitly, e.g. control.c2d(sys, 0.5)")
+        return model
 
-        s = control.ss(system)
-        return cls(A=matrix_tuple(s.A), B=matrix_tuple(s.B), C=matrix_tuple(s.C), D=matrix_tuple(s.D),
-                   dt=float(dt), name=name or str(getattr(system, "name", "")))
+
+def _system_name(system: Any) -> str:
+    name = str(getattr(system, "name", "") or "")
+    return "" if name.startswith("sys[") else name
+
+
+def require_dt(name: str, value: Any, *, allow_zero: bool) -> float:
+    """A time base: a finite sample time > 0 s (or 0 for continuous time when ``allow_zero``)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+            or value < 0 or (value == 0 and not allow_zero):
+        rule = "0 (continuous time) or a finite sample time > 0 s" if allow_zero else "a finite sample time > 0 s"
+        raise ProblemError(f"`{name}` must be {rule} (got {value!r})")
+    return float(value)
+
+
+def make_model(**fields: Any) -> LTIModel:
+    """:class:`DiscreteLTI` for ``dt > 0``, :class:`LTIModel` (continuous) for ``dt = 0``."""
+    dt = fields.get("dt")
+    discrete = isinstance(dt, (int, float)) and not isinstance(dt, bool) and dt > 0
+    return (DiscreteLTI if discrete else LTIModel)(**fields)
+
+
+def model_to_dict(model: LTIModel) -> dict[str, Any]:
+    """A model as a table: matrices, time base, name, and the signal names that were given."""
+    from fishocp.core.serialize import jsonable
+
+    out: dict[str, Any] = {"A": model.A, "B": model.B, "C": model.C, "D": model.D, "dt": model.dt, "name": model.name}
+    for field in ("states", "inputs", "outputs"):
+        if getattr(model, field):
+            out[field] = list(getattr(model, field))
+    return jsonable(out)
 
 
 def seed_steering_model() -> DiscreteLTI:
@@ -256,12 +297,68 @@ def seed_steering_model() -> DiscreteLTI:
                        name="steering_seed")
 
 
-MODEL_PRESETS = {"steering_seed": seed_steering_model}
-"""Named models usable as ``model = "NAME"`` in problem files."""
+def bcd_depth_model(depth: float = 5.0) -> LTIModel:
+    """The BCD of Eq. 5.16 (Table 5.2) linearised at neutral rest at ``depth`` m, depth measured.
+
+    Continuous time; states ``depth`` (m, down), ``velocity`` (m/s), ``gas_volume`` (m^3,
+    relative to the surface volume), input ``gas_rate`` (m^3/s), output ``depth``.  The
+    linearisation has the unstable pole ``+sqrt(c2 / P)`` of Eq. 5.18 (0.795 rad/s at 5 m).
+    """
+    from fishocp.models.bcd import BCD
+
+    bcd = BCD()
+    x_eq, u_eq = bcd.equilibrium(depth)
+    lin = bcd.linearize(x_eq, u_eq)
+    return LTIModel(A=matrix_tuple(lin.A), B=matrix_tuple(lin.B), C=((1.0, 0.0, 0.0),), D=((0.0,),), dt=0.0,
+                    name=f"bcd_depth_{depth:g}m", states=tuple(lin.state_labels), inputs=tuple(lin.input_labels),
+                    outputs=("depth",))
+
+
+MODEL_PRESETS = {"steering_seed": seed_steering_model, "bcd_depth_5m": bcd_depth_model}
+"""Named models usable as ``model = "NAME"`` in problem files: the steering model of Eq. 4.1
+(discrete, T = 0.5 s) and the BCD linearised at 5 m (continuous, Eq. 5.16-5.18)."""
+
+
+def as_lti_model(value: Any, name: str = "model", dt: float | None = None) -> LTIModel:
+    """Normalise a model (continuous or discrete) given as LTIModel, python-control LTI, preset or table.
+
+    Parameters
+    ----------
+    dt
+        Sample time for a python-control model with ``dt = True`` (see :meth:`LTIModel.from_lti`).
+
+    Raises
+    ------
+    ProblemError
+        Unknown preset, unspecified sample time, bad matrices or names, ``dt`` given where the
+        model has a time base.
+    ConfigError
+        A table with unknown keys.
+    """
+    control = sys.modules.get("control")  # a python-control model means python-control is imported
+    if control is not None and isinstance(value, (control.StateSpace, control.TransferFunction)):
+        return LTIModel.from_lti(value, dt=dt)
+    if dt is not None:
+        raise ProblemError(f"`dt` = {dt!r} overrides only the unspecified sample time of a python-control model "
+                           f"with dt=True; `{name}` already states its time base: leave `dt` out")
+    if isinstance(value, LTIModel):
+        return value
+    if isinstance(value, str):
+        if value not in MODEL_PRESETS:
+            raise ProblemError(f"`{name}` preset {value!r} is unknown; known presets: {sorted(MODEL_PRESETS)}")
+        return MODEL_PRESETS[value]()
+    if isinstance(value, Mapping):
+        from fishocp.core.schema import from_mapping
+
+        model = from_mapping(LTIModel, value, where=f"`{name}`")
+        return make_model(**{f: getattr(model, f) for f in ("A", "B", "C", "D", "dt", "name", "states", "inputs",
+                                                            "outputs")})
+    raise ProblemError(f"`{name}` must be a control.StateSpace/TransferFunction, a preset name "
+                       f"{sorted(MODEL_PRESETS)} or a table of A, B, C, D?, dt (got {type(value).__name__})")
 
 
 def as_model(value: Any, name: str = "model") -> DiscreteLTI:
-    """Normalise a model given as DiscreteLTI, python-control LTI, preset name or table.
+    """Normalise a discrete-time model given as DiscreteLTI, python-control LTI, preset name or table.
 
     Raises
     ------
@@ -272,19 +369,18 @@ def as_model(value: Any, name: str = "model") -> DiscreteLTI:
     """
     if isinstance(value, DiscreteLTI):
         return value
-    control = sys.modules.get("control")  # a python-control model means python-control is imported
+    control = sys.modules.get("control")
     if control is not None and isinstance(value, (control.StateSpace, control.TransferFunction)):
         return DiscreteLTI.from_lti(value)
-    if isinstance(value, str):
-        if value not in MODEL_PRESETS:
-            raise ProblemError(f"`{name}` preset {value!r} is unknown; known presets: {sorted(MODEL_PRESETS)}")
-        return MODEL_PRESETS[value]()
     if isinstance(value, Mapping):
         from fishocp.core.schema import from_mapping
 
         return from_mapping(DiscreteLTI, value, where=f"`{name}`")
-    raise ProblemError(f"`{name}` must be a control.StateSpace/TransferFunction, a preset name "
-                       f"{sorted(MODEL_PRESETS)} or a table of A, B, C, dt (got {type(value).__name__})")
+    model = as_lti_model(value, name)
+    if not isinstance(model, DiscreteLTI):
+        raise ProblemError(f"`{name}` must be a discrete-time model (got the continuous-time {model.name or 'model'}); "
+                           "discretise explicitly, e.g. control.c2d(sys, 0.5)")
+    return model
 
 
 def warn_user(message: str) -> None:

@@ -1,7 +1,11 @@
 """Backends for gain problems: ``control`` (python-control, direct) and ``sdp`` (ε-maximising P).
 
-``control`` designs the gains with ``control.place`` / ``acker`` / ``dlqr`` / ``dlqe`` and
-certifies them with ``control.dlyap`` for the problem's Q (identity by default).  ``sdp`` does
+``control`` designs the gains with ``control.place`` / ``acker`` / ``place_varga`` /
+``dlqr`` / ``lqr`` / ``dlqe`` / ``lqe`` and certifies them with ``control.dlyap`` (``lyap`` in
+continuous time) for the problem's Q (identity by default); a continuous design with
+``discretise`` is sampled with ``control.c2d`` and certified again in discrete time.  A design
+that claims to stabilise (no ``allow_unstable``) but whose loop is not stable is a failure
+(``solver_error``, or ``infeasible`` when only the sampling destabilises it).  ``sdp`` does
 the same and then searches the Lyapunov matrix P that maximises the event-trigger bound ε of
 Eq. 4.13 (:func:`~fishocp.methods.lti.trigger_bound.maximise_trigger_bound`, cvxpy + an open SDP
 solver; ``pip install 'fishocp[sdp]'``).  Neither iterates on the gains, so ``iterations`` is 0
@@ -14,24 +18,38 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fishocp.core.errors import ConfigError
+from fishocp.core.errors import ConfigError, FishocpError, ProblemError
 from fishocp.core.registry import kinds, register_backend
 from fishocp.core.solution import SolveStats
 from fishocp.core.status import Status, map_status
 from fishocp.core.validation import require_in, require_int
 from fishocp.methods.lti.certificates import Certificates, LyapunovCertificate, certify, loop_matrices
-from fishocp.methods.lti.design import PoleMethod, augment_integral, kalman_gain, lqr_gain, place_gain, reference_gain
+from fishocp.methods.lti.design import (
+    PoleMethod,
+    kalman_gain,
+    lqr_gain,
+    place_gain,
+    reference_gain,
+    repeated_beyond,
+)
+from fishocp.methods.lti.discretise import discretise_loop
+from fishocp.methods.lti.iosys import closed_loop_system
+from fishocp.methods.lti.kalman import kalman_schedule
 from fishocp.methods.lti.model import warn_user
 from fishocp.methods.lti.trigger_bound import maximise_trigger_bound
 
-from .problem import LQR, GainAnalysis, GainSynthesis, Kalman
+from .problem import LQR, GainAnalysis, GainSynthesis, Kalman, PartialPoles, TimeVaryingKalman
 from .solution import GainAnalysisSolution, GainSolution, RiccatiRecord
+from .specs import format_modes
 
 __all__ = ["ControlOptions", "SDPOptions", "solve_control", "solve_sdp"]
 
-_DESIGN_ERRORS = (ValueError, ArithmeticError, RuntimeError, TypeError)
+_DESIGN_ERRORS = (ValueError, ArithmeticError, RuntimeError, TypeError, ImportError)
 """What python-control / slycot / numpy raise when a design step fails numerically
-(``control.ControlArgument`` is a TypeError, slycot errors are RuntimeErrors)."""
+(``control.ControlArgument`` is a TypeError, slycot errors are RuntimeErrors,
+``control.ControlSlycot`` -- slycot missing -- an ImportError)."""
+
+RICCATI_METHODS = ("scipy", "slycot")
 
 SDP_STATUS = {"optimal": Status.OPTIMAL, "inaccurate": Status.OPTIMAL_INACCURATE}
 """The SDP search's outcome codes; anything else (a cvxpy status) is a solver error."""
@@ -45,17 +63,25 @@ class ControlOptions:
     ----------
     pole_method
         ``"auto"`` (``place``, Ackermann fallback for repeated single-input poles), ``"place"``
-        or ``"acker"`` (:class:`~fishocp.methods.lti.design.PoleMethod`).
+        (``"yt"``: Tits-Yang, ``control.place``), ``"acker"`` or ``"varga"``
+        (``control.place_varga``, needs slycot) (:class:`~fishocp.methods.lti.design.PoleMethod`).
+    riccati_method
+        Riccati / Lyapunov solver python-control uses for LQR and Kalman designs: ``"scipy"``
+        (default) or ``"slycot"``.
     """
 
     pole_method: PoleMethod = PoleMethod.AUTO
+    riccati_method: str = "scipy"
 
     def __post_init__(self) -> None:
         try:
-            object.__setattr__(self, "pole_method", PoleMethod(self.pole_method))
+            object.__setattr__(self, "pole_method", PoleMethod.parse(self.pole_method))
         except ValueError:
-            raise ConfigError(f"option `pole_method` must be one of {[m.value for m in PoleMethod]} "
+            raise ConfigError(f"option `pole_method` must be one of {[m.value for m in PoleMethod] + ['yt']} "
                               f"(got {self.pole_method!r})") from None
+        if self.riccati_method not in RICCATI_METHODS:
+            raise ConfigError(f"option `riccati_method` must be one of {list(RICCATI_METHODS)} "
+                              f"(got {self.riccati_method!r})")
 
 
 @dataclass(frozen=True)
@@ -84,64 +110,138 @@ class SDPOptions(ControlOptions):
         require_int('max_solves', self.max_solves, minimum=1)
 
 
+def _unstable_poles(cert: Certificates) -> str:
+    every = np.concatenate([cert.closed_loop_poles, cert.observer_poles if cert.observer_poles is not None else []])
+    bad = [z for z in every if (z.real >= 0 if cert.continuous else abs(z) >= 1)]
+    return ", ".join(f"{z.real:.6g}{z.imag:+.3g}j" if abs(z.imag) > 0 else f"{z.real:.6g}" for z in bad)
+
+
 def _stability_warnings(name: str, cert: Certificates) -> list[str]:
     if cert.stable:
         return []
-    bad = [z for z in np.concatenate([cert.closed_loop_poles, cert.observer_poles if cert.observer_poles is not None else []])
-           if abs(z) >= 1]
-    poles = ", ".join(f"{z.real:.6g}{z.imag:+.3g}j" if abs(z.imag) > 0 else f"{z.real:.6g}" for z in bad)
-    return [f"UNSTABLE{f' ({name})' if name else ''}: spectral radius {cert.spectral_radius:.6g} >= 1; "
-            f"pole(s) outside the unit circle: {poles}"]
+    label = f" ({name})" if name else ""
+    if cert.continuous:
+        return [f"UNSTABLE{label}: spectral abscissa {cert.spectral_abscissa:.6g} >= 0; "
+                f"pole(s) in the closed right half-plane: {_unstable_poles(cert)}"]
+    return [f"UNSTABLE{label}: spectral radius {cert.spectral_radius:.6g} >= 1; "
+            f"pole(s) outside the unit circle: {_unstable_poles(cert)}"]
+
+
+def _check_repeated(field: str, poles: np.ndarray, B: np.ndarray, method: PoleMethod, partial: bool) -> None:
+    """Refuse what python-control's placement methods cannot do, naming the field (bad input)."""
+    if partial or method is PoleMethod.VARGA:
+        return
+    m = B.shape[1]
+    if method is PoleMethod.ACKER and m != 1:
+        raise ProblemError(f"`{field}`: pole_method 'acker' (Ackermann's formula) is single-input only; "
+                           f"the pair has {m} inputs: use 'place' or 'varga'")
+    if method is PoleMethod.ACKER or (method is PoleMethod.AUTO and m == 1):
+        return  # Ackermann takes repeated poles (AUTO falls back to it)
+    rank = int(np.linalg.matrix_rank(B))
+    repeated = repeated_beyond(poles, rank)
+    if repeated:
+        which = ", ".join(f"{format_modes([z])} ({k} times)" for z, k in repeated)
+        raise ProblemError(f"`{field}.poles` repeats {which}, more often than the {rank} independent input(s) "
+                           f"(rank B = {rank}) allow for control.place; spread the poles or use pole_method 'varga'")
+
+
+def _failed(common: dict, status: Status, message: str) -> GainSolution:
+    return GainSolution(status=status, message=message,
+                        stats=SolveStats(wall_time=0.0, iterations=0, backend_status="error"), **common)
 
 
 def _synthesise(problem: GainSynthesis, options: ControlOptions, solver: str) -> GainSolution:
+    start = time.perf_counter()
     model = problem.model
+    cont = model.continuous
     A, B, C, D = model.matrices()
     n = model.n
-    A_fb, B_fb = augment_integral(A, B, C, D) if problem.integral else (A, B)
+    A_fb, B_fb = problem.feedback_pair()
     warnings: list[str] = []
-    riccati = kalman = None
+    riccati = kalman = schedule = None
     observer_method = None
     L = Kd = None
+    riccati_method = options.riccati_method
     common = dict(problem=problem, solver=solver, name=problem.name, model=model, convention=problem.convention,
                   requested_poles=problem.requested_poles(), requested_observer_poles=problem.requested_observer_poles())
+    fb, obs = problem.feedback, problem.observer
+    if not isinstance(fb, LQR):
+        _check_repeated("feedback", common["requested_poles"], B_fb, options.pole_method, isinstance(fb, PartialPoles))
+    if obs is not None and not isinstance(obs, Kalman):
+        _check_repeated("observer", common["requested_observer_poles"], C.T, options.pole_method,
+                        isinstance(obs, PartialPoles))
     try:
-        if isinstance(problem.feedback, LQR):
-            Q, R, N = problem.feedback.matrices(A_fb.shape[0], model.m, "feedback")
-            K_fb, X = lqr_gain(A_fb, B_fb, Q, R, N)
-            riccati = RiccatiRecord(A=A_fb, B=B_fb, Q=Q, R=R, X=X, N=N)
-            feedback_method = "dlqr"
+        if isinstance(fb, LQR):
+            Q, R, N = fb.matrices(A_fb.shape[0], model.m, "feedback")
+            K_fb, X = lqr_gain(A_fb, B_fb, Q, R, N, continuous=cont, method=riccati_method)
+            riccati = RiccatiRecord(A=A_fb, B=B_fb, Q=Q, R=R, X=X, N=N, continuous=cont)
+            feedback_method = "lqr" if cont else "dlqr"
         else:
-            placement = place_gain(A_fb, B_fb, common["requested_poles"], options.pole_method)
+            alpha = fb.alpha if isinstance(fb, PartialPoles) else None
+            poles = fb.model_poles(model.dt, A_fb.shape[0], "feedback")
+            placement = place_gain(A_fb, B_fb, poles, options.pole_method, continuous=cont, alpha=alpha)
             K_fb, feedback_method = placement.gain, placement.method.value
             if placement.warning:
                 warn_user(f"feedback: {placement.warning}")
                 warnings.append(f"feedback: {placement.warning}")
         K, H = (K_fb[:, :n], -K_fb[:, n:]) if problem.integral else (K_fb, None)
-        if isinstance(problem.observer, Kalman):
-            G, W, V = problem.observer.matrices(model, "observer")
-            L, Pk = kalman_gain(A, G, C, W, V)
-            kalman = RiccatiRecord(A=A.T, B=C.T, Q=G @ W @ G.T, R=V, X=Pk)
-            observer_method = "dlqe"
-        elif problem.observer is not None:
-            placement = place_gain(A.T, C.T, common["requested_observer_poles"], options.pole_method)
+        if isinstance(obs, Kalman):
+            G, W, V = obs.matrices(model, "observer")
+            L, Pk = kalman_gain(A, G, C, W, V, continuous=cont, method=riccati_method)
+            kalman = RiccatiRecord(A=A.T, B=C.T, Q=G @ W @ G.T, R=V, X=Pk, continuous=cont)
+            observer_method = "lqe" if cont else "dlqe"
+            if isinstance(obs, TimeVaryingKalman):
+                steps = round(obs.horizon / model.dt) if not cont else obs.points - 1
+                times = np.linspace(0.0, obs.horizon, obs.points) if cont else np.arange(steps + 1) * model.dt
+                schedule = kalman_schedule(A, G, C, W, V, obs.initial_covariance(n, "observer"), times, cont, Pk)
+                observer_method = "time-varying " + observer_method
+        elif obs is not None:
+            alpha = obs.alpha if isinstance(obs, PartialPoles) else None
+            poles = obs.model_poles(model.dt, n, "observer")
+            placement = place_gain(A.T, C.T, poles, options.pole_method, continuous=cont, alpha=alpha)
             L, observer_method = placement.gain.T, placement.method.value
             if placement.warning:
                 warn_user(f"observer: {placement.warning}")
                 warnings.append(f"observer: {placement.warning}")
         if problem.reference_gain:
-            Kd = reference_gain(A, B, C, D, K)
+            Kd = reference_gain(A, B, C, D, K, continuous=cont)
+        cert = certify(model, K, L, H, problem.lyapunov_weight())
+    except FishocpError:
+        raise
     except _DESIGN_ERRORS as exc:
-        return GainSolution(status=Status.SOLVER_ERROR, message=f"design failed: {exc}",
-                            stats=SolveStats(wall_time=0.0, iterations=0, backend_status="error"), **common)
-    cert = certify(model, K, L, H, problem.lyapunov_weight())
+        hint = " (pip install slycot, or 'fishocp[slycot]')" if isinstance(exc, ImportError) else ""
+        return _failed(common, Status.SOLVER_ERROR, f"design failed: {type(exc).__name__}: {exc}{hint}".strip())
     warnings += _stability_warnings(problem.name, cert)
-    return GainSolution(status=Status.OPTIMAL, message=f"direct design ({feedback_method}"
-                        f"{', ' + observer_method if observer_method else ''}); P from dlyap",
-                        stats=SolveStats(wall_time=0.0, iterations=0, backend_status="direct"),
+    methods = f"{feedback_method}{', ' + observer_method if observer_method else ''}"
+    if not cert.stable and not problem.allow_unstable:
+        return _failed(common, Status.SOLVER_ERROR,
+                       f"design ({methods}) does not stabilise the loop: pole(s) {_unstable_poles(cert)}"
+                       f"{' (spectral abscissa ' + format(cert.spectral_abscissa, '.6g') + ')' if cont else ''}")
+    P_method = "lyap" if cont else "dlyap"
+    message = f"direct design ({methods}); P from {P_method}"
+    discretised = None
+    if problem.discretise is not None:
+        spec = problem.discretise
+        try:
+            systems = closed_loop_system(model, K, L, H, Kd, name=problem.name)
+            discretised = discretise_loop(model, K, L, H, Kd, systems, spec.dt, spec.method, spec.plant_method,
+                                          spec.prewarp_frequency, spec.alpha)
+        except _DESIGN_ERRORS as exc:
+            return _failed(common, Status.SOLVER_ERROR, f"discretisation failed: {type(exc).__name__}: {exc}")
+        where = f"discretised at dt = {spec.dt:g} s (controller {spec.method}, plant {spec.plant_method})"
+        if not discretised.stable and not problem.allow_unstable:
+            return _failed(common, Status.INFEASIBLE,
+                           f"{message}; {where}: the sampled loop is unstable, spectral radius "
+                           f"{discretised.spectral_radius:.6g} >= 1: sample faster or design slower poles")
+        message += f"; {where}: spectral radius {discretised.spectral_radius:.6g}"
+        if discretised.sigma_bound is not None:
+            message += f", ε = {discretised.sigma_bound:.3g}"
+    return GainSolution(status=Status.OPTIMAL, message=message,
+                        stats=SolveStats(wall_time=time.perf_counter() - start, iterations=0, backend_status="direct"),
                         K=problem.convention.sign * K, L=L, H=H, Kd=Kd, certificates=cert,
                         feedback_method=feedback_method, observer_method=observer_method,
-                        riccati=riccati, kalman=kalman, warnings=tuple(warnings), **common)
+                        riccati=riccati, kalman=kalman, kalman_schedule=schedule, discretised=discretised,
+                        warnings=tuple(warnings), **common)
 
 
 def _analyse(problem: GainAnalysis, solver: str) -> GainAnalysisSolution:
@@ -150,7 +250,8 @@ def _analyse(problem: GainAnalysis, solver: str) -> GainAnalysisSolution:
         K, L, H, Kd = gains.arrays(problem.model)
         cert = certify(problem.model, K, L, H, problem.lyapunov_weight(H is not None))
         results.append(GainSolution(
-            problem=problem, status=Status.OPTIMAL, solver=solver, message="analysis of given gains; P from dlyap",
+            problem=problem, status=Status.OPTIMAL, solver=solver,
+            message=f"analysis of given gains; P from {'lyap' if problem.model.continuous else 'dlyap'}",
             stats=SolveStats(wall_time=0.0, iterations=0, backend_status="direct"),
             name=gains.name, model=problem.model, convention=gains.convention,
             K=gains.convention.sign * K, L=L, H=H, Kd=Kd, certificates=cert, feedback_method="given",
@@ -178,6 +279,9 @@ def _maximise(sol: GainSolution, options: SDPOptions) -> GainSolution:
     if sol.certificates is None:
         return sol
     cert = sol.certificates
+    if sol.model.continuous:
+        return dataclasses.replace(sol, message=sol.message + "; ε of Eq. 4.13 is for sampled loops: "
+                                   "nothing to maximise in continuous time (P from lyap kept)")
     if cert.lyapunov is None:
         return dataclasses.replace(sol, status=Status.INFEASIBLE,
                                    message="Λ is not Schur stable: no Lyapunov matrix exists to maximise ε over")

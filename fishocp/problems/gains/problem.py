@@ -1,18 +1,19 @@
 """Controller-gain synthesis and analysis as declarative problems (Sec. 4.1-4.2.1, Eq. 4.1-4.13).
 
-:class:`GainSynthesis` designs a state-feedback gain (poles in z, continuous-time poles or
-specifications, or discrete LQR), optionally with output integrators (Eq. 4.5-4.7), an observer
-(poles or steady-state Kalman) and the reference gain of Eq. 4.3.  :class:`GainAnalysis` reports
-the same certificates for given gain sets.  Method choices are small frozen dataclasses; in
-problem files they are tables tagged with ``method``::
+:class:`GainSynthesis` designs a state-feedback gain (poles, partial placement, continuous-time
+poles or specifications, or LQR with cross term), optionally with output integrators
+(Eq. 4.5-4.7), an observer (poles, steady-state or time-varying Kalman) and the reference gain of
+Eq. 4.3, for a discrete model (``dt > 0``) or a continuous one (``dt = 0``); a continuous design
+can be discretised (``discretise``) and is then certified again in discrete time.
+:class:`GainAnalysis` reports the same certificates for given gain sets.  Method choices are
+small frozen dataclasses; in problem files they are tables tagged with ``method``::
 
     [feedback]
-    method = "continuous_poles"      # poles | continuous_poles | continuous_spec | lqr
+    method = "continuous_poles"      # poles | partial_poles | continuous_poles | continuous_spec | lqr
     poles = [-0.15, -0.5, -5.0]      # complex poles as [re, im]
 """
 from __future__ import annotations
 
-import dataclasses
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -24,34 +25,47 @@ from fishocp.core.errors import ConfigError, ProblemError
 from fishocp.core.problem import Problem
 from fishocp.core.schema import from_mapping
 from fishocp.core.serialize import jsonable
-from fishocp.methods.lti.design import augment_integral, uncontrollable_modes
-from fishocp.methods.lti.model import Convention, DiscreteLTI, as_matrix, as_model, matrix_tuple, weight_matrix
+from fishocp.core.validation import require_multiple
+from fishocp.methods.lti.design import augment_integral, modes_beyond, uncontrollable_modes, unstable
+from fishocp.methods.lti.model import (
+    Convention,
+    LTIModel,
+    as_lti_model,
+    as_matrix,
+    matrix_tuple,
+    model_to_dict,
+    weight_matrix,
+)
 
 from .specs import (
     LQR,
     ContinuousPoles,
     ContinuousSpec,
+    Discretisation,
     Kalman,
     MatrixLike,
     NoiseEntry,
+    PartialPoles,
     Poles,
+    TimeVaryingKalman,
     format_modes,
     spec_to_dict,
 )
 
-__all__ = ["Poles", "ContinuousPoles", "ContinuousSpec", "LQR", "Kalman", "NoiseEntry", "GainSet",
-           "GainSynthesis", "GainAnalysis", "analyse_gains"]
+__all__ = ["Poles", "PartialPoles", "ContinuousPoles", "ContinuousSpec", "LQR", "Kalman", "TimeVaryingKalman",
+           "NoiseEntry", "Discretisation", "GainSet", "GainSynthesis", "GainAnalysis", "analyse_gains"]
 
-FEEDBACK_METHODS: dict[str, type] = {"poles": Poles, "continuous_poles": ContinuousPoles,
+FEEDBACK_METHODS: dict[str, type] = {"poles": Poles, "partial_poles": PartialPoles, "continuous_poles": ContinuousPoles,
                                      "continuous_spec": ContinuousSpec, "lqr": LQR}
-OBSERVER_METHODS: dict[str, type] = {"poles": Poles, "continuous_poles": ContinuousPoles,
-                                     "continuous_spec": ContinuousSpec, "kalman": Kalman}
+OBSERVER_METHODS: dict[str, type] = {"poles": Poles, "partial_poles": PartialPoles, "continuous_poles": ContinuousPoles,
+                                     "continuous_spec": ContinuousSpec, "kalman": Kalman,
+                                     "time_varying_kalman": TimeVaryingKalman}
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
 
 def _parse_spec(field: str, value: Any, methods: dict[str, type]) -> Any:
     """A method spec from an instance or a table tagged with ``method``."""
-    if isinstance(value, tuple(methods.values())):
+    if type(value) in methods.values():
         return value
     if isinstance(value, Mapping):
         body = dict(value)
@@ -67,11 +81,42 @@ def _check_name(field: str, name: str) -> None:
         raise ProblemError(f"`{field}` must be empty or a C identifier (letters, digits, _) (got {name!r})")
 
 
-def _check_stable(field: str, poles: np.ndarray, allow_unstable: bool) -> None:
-    bad = [z for z in poles if abs(z) >= 1.0]
-    if bad and not allow_unstable:
+def _check_stable(field: str, poles: np.ndarray, allow_unstable: bool, continuous: bool = False) -> None:
+    bad = np.asarray(poles, dtype=complex)[unstable(poles, continuous)]
+    if bad.size and not allow_unstable:
+        if continuous:
+            raise ProblemError(f"`{field}` requests pole(s) {format_modes(bad)} in the closed right half-plane "
+                               "(Re s >= 0); set allow_unstable = true to accept")
         raise ProblemError(f"`{field}` requests pole(s) {format_modes(bad)} on or outside the unit circle "
                            f"(|z| = {', '.join(f'{abs(z):.6g}' for z in bad)}); set allow_unstable = true to accept")
+
+
+def _check_partial(field: str, spec: PartialPoles, A: np.ndarray, B: np.ndarray, pair: str, continuous: bool,
+                   allow_unstable: bool) -> None:
+    """The modes partial placement moves: as many as poles given, controllable, the kept ones stable."""
+    moved = modes_beyond(A, spec.alpha, continuous)
+    where = f"Re λ >= {spec.alpha:g}" if continuous else f"|λ| >= {spec.alpha:g}"
+    if len(moved) != len(spec.poles):
+        raise ProblemError(f"`{field}.poles` must list {len(moved)} pole(s), one per mode of {pair} with {where} "
+                           f"({format_modes(moved) or 'none'}) (got {len(spec.poles)})")
+    bad = [z for z in uncontrollable_modes(A, B) if any(abs(z - w) <= 1e-9 * max(1.0, abs(z)) for w in moved)]
+    _require_modes(field, bad, "uncontrollable", pair, "the modes partial placement moves must be controllable")
+    eig = np.linalg.eigvals(A)
+    kept = eig[~(eig.real >= spec.alpha if continuous else np.abs(eig) >= spec.alpha)]
+    if not allow_unstable and np.any(unstable(kept, continuous)):
+        raise ProblemError(f"`{field}.alpha` = {spec.alpha:g} keeps the unstable mode(s) "
+                           f"{format_modes(kept[unstable(kept, continuous)])} of {pair}; lower alpha to move them "
+                           "or set allow_unstable = true")
+
+
+def _requested(spec: Any, A: np.ndarray, dt: float, size: int, field: str) -> np.ndarray:
+    """The poles a placement spec asks for (for partial placement: the kept modes and the new poles)."""
+    poles = spec.model_poles(dt, size, field)
+    if isinstance(spec, PartialPoles):
+        eig = np.linalg.eigvals(A)
+        kept = eig[~(eig.real >= spec.alpha if dt == 0 else np.abs(eig) >= spec.alpha)]
+        return np.concatenate([kept, poles])
+    return poles
 
 
 def _require_modes(field: str, modes: list[complex], what: str, pair: str, rule: str) -> None:
@@ -81,38 +126,51 @@ def _require_modes(field: str, modes: list[complex], what: str, pair: str, rule:
 
 @dataclass(frozen=True, kw_only=True)
 class GainSynthesis(Problem):
-    """Design controller gains for a discrete LTI model (Sec. 4.1-4.2.1).
+    """Design controller gains for an LTI model, discrete or continuous (Sec. 4.1-4.2.1).
 
     Parameters
     ----------
     model
-        ``control.StateSpace`` / ``TransferFunction`` with a sample time, a preset name
-        (``"steering_seed"``: Eq. 4.1) or a table ``{A, B, C, D?, dt}``; stored as
-        :class:`~fishocp.methods.lti.model.DiscreteLTI`.
+        ``control.StateSpace`` / ``TransferFunction`` (continuous ``dt = 0`` or with a sample
+        time), a preset name (``"steering_seed"``: Eq. 4.1; ``"bcd_depth_5m"``: the BCD of
+        Eq. 5.16 linearised at 5 m) or a table ``{A, B, C, D?, dt, states?, inputs?, outputs?}``
+        (``dt = 0`` for continuous time); stored as
+        :class:`~fishocp.methods.lti.model.LTIModel` with its signal names.
     feedback
-        :class:`Poles`, :class:`ContinuousPoles`, :class:`ContinuousSpec` or :class:`LQR`;
-        with ``integral`` it applies to the augmented pair (A', B') of Eq. 4.6 (n + p poles).
+        :class:`Poles` (in the model's time base), :class:`PartialPoles`, :class:`ContinuousPoles`,
+        :class:`ContinuousSpec` or :class:`LQR`; with ``integral`` it applies to the augmented
+        pair (A', B') of Eq. 4.6 (n + p poles).
     observer
-        :class:`Poles`, :class:`ContinuousPoles`, :class:`ContinuousSpec`, :class:`Kalman` or
-        None: the gain L of Eq. 4.2 / 4.14 (n poles of ``A - L C``).
+        :class:`Poles`, :class:`PartialPoles`, :class:`ContinuousPoles`, :class:`ContinuousSpec`,
+        :class:`Kalman`, :class:`TimeVaryingKalman` or None: the gain L of Eq. 4.2 / 4.14
+        (n poles of ``A - L C``).
     integral
-        Add output integrators ``q(k+1) = q(k) + y(k)`` and design ``K' = [-K, H]`` (Eq. 4.5-4.7).
+        Add output integrators ``q(k+1) = q(k) + y(k)`` (``dq/dt = y`` in continuous time) and
+        design ``K' = [-K, H]`` (Eq. 4.5-4.7).
     reference_gain
         Compute K_d for zero steady-state error of ``y`` to a constant reference (Eq. 4.3);
         needs as many inputs as outputs and no integral action (which already gives it).
     convention
         Sign convention of the reported K (``"u=-Kx"`` or ``"u=Kx"``, the latter is Eq. 4.3's).
     allow_unstable
-        Accept requested poles on or outside the unit circle.
+        Accept requested poles on or outside the stability boundary (unit circle, imaginary axis).
     lyapunov_Q
-        Q of ``Λ'PΛ - P = -Q`` (Eq. 4.8, 4.11): scalar (× I), diagonal or matrix; identity if None.
+        Q of ``Λ'PΛ - P = -Q`` (Eq. 4.8, 4.11) or ``Λ'P + PΛ = -Q``: scalar (× I), diagonal or
+        matrix; identity if None.
     name
         Identifier used as the prefix in firmware exports.
+    dt
+        Sample time, s, for a python-control ``model`` with ``dt = True`` (discrete, sample time
+        unspecified); consumed into the model (the field is None afterwards).
+    discretise
+        :class:`Discretisation` of a continuous design (``c2d`` of plant and controller, the
+        discrete loop certified again), or None.
 
     Raises
     ------
     ProblemError
-        Bad dimensions or values, unstable or unpaired poles, uncontrollable/unobservable modes.
+        Bad dimensions or values, unstable or unpaired poles, uncontrollable/unobservable modes,
+        an unspecified sample time.
     ConfigError
         Unknown ``method`` or keys in a method table.
 
@@ -127,19 +185,22 @@ class GainSynthesis(Problem):
 
     kind: ClassVar[str] = "gain_synthesis"
 
-    model: DiscreteLTI | str
-    feedback: Poles | ContinuousPoles | ContinuousSpec | LQR
-    observer: Poles | ContinuousPoles | ContinuousSpec | Kalman | None = None
+    model: LTIModel | str
+    feedback: Poles | PartialPoles | ContinuousPoles | ContinuousSpec | LQR
+    observer: Poles | PartialPoles | ContinuousPoles | ContinuousSpec | Kalman | TimeVaryingKalman | None = None
     integral: bool = False
     reference_gain: bool = False
     convention: Convention = Convention.NEGATIVE
     allow_unstable: bool = False
     lyapunov_Q: MatrixLike | None = None
     name: str = ""
+    dt: float | None = None
+    discretise: Discretisation | None = None
 
     def __post_init__(self) -> None:
-        model = as_model(self.model)
+        model = as_lti_model(self.model, dt=self.dt)
         object.__setattr__(self, "model", model)
+        object.__setattr__(self, "dt", None)
         object.__setattr__(self, "feedback", _parse_spec("feedback", self.feedback, FEEDBACK_METHODS))
         if self.observer is not None:
             object.__setattr__(self, "observer", _parse_spec("observer", self.observer, OBSERVER_METHODS))
@@ -149,31 +210,56 @@ class GainSynthesis(Problem):
                 raise ProblemError(f"`{flag}` must be true or false (got {getattr(self, flag)!r})")
         _check_name("name", self.name)
         n, m, p = model.n, model.m, model.p
+        cont = model.continuous
         A, B, C, D = model.matrices()
-        A_fb, B_fb = augment_integral(A, B, C, D) if self.integral else (A, B)
+        A_fb, B_fb = augment_integral(A, B, C, D, cont) if self.integral else (A, B)
         pair = "(A', B') of Eq. 4.6" if self.integral else "(A, B)"
-        hint = " (integral action also needs m >= p and no plant zero at z = 1)" if self.integral else ""
+        zero = "s = 0" if cont else "z = 1"
+        hint = f" (integral action also needs m >= p and no plant zero at {zero})" if self.integral else ""
         fb = self.feedback
         if isinstance(fb, LQR):
             fb.matrices(A_fb.shape[0], m, "feedback")
-            unstable = [z for z in uncontrollable_modes(A_fb, B_fb) if abs(z) >= 1]
-            _require_modes("feedback", unstable, "unstable uncontrollable", pair,
-                           "LQR needs a stabilisable pair" + hint)
+            modes = uncontrollable_modes(A_fb, B_fb)
+            bad = [z for z, u in zip(modes, unstable(modes, cont)) if u]
+            _require_modes("feedback", bad, "unstable uncontrollable", pair, "LQR needs a stabilisable pair" + hint)
         else:
-            poles = fb.discrete_poles(model.dt, A_fb.shape[0], "feedback")
-            _check_stable("feedback", poles, self.allow_unstable)
-            _require_modes("feedback", uncontrollable_modes(A_fb, B_fb), "uncontrollable", pair,
-                           "pole placement needs a controllable pair" + hint)
+            poles = fb.model_poles(model.dt, A_fb.shape[0], "feedback")
+            _check_stable("feedback", poles, self.allow_unstable, cont)
+            if isinstance(fb, PartialPoles):
+                _check_partial("feedback", fb, A_fb, B_fb, pair, cont, self.allow_unstable)
+            else:
+                _require_modes("feedback", uncontrollable_modes(A_fb, B_fb), "uncontrollable", pair,
+                               "pole placement needs a controllable pair" + hint)
         obs = self.observer
         if isinstance(obs, Kalman):
             obs.matrices(model, "observer")
-            unstable = [z for z in uncontrollable_modes(A.T, C.T) if abs(z) >= 1]
-            _require_modes("observer", unstable, "unstable unobservable", "(A, C)", "a Kalman gain needs a detectable pair")
+            modes = uncontrollable_modes(A.T, C.T)
+            bad = [z for z, u in zip(modes, unstable(modes, cont)) if u]
+            _require_modes("observer", bad, "unstable unobservable", "(A, C)", "a Kalman gain needs a detectable pair")
+            if isinstance(obs, TimeVaryingKalman):
+                obs.initial_covariance(n, "observer")
+                if not cont:
+                    require_multiple("observer.horizon", obs.horizon, model.dt, "the sample time dt")
+                if np.any(D):
+                    raise ProblemError("`model.D` must be zero for a time-varying Kalman filter "
+                                       "(python-control's filter has no feedthrough term)")
         elif obs is not None:
-            poles = obs.discrete_poles(model.dt, n, "observer")
-            _check_stable("observer", poles, self.allow_unstable)
-            _require_modes("observer", uncontrollable_modes(A.T, C.T), "unobservable", "(A, C)",
-                           "observer pole placement needs an observable pair")
+            poles = obs.model_poles(model.dt, n, "observer")
+            _check_stable("observer", poles, self.allow_unstable, cont)
+            if isinstance(obs, PartialPoles):
+                _check_partial("observer", obs, A.T, C.T, "(A', C')", cont, self.allow_unstable)
+            else:
+                _require_modes("observer", uncontrollable_modes(A.T, C.T), "unobservable", "(A, C)",
+                               "observer pole placement needs an observable pair")
+        if self.discretise is not None:
+            if not isinstance(self.discretise, Discretisation):
+                object.__setattr__(self, "discretise", from_mapping(Discretisation, self.discretise, where="`discretise`"))
+            if not cont:
+                raise ProblemError(f"`discretise` applies to a continuous-time model; `model` is discrete "
+                                   f"(dt = {model.dt:g} s): design on it directly")
+            if isinstance(obs, TimeVaryingKalman):
+                raise ProblemError("`discretise` needs a steady-state observer; a time-varying Kalman filter is "
+                                   "designed on the discrete model itself (control.c2d the model first)")
         if self.reference_gain and self.integral:
             raise ProblemError("`reference_gain` must be false when `integral` is true: "
                                "the integrators already remove the steady-state error (Eq. 4.5-4.7)")
@@ -182,18 +268,24 @@ class GainSynthesis(Problem):
         if self.lyapunov_Q is not None:
             weight_matrix("lyapunov_Q", self.lyapunov_Q, A_fb.shape[0], definite=True)
 
+    def feedback_pair(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(A, B)``, or ``(A', B')`` of Eq. 4.6 with integral action."""
+        A, B, C, D = self.model.matrices()
+        return augment_integral(A, B, C, D, self.model.continuous) if self.integral else (A, B)
+
     def requested_poles(self) -> np.ndarray | None:
-        """The closed-loop poles in z the feedback spec asks for (None for LQR)."""
+        """The closed-loop poles the feedback spec asks for, in z (s for a continuous model); None for LQR."""
         if isinstance(self.feedback, LQR):
             return None
-        size = self.model.n + (self.model.p if self.integral else 0)
-        return self.feedback.discrete_poles(self.model.dt, size, "feedback")
+        A_fb, _ = self.feedback_pair()
+        return _requested(self.feedback, A_fb, self.model.dt, A_fb.shape[0], "feedback")
 
     def requested_observer_poles(self) -> np.ndarray | None:
-        """The observer poles in z the observer spec asks for (None for Kalman or no observer)."""
+        """The observer poles the observer spec asks for (None for Kalman or no observer)."""
         if self.observer is None or isinstance(self.observer, Kalman):
             return None
-        return self.observer.discrete_poles(self.model.dt, self.model.n, "observer")
+        A = np.array(self.model.A, dtype=float)
+        return _requested(self.observer, A.T, self.model.dt, self.model.n, "observer")
 
     def lyapunov_weight(self) -> np.ndarray:
         """Q of Eq. 4.8 / 4.11 as a matrix of the loop's size."""
@@ -202,7 +294,7 @@ class GainSynthesis(Problem):
 
     def to_dict(self) -> dict[str, Any]:
         """JSON/TOML-safe description with tagged method tables; ``from_dict`` reads it back."""
-        out: dict[str, Any] = {"kind": self.kind, "model": dataclasses.asdict(self.model),
+        out: dict[str, Any] = {"kind": self.kind, "model": model_to_dict(self.model),
                                "feedback": spec_to_dict(self.feedback)}
         if self.observer is not None:
             out["observer"] = spec_to_dict(self.observer)
@@ -210,6 +302,8 @@ class GainSynthesis(Problem):
                    allow_unstable=self.allow_unstable, name=self.name)
         if self.lyapunov_Q is not None:
             out["lyapunov_Q"] = self.lyapunov_Q
+        if self.discretise is not None:
+            out["discretise"] = self.discretise.to_dict()
         return jsonable(out)
 
 
@@ -254,7 +348,7 @@ class GainSet:
                 arr = as_matrix(f"{self.name}.{field}", value, row_if_1d=not column)
                 object.__setattr__(self, field, matrix_tuple(arr))
 
-    def arrays(self, model: DiscreteLTI) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None, np.ndarray | None]:
+    def arrays(self, model: LTIModel) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None, np.ndarray | None]:
         """``(K, L, H, Kd)`` as arrays, K converted to ``u = -K x``, shapes checked against ``model``.
 
         Raises
@@ -285,11 +379,13 @@ class GainAnalysis(Problem):
     Parameters
     ----------
     model
-        As for :class:`GainSynthesis`.
+        As for :class:`GainSynthesis` (discrete or continuous).
     gain_sets
         One or more :class:`GainSet` (tables ``[[gain_sets]]`` in files); names unique.
     lyapunov_Q
         Q of Eq. 4.8 / 4.11 for every set (identity of the loop's size if None).
+    dt
+        Sample time for a python-control model with ``dt = True`` (consumed into the model).
 
     Raises
     ------
@@ -299,13 +395,15 @@ class GainAnalysis(Problem):
 
     kind: ClassVar[str] = "gain_analysis"
 
-    model: DiscreteLTI | str
+    model: LTIModel | str
     gain_sets: tuple[GainSet, ...]
     lyapunov_Q: MatrixLike | None = None
+    dt: float | None = None
 
     def __post_init__(self) -> None:
-        model = as_model(self.model)
+        model = as_lti_model(self.model, dt=self.dt)
         object.__setattr__(self, "model", model)
+        object.__setattr__(self, "dt", None)
         sets = self.gain_sets
         if isinstance(sets, GainSet):
             sets = (sets,)
@@ -330,7 +428,7 @@ class GainAnalysis(Problem):
 
     def to_dict(self) -> dict[str, Any]:
         """JSON/TOML-safe description; ``from_dict`` reads it back."""
-        out: dict[str, Any] = {"kind": self.kind, "model": dataclasses.asdict(self.model),
+        out: dict[str, Any] = {"kind": self.kind, "model": model_to_dict(self.model),
                                "gain_sets": [s.to_dict() for s in self.gain_sets]}
         if self.lyapunov_Q is not None:
             out["lyapunov_Q"] = self.lyapunov_Q
@@ -339,13 +437,14 @@ class GainAnalysis(Problem):
 
 def analyse_gains(model: Any, K: Any, L: Any = None, H: Any = None, Kd: Any = None,
                   convention: Convention | str = "u=-Kx", *, lyapunov_Q: Any = None, name: str = "gains",
-                  solver: Any = None) -> Any:
+                  solver: Any = None, dt: float | None = None) -> Any:
     """Certificates of given gains: ranks, poles, spectral radius, Lyapunov P and ε (Eq. 4.8, 4.13).
 
     Parameters
     ----------
     model
-        ``control.StateSpace`` / ``TransferFunction`` with a sample time, or a preset name.
+        ``control.StateSpace`` / ``TransferFunction`` (continuous or with a sample time), or a
+        preset name.
     K, L, H, Kd
         Feedback (m, n), observer (n, p), integral (m, p) and reference (m, p) gains.
     convention
@@ -356,6 +455,8 @@ def analyse_gains(model: Any, K: Any, L: Any = None, H: Any = None, Kd: Any = No
         Identifier of the gain set.
     solver
         ``None``/``"control"`` (P from Q) or ``"sdp"`` (P maximising ε; needs ``fishocp[sdp]``).
+    dt
+        Sample time for a model with ``dt = True``.
 
     Returns
     -------
@@ -369,6 +470,6 @@ def analyse_gains(model: Any, K: Any, L: Any = None, H: Any = None, Kd: Any = No
     (False, 1.0157)
     """
     gains = GainSet(name=name, K=K, L=L, H=H, Kd=Kd, convention=Convention.parse(convention))
-    problem = GainAnalysis(model=model, gain_sets=(gains,), lyapunov_Q=lyapunov_Q)
+    problem = GainAnalysis(model=model, gain_sets=(gains,), lyapunov_Q=lyapunov_Q, dt=dt)
     return problem.solve(solver).results[0]
 

@@ -1,4 +1,10 @@
-"""Solutions of gain problems: the gains, their certificates, self-checks and the closed loop."""
+"""Solutions of gain problems: the gains, their certificates, self-checks and the closed loop.
+
+Besides the gain matrices, a :class:`GainSolution` gives the designed loop as python-control
+I/O systems with the model's signal names (:meth:`GainSolution.plant`,
+:meth:`GainSolution.estimator`, :meth:`GainSolution.controller`, :meth:`GainSolution.closed_loop`,
+built by :mod:`fishocp.methods.lti.iosys`), so ``control.input_output_response`` runs them.
+"""
 from __future__ import annotations
 
 from collections.abc import Iterator
@@ -12,7 +18,11 @@ from fishocp.core.serialize import jsonable
 from fishocp.core.solution import Solution
 from fishocp.methods.lti.certificates import Certificates
 from fishocp.methods.lti.design import riccati_residual
-from fishocp.methods.lti.model import Convention, DiscreteLTI
+from fishocp.methods.lti.discretise import DiscretisedLoop
+from fishocp.methods.lti.iosys import LoopSystems, closed_loop_system, kalman_estimator
+from fishocp.methods.lti.kalman import KalmanSchedule
+from fishocp.methods.lti.loop import closed_loop_matrices
+from fishocp.methods.lti.model import Convention, LTIModel
 
 if TYPE_CHECKING:
     import control
@@ -22,10 +32,11 @@ __all__ = ["RiccatiRecord", "GainResiduals", "GainSolution", "GainAnalysisSoluti
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class RiccatiRecord:
-    """A discrete algebraic Riccati equation and its solution X, kept for the residual check.
+    """An algebraic Riccati equation and its solution X, kept for the residual check.
 
-    ``A'XA - X - (A'XB + N)(R + B'XB)^-1 (B'XA + N') + Q = 0``; for a Kalman design the
-    dual data ``(A', C', G W G', V)`` with X the prediction-error covariance.
+    ``A'XA - X - (A'XB + N)(R + B'XB)^-1 (B'XA + N') + Q = 0`` (discrete) or
+    ``A'X + XA - (XB + N) R^-1 (B'X + N') + Q = 0`` (continuous); for a Kalman design the
+    dual data ``(A', C', G W G', V)`` with X the (prediction-)error covariance.
     """
 
     A: np.ndarray
@@ -34,10 +45,11 @@ class RiccatiRecord:
     R: np.ndarray
     X: np.ndarray
     N: np.ndarray | None = None
+    continuous: bool = False
 
     def residual(self) -> float:
-        """Relative DARE residual (:func:`~fishocp.methods.lti.design.riccati_residual`)."""
-        return riccati_residual(self.A, self.B, self.Q, self.R, self.X, self.N)
+        """Relative DARE / CARE residual (:func:`~fishocp.methods.lti.design.riccati_residual`)."""
+        return riccati_residual(self.A, self.B, self.Q, self.R, self.X, self.N, self.continuous)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -47,8 +59,8 @@ class GainResiduals:
     Attributes
     ----------
     pole_error
-        Largest distance in z between achieved closed-loop poles and the requested ones
-        (optimal matching), or None when no poles were requested (LQR, analysis).
+        Largest distance (in z, or s for a continuous model) between achieved closed-loop poles
+        and the requested ones (optimal matching), or None when no poles were requested.
     observer_pole_error
         The same for the observer poles.
     riccati_residual
@@ -58,7 +70,10 @@ class GainResiduals:
     lyapunov_residual
         ``‖Λ'PΛ - P + Q‖ / ‖P‖`` of the Lyapunov certificate, or None (unstable loop).
     reference_error
-        ``‖G_cl(1) K_d - I‖``: steady-state gain error from reference to output (Eq. 4.3), or None.
+        ``‖G_cl(1) K_d - I‖`` (``G_cl(0)`` in continuous time): steady-state gain error from
+        reference to output (Eq. 4.3), or None.
+    sampled_lyapunov_residual
+        Residual of the discrete Lyapunov certificate of a discretised design, or None.
     """
 
     pole_error: float | None = None
@@ -67,6 +82,7 @@ class GainResiduals:
     kalman_residual: float | None = None
     lyapunov_residual: float | None = None
     reference_error: float | None = None
+    sampled_lyapunov_residual: float | None = None
 
     def worst(self) -> float:
         """The largest residual present (0 when none applies)."""
@@ -114,12 +130,16 @@ class GainSolution(Solution):
         What computed the gains (``place``, ``acker``, ``dlqr``, ``dlqe``, ``given``).
     riccati, kalman
         Riccati data of LQR / Kalman designs, for :meth:`residuals`.
+    kalman_schedule
+        Gain schedule of a time-varying Kalman design, or None.
+    discretised
+        The continuous design sampled and certified in discrete time, or None.
     warnings
         Conditioning and stability warnings, as shown in the CLI table.
     """
 
     name: str = ""
-    model: DiscreteLTI
+    model: LTIModel
     convention: Convention = Convention.NEGATIVE
     K: np.ndarray | None = None
     L: np.ndarray | None = None
@@ -132,6 +152,8 @@ class GainSolution(Solution):
     observer_method: str | None = None
     riccati: RiccatiRecord | None = None
     kalman: RiccatiRecord | None = None
+    kalman_schedule: KalmanSchedule | None = None
+    discretised: DiscretisedLoop | None = None
     warnings: tuple[str, ...] = field(default_factory=tuple)
 
     @property
@@ -140,24 +162,37 @@ class GainSolution(Solution):
         return None if self.K is None else self.convention.sign * self.K
 
     @property
+    def continuous(self) -> bool:
+        """Whether the gains act on a continuous-time model."""
+        return self.model.continuous
+
+    @property
     def closed_loop_poles(self) -> np.ndarray | None:
-        """Poles of Λ (state feedback with integrators if any), in z."""
+        """Poles of Λ (state feedback with integrators if any), in z (s for a continuous model)."""
         return None if self.certificates is None else self.certificates.closed_loop_poles
 
     @property
     def observer_poles(self) -> np.ndarray | None:
-        """Poles of ``A - L C``, in z."""
+        """Poles of ``A - L C``, in z (s)."""
         return None if self.certificates is None else self.certificates.observer_poles
 
     @property
     def spectral_radius(self) -> float | None:
-        """Largest pole modulus of the output-feedback loop (closed loop ∪ observer)."""
+        """Largest pole modulus of the output-feedback loop (closed loop ∪ observer); None when continuous."""
         return None if self.certificates is None else self.certificates.spectral_radius
 
     @property
+    def spectral_abscissa(self) -> float | None:
+        """Largest real part of the loop's poles, 1/s (continuous models only)."""
+        return None if self.certificates is None else self.certificates.spectral_abscissa
+
+    @property
     def stable(self) -> bool:
-        """Whether every pole of the loop lies strictly inside the unit circle (False on failure)."""
-        return self.certificates is not None and self.certificates.stable
+        """Whether every pole of the loop lies strictly inside the unit circle (in the open left
+        half-plane for a continuous model) and, for a discretised design, the sampled loop is
+        stable too (False on failure)."""
+        return (self.certificates is not None and self.certificates.stable
+                and (self.discretised is None or self.discretised.stable))
 
     @property
     def P(self) -> np.ndarray | None:
@@ -184,67 +219,80 @@ class GainSolution(Solution):
         if self.Kd is not None:
             A, B, C, D = self.model.matrices()
             K = self.gain
-            dc = (C - D @ K) @ np.linalg.solve(np.eye(A.shape[0]) - A + B @ K, B) + D
+            if self.continuous:
+                dc = -(C - D @ K) @ np.linalg.solve(A - B @ K, B) + D
+            else:
+                dc = (C - D @ K) @ np.linalg.solve(np.eye(A.shape[0]) - A + B @ K, B) + D
             ref = float(np.linalg.norm(dc @ self.Kd - np.eye(dc.shape[0]), 2))
         return GainResiduals(
             pole_error=pole, observer_pole_error=obs,
             riccati_residual=None if self.riccati is None else self.riccati.residual(),
             kalman_residual=None if self.kalman is None else self.kalman.residual(),
             lyapunov_residual=None if cert.lyapunov is None else cert.lyapunov.residual,
-            reference_error=ref)
+            reference_error=ref,
+            sampled_lyapunov_residual=None if self.discretised is None else self.discretised.lyapunov_residual)
 
-    def closed_loop(self) -> control.StateSpace:
-        """The nominal closed loop as a discrete ``control.StateSpace``.
+    def _require_gains(self) -> np.ndarray:
+        if self.K is None:
+            raise NoSolution(f"{self.name or 'solution'}: no gains ({self.status.value}: {self.message})")
+        return self.gain
 
-        States ``[x, x̂ (with an observer), q (with integrators)]``; the control law is
-        ``u = -K x̃ + H q + K_d r`` with ``x̃ = x̂`` when there is an observer; the observer is
-        Eq. 4.2 and the integrators ``q(k+1) = q(k) + y(k) - r(k)`` (Eq. 4.5 in error form).
-        Inputs: the reference ``r`` (p) when there is K_d or H, otherwise an additive input
-        ``v`` on u (m).  Outputs: ``y`` (p) then ``u`` (m).
+    def systems(self, steady_state: bool = False) -> LoopSystems:
+        """Plant, estimator, controller and closed loop as named python-control systems.
+
+        Parameters
+        ----------
+        steady_state
+            For a time-varying Kalman design, use the steady-state observer (a ``StateSpace``)
+            instead of python-control's time-varying filter.
 
         Raises
         ------
         NoSolution
             The solution has no gains (the design failed).
         """
-        import control  # lazily: python-control is heavy to import
+        K = self._require_gains()
+        estimator = None
+        if self.kalman_schedule is not None and not steady_state:
+            ks = self.kalman_schedule
+            estimator = kalman_estimator(self.model, ks.G, ks.W, ks.V, ks.P0, name=f"{self.name or 'plant'}_estimator")
+        return closed_loop_system(self.model, K, self.L, self.H, self.Kd, estimator=estimator, name=self.name)
 
-        if self.K is None:
-            raise NoSolution(f"{self.name or 'solution'}: no gains ({self.status.value}: {self.message})")
-        A, B, C, D = self.model.matrices()
-        n, m, p = self.model.n, self.model.m, self.model.p
-        K = self.gain
-        has_obs, has_int = self.L is not None, self.H is not None
-        size = n + (n if has_obs else 0) + (p if has_int else 0)
-        uses_r = has_int or self.Kd is not None
-        nr = p if uses_r else m
-        Fu = np.zeros((m, size))            # u = Fu s + Gu r
-        Fu[:, (n if has_obs else 0):(2 * n if has_obs else n)] = -K
-        if has_int:
-            Fu[:, size - p:] = self.H
-        Gu = (self.Kd if self.Kd is not None else np.zeros((m, p))) if uses_r else np.eye(m)
-        Cx = np.zeros((p, size))
-        Cx[:, :n] = C
-        Cy, Dy = Cx + D @ Fu, D @ Gu         # y = Cy s + Dy r
-        Acl = np.zeros((size, size))
-        Bcl = np.zeros((size, nr))
-        Acl[:n, :n] = A
-        Acl[:n] += B @ Fu
-        Bcl[:n] = B @ Gu
-        if has_obs:
-            obs = slice(n, 2 * n)
-            Acl[obs, obs] = A - self.L @ C
-            Acl[obs] += B @ Fu - self.L @ D @ Fu + self.L @ Cy
-            Bcl[obs] = B @ Gu + self.L @ (Dy - D @ Gu)
-        if has_int:
-            q = slice(size - p, size)
-            Acl[q, q] = np.eye(p)
-            Acl[q] += Cy
-            Bcl[q] = Dy - np.eye(p)
-        inputs = [f"r[{i}]" for i in range(p)] if uses_r else [f"v[{i}]" for i in range(m)]
-        outputs = [f"y[{i}]" for i in range(p)] + [f"u[{i}]" for i in range(m)]
-        return control.ss(Acl, Bcl, np.vstack([Cy, Fu]), np.vstack([Dy, Gu]), self.model.dt,
-                          inputs=inputs, outputs=outputs, name=self.name or None)
+    def plant(self) -> control.StateSpace:
+        """The model as a named python-control ``StateSpace`` (its state as extra outputs without an observer)."""
+        return self.systems(steady_state=True).plant
+
+    def estimator(self, steady_state: bool = False) -> Any:
+        """The observer (``StateSpace``; inputs ``y``, ``u``; outputs the estimates), python-control's
+        time-varying Kalman filter for a :class:`~fishocp.problems.gains.TimeVaryingKalman` design
+        (unless ``steady_state``), or None without an observer."""
+        return self.systems(steady_state).estimator
+
+    def controller(self) -> Any:
+        """The control law ``u = -K x̃ + H q + K_d r`` as a named python-control system."""
+        return self.systems(steady_state=True).controller
+
+    def closed_loop(self, steady_state: bool = False) -> Any:
+        """The nominal closed loop, ``control.interconnect`` of plant, estimator and controller.
+
+        States ``[x, x̂ (with an observer), q (with integrators)]``; the control law is
+        ``u = -K x̃ + H q + K_d r`` with ``x̃ = x̂`` when there is an observer; the observer is
+        Eq. 4.2 and the integrators ``q(k+1) = q(k) + y(k) - r(k)`` (Eq. 4.5 in error form;
+        ``dq/dt = y - r`` in continuous time).  Inputs: the references ``r`` (p) when there is
+        K_d or H, otherwise an additive input ``v`` on u (m).  Outputs: ``y`` (p) then ``u`` (m),
+        with the model's signal names.  A ``StateSpace`` (python-control's ``LinearICSystem``),
+        except with the time-varying Kalman filter, where it is a nonlinear interconnection.
+
+        Raises
+        ------
+        NoSolution
+            The solution has no gains (the design failed).
+        """
+        return self.systems(steady_state).closed_loop
+
+    def closed_loop_matrices(self) -> Any:
+        """The same closed loop as plain matrices (:class:`~fishocp.methods.lti.loop.LoopMatrices`)."""
+        return closed_loop_matrices(self.model, self._require_gains(), self.L, self.H, self.Kd)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe report: gains, poles (``[re, im]``), spectral radius, stability, P, ε, ranks."""
@@ -259,9 +307,13 @@ class GainSolution(Solution):
             "requested_poles": None if self.requested_poles is None else list(self.requested_poles.astype(complex)),
             "requested_observer_poles": (None if self.requested_observer_poles is None
                                          else list(self.requested_observer_poles.astype(complex))),
+            "time_domain": "continuous" if self.continuous else "discrete",
             "spectral_radius": None if cert is None else cert.spectral_radius,
+            "spectral_abscissa": None if cert is None else cert.spectral_abscissa,
             "stability_margin": None if cert is None else cert.stability_margin,
             "stable": self.stable,
+            "h2_norm": None if cert is None else cert.h2_norm,
+            "margins": None if cert is None or cert.margins is None else cert.margins.to_dict(),
             "P": None if lyap is None else lyap.P,
             "sigma_bound": None if lyap is None else lyap.sigma_bound,
             "lyapunov": None if lyap is None else lyap.to_dict(),
@@ -270,37 +322,33 @@ class GainSolution(Solution):
             "augmented_controllability": (None if cert is None or cert.augmented_controllability is None
                                           else cert.augmented_controllability.to_dict()),
             "feedback_method": self.feedback_method, "observer_method": self.observer_method,
+            "signals": {"states": list(self.model.state_labels), "inputs": list(self.model.input_labels),
+                        "outputs": list(self.model.output_labels)},
+            "kalman_schedule": None if self.kalman_schedule is None else self.kalman_schedule.to_dict(),
+            "discretised": None if self.discretised is None else self.discretised.to_dict(),
             "warnings": list(self.warnings),
         })
         return jsonable(out)
 
     def plot(self, ax: Any = None) -> Any:
-        """Pole map in the z-plane: unit circle, closed-loop (x), observer (o), requested (+).
+        """Pole map and step responses of the designed loop (:mod:`fishocp.problems.gains.figures`).
+
+        With ``ax`` (one axes) only the pole map is drawn there; otherwise a new figure holds the
+        pole map (and, for a discretised design, the sampled loop's poles in z) beside the unit-step
+        responses of every closed-loop output.
 
         Returns
         -------
-        matplotlib.axes.Axes
-        """
-        import matplotlib.pyplot as plt
+        matplotlib.axes.Axes or numpy.ndarray of Axes
 
-        if ax is None:
-            _, ax = plt.subplots(figsize=(4.5, 4.5))
-        t = np.linspace(0, 2 * np.pi, 400)
-        ax.plot(np.cos(t), np.sin(t), color="0.6", lw=1)
-        if self.requested_poles is not None:
-            ax.plot(self.requested_poles.real, self.requested_poles.imag, "+", ms=12, color="k", label="requested")
-        if self.closed_loop_poles is not None:
-            cl = self.closed_loop_poles
-            ax.plot(cl.real, cl.imag, "x", ms=9, color="C0", label="closed loop")
-        if self.observer_poles is not None:
-            ob = self.observer_poles
-            ax.plot(ob.real, ob.imag, "o", mfc="none", ms=8, color="C1", label="observer")
-        ax.set_aspect("equal")
-        ax.set_xlabel("Re z")
-        ax.set_ylabel("Im z")
-        ax.set_title(f"{self.name or 'gains'}: ρ = {self.spectral_radius:.4f}" if self.spectral_radius is not None else self.name)
-        ax.legend(loc="lower left", fontsize=8)
-        return ax
+        Raises
+        ------
+        NoSolution
+            The design failed: there are no gains to draw.
+        """
+        from .figures import plot_solution
+
+        return plot_solution(self, ax)
 
 
 @dataclass(frozen=True)
@@ -343,6 +391,12 @@ class GainAnalysisSolution(Solution):
     def residuals(self) -> AnalysisResiduals:
         """Residuals of every set."""
         return AnalysisResiduals(tuple((r.name, r.residuals()) for r in self.results))
+
+    def plot(self, ax: Any = None) -> Any:
+        """Pole maps of every gain set and their step responses overlaid (``ax``: ignored unless one set)."""
+        from .figures import plot_analysis
+
+        return plot_analysis(self, ax)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe report with one entry per gain set under ``gain_sets``."""

@@ -1,8 +1,12 @@
 """Method specifications of :class:`~fishocp.problems.gains.GainSynthesis`: what the gains should do.
 
 Each is a small frozen dataclass, validated at construction; in problem files it is a table
-tagged with ``method`` (``"poles"``, ``"continuous_poles"``, ``"continuous_spec"``, ``"lqr"``,
-``"kalman"``).  Complex poles are Python complex numbers or ``[re, im]`` pairs.
+tagged with ``method`` (``"poles"``, ``"partial_poles"``, ``"continuous_poles"``,
+``"continuous_spec"``, ``"lqr"``, ``"kalman"``, ``"time_varying_kalman"``).  Complex poles are
+Python complex numbers or ``[re, im]`` pairs.  Poles are in the model's own time base: z for a
+discrete model, s (rad/s) for a continuous one; the ``continuous_*`` specifications are in s and
+are mapped by ``z = exp(s T)`` onto a discrete model.  :class:`Discretisation` says how a
+continuous design is turned into a discrete one.
 """
 from __future__ import annotations
 
@@ -15,12 +19,13 @@ import numpy as np
 
 from fishocp.core.errors import ProblemError
 from fishocp.core.serialize import jsonable
-from fishocp.core.validation import require_finite, require_in, require_positive
+from fishocp.core.validation import require_finite, require_in, require_int, require_positive
 from fishocp.methods.lti.design import continuous_spec_poles
-from fishocp.methods.lti.model import DiscreteLTI, Matrix, as_matrix, weight_matrix
+from fishocp.methods.lti.iosys import DISCRETISATION_METHODS
+from fishocp.methods.lti.model import LTIModel, Matrix, as_matrix, weight_matrix
 
-__all__ = ["MatrixLike", "Poles", "ContinuousPoles", "ContinuousSpec", "LQR", "Kalman", "NoiseEntry",
-           "format_modes", "spec_to_dict"]
+__all__ = ["MatrixLike", "Poles", "PartialPoles", "ContinuousPoles", "ContinuousSpec", "LQR", "Kalman",
+           "TimeVaryingKalman", "NoiseEntry", "Discretisation", "format_modes", "spec_to_dict"]
 
 MatrixLike = Matrix | tuple[float, ...] | float
 """A matrix, a 1-D array (a diagonal for weights, one row/column for gains) or a scalar."""
@@ -96,12 +101,13 @@ def _canonical(field: str, value: Any) -> Any:
 
 @dataclass(frozen=True)
 class Poles:
-    """Pole placement with the closed-loop (or observer) poles given in z.
+    """Pole placement with the closed-loop (or observer) poles in the model's time base.
 
     Attributes
     ----------
     poles
-        Poles in the z-plane; complex ones as conjugate pairs (``[re, im]`` in files).
+        Poles in the z-plane for a discrete model, in the s-plane (rad/s) for a continuous one;
+        complex ones as conjugate pairs (``[re, im]`` in files).
     """
 
     method: ClassVar[str] = "poles"
@@ -113,6 +119,41 @@ class Poles:
     def discrete_poles(self, dt: float, size: int, field: str) -> np.ndarray:
         """The poles in z, checked to number ``size``."""
         _check_count(f"{field}.poles", self.poles, size)
+        return np.array(self.poles, dtype=complex)
+
+    def model_poles(self, dt: float, size: int, field: str) -> np.ndarray:
+        """The poles in the model's time base (``dt = 0``: s), checked to number ``size``."""
+        _check_count(f"{field}.poles", self.poles, size)
+        return np.array(self.poles, dtype=complex)
+
+
+@dataclass(frozen=True, kw_only=True)
+class PartialPoles:
+    """Partial pole placement (``control.place_varga`` with ``alpha``, SLICOT ``SB01BD``; needs slycot).
+
+    Only the modes of the pair beyond ``alpha`` move: those with ``Re λ >= alpha`` (continuous,
+    rad/s) or ``|λ| >= alpha`` (discrete); the others are kept.
+
+    Attributes
+    ----------
+    poles
+        Where the moved modes go, in the model's time base; one pole per moved mode.
+    alpha
+        The boundary: a real part in rad/s (continuous) or a modulus >= 0 (discrete).
+    """
+
+    method: ClassVar[str] = "partial_poles"
+    poles: tuple[complex, ...]
+    alpha: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "poles", _complex_poles("poles", self.poles))
+        object.__setattr__(self, "alpha", require_finite("alpha", self.alpha))
+
+    def model_poles(self, dt: float, size: int, field: str) -> np.ndarray:
+        """The poles for the moved modes (their number is checked against the pair by the problem)."""
+        if dt > 0 and self.alpha < 0:
+            raise ProblemError(f"`{field}.alpha` is a modulus for a discrete model and must be >= 0 (got {self.alpha!r})")
         return np.array(self.poles, dtype=complex)
 
 
@@ -137,6 +178,13 @@ class ContinuousPoles:
         """``exp(s dt)`` of the poles, checked to number ``size``."""
         _check_count(f"{field}.poles", self.poles, size)
         return np.exp(np.array(self.poles, dtype=complex) * dt)
+
+    def model_poles(self, dt: float, size: int, field: str) -> np.ndarray:
+        """s-plane poles for a continuous model (``dt = 0``), else :meth:`discrete_poles`."""
+        if dt == 0:
+            _check_count(f"{field}.poles", self.poles, size)
+            return np.array(self.poles, dtype=complex)
+        return self.discrete_poles(dt, size, field)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -182,10 +230,15 @@ class ContinuousSpec:
         """``exp(s dt)`` of :meth:`continuous_poles`."""
         return np.exp(self.continuous_poles(size) * dt)
 
+    def model_poles(self, dt: float, size: int, field: str) -> np.ndarray:
+        """:meth:`continuous_poles` for a continuous model (``dt = 0``), else :meth:`discrete_poles`."""
+        return self.continuous_poles(size) if dt == 0 else self.discrete_poles(dt, size, field)
+
 
 @dataclass(frozen=True)
 class LQR:
-    """Discrete LQR: minimise ``Σ x'Qx + u'Ru + 2x'Nu`` (``control.dlqr``).
+    """LQR: minimise ``Σ x'Qx + u'Ru + 2x'Nu`` (``control.dlqr``), or ``∫ x'Qx + u'Ru + 2x'Nu dt``
+    for a continuous model (``control.lqr``).
 
     Attributes
     ----------
@@ -218,6 +271,12 @@ class LQR:
         Q = weight_matrix(f"{field}.Q", self.Q, n, definite=False)
         R = weight_matrix(f"{field}.R", self.R, m, definite=True)
         N = None if self.N is None else as_matrix(f"{field}.N", self.N, (n, m))
+        if N is not None:
+            joint = np.block([[Q, N], [N.T, R]])
+            smallest = float(np.linalg.eigvalsh(joint).min())
+            if smallest < -1e-12 * max(1.0, float(np.abs(joint).max())):
+                raise ProblemError(f"`{field}.N`: the joint weight [[Q, N], [N', R]] must be positive semidefinite "
+                                   f"(a cost bounded below); smallest eigenvalue {smallest:.6g}")
         return Q, R, N
 
 
@@ -232,14 +291,17 @@ class NoiseEntry(enum.StrEnum):
 
 @dataclass(frozen=True)
 class Kalman:
-    """Steady-state Kalman predictor gain for the observer of Eq. 4.2 (``control.dlqe``).
+    """Steady-state Kalman gain for the observer of Eq. 4.2: the one-step predictor of a discrete
+    model (``control.dlqe``) or the Kalman-Bucy filter of a continuous one (``control.lqe``).
 
     Attributes
     ----------
     W
-        Process-noise covariance (positive semidefinite): scalar (× I), diagonal or matrix.
+        Process-noise covariance (positive semidefinite): scalar (× I), diagonal or matrix; a
+        spectral density (units² · s) for a continuous model.
     V
-        Measurement-noise covariance (positive definite), rad² for the heading.
+        Measurement-noise covariance (positive definite), rad² for the heading; a spectral
+        density for a continuous model.
     noise
         Where the process noise enters (:class:`NoiseEntry`).
     """
@@ -257,13 +319,102 @@ class Kalman:
         except ValueError:
             raise ProblemError(f"`observer.noise` must be one of {[e.value for e in NoiseEntry]} (got {self.noise!r})") from None
 
-    def matrices(self, model: DiscreteLTI, field: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def matrices(self, model: LTIModel, field: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(G, W, V)`` expanded and checked for ``model``."""
         A, B, _, _ = model.matrices()
         G = np.eye(model.n) if self.noise is NoiseEntry.STATE else B
         W = weight_matrix(f"{field}.W", self.W, G.shape[1], definite=False)
         V = weight_matrix(f"{field}.V", self.V, model.p, definite=True)
         return G, W, V
+
+
+@dataclass(frozen=True, kw_only=True)
+class TimeVaryingKalman(Kalman):
+    """Finite-horizon (time-varying) Kalman filter from a given initial covariance.
+
+    Discrete: the Riccati recursion ``P(k+1) = A P A' + G W G' - A P C'(C P C' + V)^-1 C P A'``
+    from ``P(0) = P0`` with the predictor gains ``L(k) = A P(k) C'(C P(k) C' + V)^-1``;
+    continuous: ``dP/dt = A P + P A' + G W G' - P C' V^-1 C P`` with ``L(t) = P(t) C' V^-1``.
+    The solution reports the gain schedule over ``horizon``; its estimator is python-control's
+    time-varying filter (``control.create_estimator_iosystem``); its ``L`` and certificates are
+    those of the steady state the schedule tends to.
+
+    Attributes
+    ----------
+    P0
+        Initial error covariance (positive semidefinite): scalar (× I), diagonal or matrix.
+    horizon
+        Length of the schedule, s (a whole number of samples for a discrete model).
+    points
+        Number of schedule points of a continuous model (the discrete schedule has one per sample).
+    """
+
+    method: ClassVar[str] = "time_varying_kalman"
+    P0: MatrixLike = 1.0
+    horizon: float = 10.0
+    points: int = 101
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        object.__setattr__(self, "P0", _canonical("observer.P0", self.P0))
+        require_positive("observer.horizon", self.horizon)
+        require_int("observer.points", self.points, minimum=2)
+
+    def initial_covariance(self, n: int, field: str) -> np.ndarray:
+        """``P0`` as an n × n matrix, checked positive semidefinite."""
+        return weight_matrix(f"{field}.P0", self.P0, n, definite=False)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Discretisation:
+    """How a continuous-time design becomes a discrete one: ``control.c2d`` of plant and controller.
+
+    The plant is sampled with ``plant_method`` (``zoh``: the sample-and-hold of a digital
+    controller), the controller (integrators, observer) with ``method``; their interconnection
+    is then certified in discrete time.
+
+    Attributes
+    ----------
+    dt
+        Sample time, s (> 0).
+    method
+        ``c2d`` method for the controller and estimator: one of ``zoh``, ``foh``, ``impulse``,
+        ``tustin`` / ``bilinear``, ``matched``, ``euler``, ``backward_diff``, ``gbt``.
+    plant_method
+        ``c2d`` method for the plant (``zoh`` by default).
+    prewarp_frequency
+        Frequency (rad/s) matched exactly by ``tustin``, or None.
+    alpha
+        Parameter of the generalised bilinear transform ``gbt`` (0 euler, 0.5 tustin, 1 backward).
+    """
+
+    dt: float
+    method: str = "zoh"
+    plant_method: str = "zoh"
+    prewarp_frequency: float | None = None
+    alpha: float | None = None
+
+    def __post_init__(self) -> None:
+        require_positive("discretise.dt", self.dt)
+        for name in ("method", "plant_method"):
+            if getattr(self, name) not in DISCRETISATION_METHODS:
+                raise ProblemError(f"`discretise.{name}` must be one of {list(DISCRETISATION_METHODS)} "
+                                   f"(got {getattr(self, name)!r})")
+        if self.prewarp_frequency is not None:
+            require_positive("discretise.prewarp_frequency", self.prewarp_frequency)
+            if "tustin" not in (self.method, self.plant_method) and "bilinear" not in (self.method, self.plant_method):
+                raise ProblemError("`discretise.prewarp_frequency` applies to the tustin (bilinear) method only")
+        uses_gbt = "gbt" in (self.method, self.plant_method)
+        if uses_gbt and self.alpha is None:
+            raise ProblemError("`discretise.alpha` is required by the gbt method (0 <= alpha <= 1)")
+        if self.alpha is not None:
+            if not uses_gbt:
+                raise ProblemError("`discretise.alpha` applies to the gbt method only")
+            require_in("discretise.alpha", self.alpha, 0.0, 1.0, closed=(True, True))
+
+    def to_dict(self) -> dict[str, Any]:
+        """TOML-safe table (None fields left out)."""
+        return jsonable({f.name: getattr(self, f.name) for f in fields(self) if getattr(self, f.name) is not None})
 
 
 def spec_to_dict(spec: Any) -> dict[str, Any]:

@@ -1,0 +1,179 @@
+"""Discretisation of a continuous-time design: ``control.c2d`` of plant and controller, re-certified.
+
+A digital controller holds its output between samples, so the plant is sampled with a zero-order
+hold by default; the controller (integrators, observer) is discretised with the method asked
+for (emulation design).  The discrete loop is the interconnection of the sampled systems; its
+certificates are computed again from scratch: the poles of the whole loop and their spectral
+radius, a Lyapunov matrix from ``dlyap`` (Eq. 4.8), and, when the discretised controller has the
+seed's form ``u = -K x + H q``, ``q(k+1) = q(k) + y(k) - r(k)`` (zoh, impulse, euler of the
+integrators), every discrete certificate of :func:`~fishocp.methods.lti.certificates.certify`
+including the event-trigger bound ε of Eq. 4.13.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from fishocp.core.serialize import jsonable
+
+from .certificates import Certificates, certify
+from .iosys import LoopSystems, controller_system, plant_system
+from .model import DiscreteLTI, LTIModel
+
+__all__ = ["DiscretisedLoop", "discretise_loop"]
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class DiscretisedLoop:
+    """A continuous design sampled at ``dt`` and certified in discrete time.
+
+    Attributes
+    ----------
+    dt, method, plant_method
+        Sample time (s) and the ``c2d`` methods of controller and plant.
+    model
+        The sampled plant (signal names kept).
+    systems
+        Sampled plant, estimator, controller and their ``interconnect``.
+    loop_poles
+        Poles of the whole sampled loop, in z.
+    mapped_poles
+        ``exp(s T)`` of the continuous loop's poles: what an exact sampling would give.
+    spectral_radius, stable
+        Largest pole modulus of the sampled loop and whether it is below 1.
+    lyapunov_P, lyapunov_residual
+        P with ``A_cl' P A_cl - P = -I`` for the whole loop and its relative residual (None if unstable).
+    observer_poles
+        Poles of the sampled estimator, in z (None without an observer).
+    H
+        Integral gain in the seed's form (Eq. 4.7, ``q(k+1) = q(k) + y(k) - r(k)``), or None.
+    state_feedback
+        The discrete certificates of ``(K, H)`` on the sampled plant (with ε of Eq. 4.13) when
+        the sampled controller has the seed's form, else None.
+    """
+
+    dt: float
+    method: str
+    plant_method: str
+    model: DiscreteLTI
+    systems: LoopSystems
+    loop_poles: np.ndarray
+    mapped_poles: np.ndarray
+    spectral_radius: float
+    stable: bool
+    lyapunov_P: np.ndarray | None
+    lyapunov_residual: float | None
+    observer_poles: np.ndarray | None
+    H: np.ndarray | None
+    state_feedback: Certificates | None
+
+    @property
+    def pole_map_error(self) -> float:
+        """Largest distance between the sampled loop's poles and ``exp(s T)`` (optimal matching)."""
+        from scipy.optimize import linear_sum_assignment
+
+        cost = np.abs(self.loop_poles[:, None] - self.mapped_poles[None, :])
+        rows, cols = linear_sum_assignment(cost)
+        return float(cost[rows, cols].max())
+
+    @property
+    def sigma_bound(self) -> float | None:
+        """ε of Eq. 4.13 of the sampled state feedback, or None."""
+        lyap = None if self.state_feedback is None else self.state_feedback.lyapunov
+        return None if lyap is None else lyap.sigma_bound
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe report of the discrete certificates."""
+        sf = self.state_feedback
+        return jsonable({
+            "dt": self.dt, "method": self.method, "plant_method": self.plant_method,
+            "model": self.model.to_dict(), "loop_poles": list(self.loop_poles.astype(complex)),
+            "mapped_poles": list(self.mapped_poles.astype(complex)), "pole_map_error": self.pole_map_error,
+            "spectral_radius": self.spectral_radius, "stable": self.stable, "P": self.lyapunov_P,
+            "lyapunov_residual": self.lyapunov_residual,
+            "observer_poles": None if self.observer_poles is None else list(self.observer_poles.astype(complex)),
+            "H": self.H, "sigma_bound": self.sigma_bound,
+            "state_feedback_poles": None if sf is None else list(sf.closed_loop_poles.astype(complex)),
+            "estimator": None if self.systems.estimator is None else {
+                "A": np.asarray(self.systems.estimator.A), "B": np.asarray(self.systems.estimator.B)},
+        })
+
+
+def _c2d(system: Any, dt: float, method: str, alpha: float | None, prewarp: float | None, name: str) -> Any:
+    import control
+
+    if system.nstates == 0:  # a static gain samples to itself
+        return control.ss(np.zeros((0, 0)), np.zeros((0, system.ninputs)), np.zeros((system.noutputs, 0)),
+                          np.asarray(system.D), dt, name=name, inputs=list(system.input_labels),
+                          outputs=list(system.output_labels))
+    return control.c2d(system, dt, method=method, alpha=alpha, prewarp_frequency=prewarp, name=name)
+
+
+def _seed_integral(controller: Any, n: int, p: int, nc: int, K: np.ndarray, dt: float) -> np.ndarray | None:
+    """H of the seed's form if the sampled integrator is ``q(k+1) = q(k) + c (y - r)``, ``u = C q - K x + ...``."""
+    A, B, C, D = (np.asarray(getattr(controller, k)) for k in "ABCD")
+    if not np.allclose(A, np.eye(p), rtol=0, atol=1e-12):
+        return None
+    c = B[0, nc + n] if B.size else 0.0
+    expected_B = np.hstack([-c * np.eye(p), np.zeros((p, n)), c * np.eye(p)])
+    if c == 0 or not np.allclose(B, expected_B, rtol=1e-12, atol=1e-15) or np.any(D[:, nc + n:]) \
+            or not np.allclose(D[:, nc:nc + n], -K, rtol=1e-12, atol=1e-15):
+        return None
+    return c * C
+
+
+def discretise_loop(model: LTIModel, K: np.ndarray, L: np.ndarray | None, H: np.ndarray | None,
+                    Kd: np.ndarray | None, systems: LoopSystems, dt: float, method: str = "zoh",
+                    plant_method: str = "zoh", prewarp_frequency: float | None = None,
+                    alpha: float | None = None) -> DiscretisedLoop:
+    """Sample the continuous loop ``systems`` of the gains at ``dt`` and certify the result.
+
+    Raises
+    ------
+    ValueError, ArithmeticError
+        ``c2d`` or the certificates fail numerically.
+    """
+    import control
+
+    if systems.estimator is not None and not isinstance(systems.estimator, control.StateSpace):
+        raise ValueError("only a linear (steady-state) estimator can be discretised")
+    plant_c = model.ss()
+    plant_d_ss = _c2d(plant_c, dt, plant_method, alpha if plant_method == "gbt" else None,
+                      prewarp_frequency if plant_method in ("tustin", "bilinear") else None, plant_c.name)
+    model_d = model.with_matrices(*(np.asarray(getattr(plant_d_ss, k)) for k in "ABCD"), dt=dt)
+    assert isinstance(model_d, DiscreteLTI)
+    sig = systems.signals
+    extra = dict(alpha=alpha if method == "gbt" else None,
+                 prewarp=prewarp_frequency if method in ("tustin", "bilinear") else None)
+    estimator = None
+    if systems.estimator is not None:
+        estimator = _c2d(systems.estimator, dt, method, name=systems.estimator.name, **extra)
+    plant = plant_system(model_d, state_output=estimator is None)
+    state_signals = sig.estimates if estimator is not None else sig.state_outputs
+    law = controller_system(model, K, H, Kd, state_signals, name=systems.controller.name)
+    controller = _c2d(law, dt, method, name=law.name, **extra)
+    parts = [plant] + ([estimator] if estimator is not None else []) + [controller]
+    closed = control.interconnect(parts, inplist=sig.commands, inputs=sig.commands, outlist=sig.outputs + sig.inputs,
+                                  outputs=sig.outputs + sig.inputs, name=f"{systems.closed_loop.name}_sampled")
+    A_cl = np.asarray(closed.A)
+    poles = np.linalg.eigvals(A_cl)
+    rho = float(np.max(np.abs(poles))) if poles.size else 0.0
+    c_poles = np.linalg.eigvals(np.asarray(systems.closed_loop.A))
+    P = residual = None
+    if rho < 1.0:
+        P = np.asarray(control.dlyap(A_cl.T, np.eye(A_cl.shape[0]), method="scipy"))
+        P = (P + P.T) / 2
+        residual = float(np.linalg.norm(A_cl.T @ P @ A_cl - P + np.eye(A_cl.shape[0])) / max(1.0, np.linalg.norm(P)))
+    nc = len(sig.commands)
+    H_seed = None if H is None else _seed_integral(controller, model.n, model.p, nc, K, dt)
+    seed_form = H is None or H_seed is not None
+    state_feedback = certify(model_d, K, None, H_seed, None) if seed_form else None
+    return DiscretisedLoop(
+        dt=dt, method=method, plant_method=plant_method, model=model_d,
+        systems=LoopSystems(plant=plant, estimator=estimator, controller=controller, closed_loop=closed, signals=sig),
+        loop_poles=poles, mapped_poles=np.exp(c_poles * dt), spectral_radius=rho, stable=bool(rho < 1.0),
+        lyapunov_P=P, lyapunov_residual=residual,
+        observer_poles=None if estimator is None else np.linalg.eigvals(np.asarray(estimator.A)),
+        H=H_seed, state_feedback=state_feedback)
