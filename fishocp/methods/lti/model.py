@@ -300,18 +300,24 @@ def seed_steering_model() -> DiscreteLTI:
 def bcd_depth_model(depth: float = 5.0) -> LTIModel:
     """The BCD of Eq. 5.16 (Table 5.2) linearised at neutral rest at ``depth`` m, depth measured.
 
-    Continuous time; states ``depth`` (m, down), ``velocity`` (m/s), ``gas_volume`` (m^3,
-    relative to the surface volume), input ``gas_rate`` (m^3/s), output ``depth``.  The
-    linearisation has the unstable pole ``+sqrt(c2 / P)`` of Eq. 5.18 (0.795 rad/s at 5 m).
+    Continuous time; states ``depth`` (m, down), ``velocity`` (m/s) and ``gas_volume_ml``
+    (the gas volume relative to the surface volume, in mL = 1e-6 m^3), input ``gas_rate_ml_s``
+    (mL/s; Table 5.2's ``u_max = 1e-6 m^3/s`` is 1 mL/s), output ``depth``.  Gas in mL keeps the
+    matrices within a few decades of one (in m^3 the coupling is -1.3e4 m/s^2 per m^3, which
+    makes Riccati and Lyapunov solvers lose ten digits).  The linearisation has the unstable pole
+    ``+sqrt(c2 / P)`` of Eq. 5.18 (0.795 rad/s at 5 m) and a pole at 0 (the gas volume).
     """
     from fishocp.models.bcd import BCD
 
     bcd = BCD()
     x_eq, u_eq = bcd.equilibrium(depth)
     lin = bcd.linearize(x_eq, u_eq)
-    return LTIModel(A=matrix_tuple(lin.A), B=matrix_tuple(lin.B), C=((1.0, 0.0, 0.0),), D=((0.0,),), dt=0.0,
-                    name=f"bcd_depth_{depth:g}m", states=tuple(lin.state_labels), inputs=tuple(lin.input_labels),
-                    outputs=("depth",))
+    scale = np.diag([1.0, 1.0, 1e-6])  # x_SI = scale @ x, u_SI = 1e-6 u
+    A = np.linalg.solve(scale, np.asarray(lin.A) @ scale)
+    B = np.linalg.solve(scale, np.asarray(lin.B)) * 1e-6
+    return LTIModel(A=matrix_tuple(A), B=matrix_tuple(B), C=((1.0, 0.0, 0.0),), D=((0.0,),), dt=0.0,
+                    name=f"bcd_depth_{depth:g}m", states=("depth", "velocity", "gas_volume_ml"),
+                    inputs=("gas_rate_ml_s",), outputs=("depth",))
 
 
 MODEL_PRESETS = {"steering_seed": seed_steering_model, "bcd_depth_5m": bcd_depth_model}
