@@ -1,8 +1,13 @@
 """Discretisation of a continuous-time design: ``control.c2d`` of plant and controller, re-certified.
 
 A digital controller holds its output between samples, so the plant is sampled with a zero-order
-hold by default; the controller (integrators, observer) is discretised with the method asked
-for (emulation design).  The discrete loop is the interconnection of the sampled systems; its
+hold by default; the observer and the control law (with its integrators) are discretised with the
+method asked for (emulation design).  The observer is sampled on its own, so that it sees the
+input the plant really gets (held over the sample), as long as its sampled form has no
+feedthrough (``zoh``, ``euler``); with methods that give it one (``tustin``, ``foh``,
+``backward_diff``, ``gbt``) observer and law are joined into one controller from the commands
+and the measurements to ``u`` before sampling, which keeps the loop free of algebraic loops.
+The discrete loop is the interconnection of the sampled systems; its
 certificates are computed again from scratch: the poles of the whole loop and their spectral
 radius, a Lyapunov matrix from ``dlyap`` (Eq. 4.8), and, when the discretised controller has the
 seed's form ``u = -K x + H q``, ``q(k+1) = q(k) + y(k) - r(k)`` (zoh, impulse, euler of the
@@ -36,7 +41,9 @@ class DiscretisedLoop:
     model
         The sampled plant (signal names kept).
     systems
-        Sampled plant, estimator, controller and their ``interconnect``.
+        Sampled plant, estimator (sampled on its own), controller and their ``interconnect``.
+    joint
+        Whether observer and law were sampled as one controller (methods with feedthrough).
     loop_poles
         Poles of the whole sampled loop, in z.
     mapped_poles
@@ -68,6 +75,7 @@ class DiscretisedLoop:
     observer_poles: np.ndarray | None
     H: np.ndarray | None
     state_feedback: Certificates | None
+    joint: bool = False
 
     @property
     def pole_map_error(self) -> float:
@@ -88,7 +96,7 @@ class DiscretisedLoop:
         """JSON-safe report of the discrete certificates."""
         sf = self.state_feedback
         return jsonable({
-            "dt": self.dt, "method": self.method, "plant_method": self.plant_method,
+            "dt": self.dt, "method": self.method, "plant_method": self.plant_method, "joint": self.joint,
             "model": self.model.to_dict(), "loop_poles": list(self.loop_poles.astype(complex)),
             "mapped_poles": list(self.mapped_poles.astype(complex)), "pole_map_error": self.pole_map_error,
             "spectral_radius": self.spectral_radius, "stable": self.stable, "P": self.lyapunov_P,
@@ -147,16 +155,28 @@ def discretise_loop(model: LTIModel, K: np.ndarray, L: np.ndarray | None, H: np.
     sig = systems.signals
     extra = dict(alpha=alpha if method == "gbt" else None,
                  prewarp=prewarp_frequency if method in ("tustin", "bilinear") else None)
+    name = systems.controller.name
+    law_sf = controller_system(model, K, H, Kd, sig.state_outputs, name=name)
+    law_sf_d = _c2d(law_sf, dt, method, name=name, **extra)
     estimator = None
+    joint = False
+    parts = [law_sf_d]
     if systems.estimator is not None:
         estimator = _c2d(systems.estimator, dt, method, name=systems.estimator.name, **extra)
-    plant = plant_system(model_d, state_output=estimator is None)
-    state_signals = sig.estimates if estimator is not None else sig.state_outputs
-    law = controller_system(model, K, H, Kd, state_signals, name=systems.controller.name)
-    controller = _c2d(law, dt, method, name=law.name, **extra)
-    parts = [plant] + ([estimator] if estimator is not None else []) + [controller]
-    closed = control.interconnect(parts, inplist=sig.commands, inputs=sig.commands, outlist=sig.outputs + sig.inputs,
-                                  outputs=sig.outputs + sig.inputs, name=f"{systems.closed_loop.name}_sampled")
+        law = controller_system(model, K, H, Kd, sig.estimates, name=name)
+        joint = bool(np.any(np.asarray(estimator.D)))
+        if joint:
+            joined = control.interconnect([systems.estimator, law], inplist=sig.commands + sig.outputs,
+                                          inputs=sig.commands + sig.outputs, outlist=sig.inputs, outputs=sig.inputs,
+                                          name=name)
+            parts = [_c2d(joined, dt, method, name=name, **extra)]
+        else:
+            parts = [estimator, _c2d(law, dt, method, name=name, **extra)]
+    controller = parts[-1]
+    plant = plant_system(model_d, state_output=systems.estimator is None)
+    closed = control.interconnect([plant, *parts], inplist=sig.commands, inputs=sig.commands,
+                                  outlist=sig.outputs + sig.inputs, outputs=sig.outputs + sig.inputs,
+                                  name=f"{systems.closed_loop.name}_sampled")
     A_cl = np.asarray(closed.A)
     poles = np.linalg.eigvals(A_cl)
     rho = float(np.max(np.abs(poles))) if poles.size else 0.0
@@ -167,7 +187,7 @@ def discretise_loop(model: LTIModel, K: np.ndarray, L: np.ndarray | None, H: np.
         P = (P + P.T) / 2
         residual = float(np.linalg.norm(A_cl.T @ P @ A_cl - P + np.eye(A_cl.shape[0])) / max(1.0, np.linalg.norm(P)))
     nc = len(sig.commands)
-    H_seed = None if H is None else _seed_integral(controller, model.n, model.p, nc, K, dt)
+    H_seed = None if H is None else _seed_integral(law_sf_d, model.n, model.p, nc, K, dt)
     seed_form = H is None or H_seed is not None
     state_feedback = certify(model_d, K, None, H_seed, None) if seed_form else None
     return DiscretisedLoop(
@@ -176,4 +196,4 @@ def discretise_loop(model: LTIModel, K: np.ndarray, L: np.ndarray | None, H: np.
         loop_poles=poles, mapped_poles=np.exp(c_poles * dt), spectral_radius=rho, stable=bool(rho < 1.0),
         lyapunov_P=P, lyapunov_residual=residual,
         observer_poles=None if estimator is None else np.linalg.eigvals(np.asarray(estimator.A)),
-        H=H_seed, state_feedback=state_feedback)
+        H=H_seed, state_feedback=state_feedback, joint=joint)

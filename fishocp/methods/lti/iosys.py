@@ -33,9 +33,9 @@ if TYPE_CHECKING:
 __all__ = ["Signals", "signals", "plant_system", "observer_system", "kalman_estimator", "controller_system",
            "closed_loop_system", "LoopSystems", "DISCRETISATION_METHODS"]
 
-DISCRETISATION_METHODS = ("zoh", "foh", "impulse", "tustin", "bilinear", "matched", "euler", "backward_diff",
-                          "gbt")
-"""Methods of ``control.c2d`` (``scipy.signal.cont2discrete``); ``gbt`` needs ``alpha``."""
+DISCRETISATION_METHODS = ("zoh", "foh", "impulse", "tustin", "bilinear", "euler", "backward_diff", "gbt")
+"""Methods of ``control.c2d`` for state-space systems (``scipy.signal.cont2discrete``); ``gbt``
+needs ``alpha``.  (``matched`` exists for single-input single-output transfer functions only.)"""
 
 
 def _derived(names: tuple[str, ...], prefix: str, new_prefix: str, suffix: str) -> list[str]:
