@@ -65,10 +65,11 @@ def test_signal_names_end_to_end(dt, integral):
     else:
         assert ctrl.name == "hdg_controller"  # control.create_statefbk_iosystem's controller
     t = np.arange(0, 8.0, 0.25)
-    io = control.input_output_response(loop, t, np.ones_like(t))
+    tight = {} if dt else dict(solve_ivp_kwargs=dict(rtol=1e-11, atol=1e-12))  # the ODE solver's error, not ours
+    io = control.input_output_response(loop, t, np.ones_like(t), **tight)
     m = sol.closed_loop_matrices()
     ref = control.forced_response(control.ss(m.A, m.B, m.C, m.D, dt), t, np.ones_like(t))
-    np.testing.assert_allclose(io.outputs, ref.outputs, atol=1e-6 if dt == 0 else 1e-12)
+    np.testing.assert_allclose(io.outputs, ref.outputs, atol=1e-8 if dt == 0 else 1e-12)
     assert abs(io.outputs[0, -1] - 1.0) < 0.05  # tracks the heading reference
 
 
@@ -98,9 +99,11 @@ def test_time_varying_kalman_matches_python_control_discrete():
     estim = control.create_estimator_iosystem(sys, np.eye(2), np.eye(2), np.eye(4))
     _, clsys = control.create_statefbk_iosystem(sys, K, estimator=estim)
     mine = sol.closed_loop().linearize(0, 0)
-    ref = clsys.linearize(0, 0)
-    for name in "ABCD":
-        np.testing.assert_allclose(np.asarray(getattr(mine, name)), np.asarray(getattr(ref, name)), atol=1e-12)
+    ref = clsys.linearize(0, 0)  # inputs xd (4), ud (2); fishocp's additive input v is python-control's ud
+    np.testing.assert_allclose(mine.A, ref.A, atol=1e-12)
+    np.testing.assert_allclose(mine.C, ref.C, atol=1e-12)
+    np.testing.assert_allclose(mine.B, ref.B[:, 4:], atol=1e-12)
+    np.testing.assert_allclose(mine.D, ref.D[:, 4:], atol=1e-12)
     schedule = sol.kalman_schedule
     assert schedule.gains.shape == (21, 4, 2)
     run = control.input_output_response(sol.estimator(), schedule.times, np.zeros((4, 21)),
@@ -142,8 +145,7 @@ def test_time_varying_kalman_rules():
                       observer=TimeVaryingKalman(W=1.0, V=1.0, horizon=1.05))
     with pytest.raises(ProblemError, match="`observer.P0` must be symmetric positive semidefinite"):
         GainSynthesis(model="steering_seed", feedback=Poles([0.5, 0.4, 0.3]),
-                      observer=TimeVaryingKalman(W=1.0, V=1.0, P0=-1.0, horizon=1.0).__class__(
-                          W=1.0, V=1.0, P0=[[-1.0, 0, 0], [0, 1, 0], [0, 0, 1]], horizon=1.0))
+                      observer=TimeVaryingKalman(W=1.0, V=1.0, P0=[[-1.0, 0, 0], [0, 1, 0], [0, 0, 1]], horizon=1.0))
     with pytest.raises(ProblemError, match="`discretise` needs a steady-state observer"):
         GainSynthesis(model=named_plant(), feedback=ContinuousPoles([-1.0, -2.0]),
                       observer=TimeVaryingKalman(W=1.0, V=1.0, horizon=1.0), discretise=Discretisation(dt=0.1))
