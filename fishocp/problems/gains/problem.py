@@ -14,29 +14,29 @@ small frozen dataclasses; in problem files they are tables tagged with ``method`
 """
 from __future__ import annotations
 
-import re
-from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 
-from fishocp.core.errors import ConfigError, ProblemError
+from fishocp.core.errors import ProblemError
 from fishocp.core.problem import Problem
 from fishocp.core.schema import from_mapping
 from fishocp.core.serialize import jsonable
 from fishocp.core.validation import require_multiple
-from fishocp.methods.lti.design import augment_integral, modes_beyond, uncontrollable_modes, unstable
-from fishocp.methods.lti.model import (
-    Convention,
-    LTIModel,
-    as_lti_model,
-    as_matrix,
-    matrix_tuple,
-    model_to_dict,
-    weight_matrix,
-)
+from fishocp.methods.lti.design import augment_integral, uncontrollable_modes, unstable
+from fishocp.methods.lti.model import Convention, LTIModel, as_lti_model, model_to_dict, weight_matrix
 
+from .checks import (
+    FEEDBACK_METHODS,
+    OBSERVER_METHODS,
+    check_name,
+    check_partial,
+    check_stable,
+    parse_spec,
+    requested,
+    require_modes,
+)
 from .specs import (
     LQR,
     ContinuousPoles,
@@ -48,80 +48,11 @@ from .specs import (
     PartialPoles,
     Poles,
     TimeVaryingKalman,
-    format_modes,
     spec_to_dict,
 )
 
 __all__ = ["Poles", "PartialPoles", "ContinuousPoles", "ContinuousSpec", "LQR", "Kalman", "TimeVaryingKalman",
            "NoiseEntry", "Discretisation", "GainSet", "GainSynthesis", "GainAnalysis", "analyse_gains"]
-
-FEEDBACK_METHODS: dict[str, type] = {"poles": Poles, "partial_poles": PartialPoles, "continuous_poles": ContinuousPoles,
-                                     "continuous_spec": ContinuousSpec, "lqr": LQR}
-OBSERVER_METHODS: dict[str, type] = {"poles": Poles, "partial_poles": PartialPoles, "continuous_poles": ContinuousPoles,
-                                     "continuous_spec": ContinuousSpec, "kalman": Kalman,
-                                     "time_varying_kalman": TimeVaryingKalman}
-_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
-
-
-def _parse_spec(field: str, value: Any, methods: dict[str, type]) -> Any:
-    """A method spec from an instance or a table tagged with ``method``."""
-    if type(value) in methods.values():
-        return value
-    if isinstance(value, Mapping):
-        body = dict(value)
-        method = body.pop("method", None)
-        if method not in methods:
-            raise ConfigError(f"`{field}.method` must be one of {sorted(methods)} (got {method!r})")
-        return from_mapping(methods[method], body, where=f"`{field}`")
-    raise ProblemError(f"`{field}` must be one of {[c.__name__ for c in methods.values()]} (got {value!r})")
-
-
-def _check_name(field: str, name: str) -> None:
-    if not isinstance(name, str) or (name and not _IDENTIFIER.match(name)):
-        raise ProblemError(f"`{field}` must be empty or a C identifier (letters, digits, _) (got {name!r})")
-
-
-def _check_stable(field: str, poles: np.ndarray, allow_unstable: bool, continuous: bool = False) -> None:
-    bad = np.asarray(poles, dtype=complex)[unstable(poles, continuous)]
-    if bad.size and not allow_unstable:
-        if continuous:
-            raise ProblemError(f"`{field}` requests pole(s) {format_modes(bad)} in the closed right half-plane "
-                               "(Re s >= 0); set allow_unstable = true to accept")
-        raise ProblemError(f"`{field}` requests pole(s) {format_modes(bad)} on or outside the unit circle "
-                           f"(|z| = {', '.join(f'{abs(z):.6g}' for z in bad)}); set allow_unstable = true to accept")
-
-
-def _check_partial(field: str, spec: PartialPoles, A: np.ndarray, B: np.ndarray, pair: str, continuous: bool,
-                   allow_unstable: bool) -> None:
-    """The modes partial placement moves: as many as poles given, controllable, the kept ones stable."""
-    moved = modes_beyond(A, spec.alpha, continuous)
-    where = f"Re λ >= {spec.alpha:g}" if continuous else f"|λ| >= {spec.alpha:g}"
-    if len(moved) != len(spec.poles):
-        raise ProblemError(f"`{field}.poles` must list {len(moved)} pole(s), one per mode of {pair} with {where} "
-                           f"({format_modes(moved) or 'none'}) (got {len(spec.poles)})")
-    bad = [z for z in uncontrollable_modes(A, B) if any(abs(z - w) <= 1e-9 * max(1.0, abs(z)) for w in moved)]
-    _require_modes(field, bad, "uncontrollable", pair, "the modes partial placement moves must be controllable")
-    eig = np.linalg.eigvals(A)
-    kept = eig[~(eig.real >= spec.alpha if continuous else np.abs(eig) >= spec.alpha)]
-    if not allow_unstable and np.any(unstable(kept, continuous)):
-        raise ProblemError(f"`{field}.alpha` = {spec.alpha:g} keeps the unstable mode(s) "
-                           f"{format_modes(kept[unstable(kept, continuous)])} of {pair}; lower alpha to move them "
-                           "or set allow_unstable = true")
-
-
-def _requested(spec: Any, A: np.ndarray, dt: float, size: int, field: str) -> np.ndarray:
-    """The poles a placement spec asks for (for partial placement: the kept modes and the new poles)."""
-    poles = spec.model_poles(dt, size, field)
-    if isinstance(spec, PartialPoles):
-        eig = np.linalg.eigvals(A)
-        kept = eig[~(eig.real >= spec.alpha if dt == 0 else np.abs(eig) >= spec.alpha)]
-        return np.concatenate([kept, poles])
-    return poles
-
-
-def _require_modes(field: str, modes: list[complex], what: str, pair: str, rule: str) -> None:
-    if modes:
-        raise ProblemError(f"`{field}`: {what} mode(s) {format_modes(modes)} of {pair}; {rule}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -201,14 +132,14 @@ class GainSynthesis(Problem):
         model = as_lti_model(self.model, dt=self.dt)
         object.__setattr__(self, "model", model)
         object.__setattr__(self, "dt", None)
-        object.__setattr__(self, "feedback", _parse_spec("feedback", self.feedback, FEEDBACK_METHODS))
+        object.__setattr__(self, "feedback", parse_spec("feedback", self.feedback, FEEDBACK_METHODS))
         if self.observer is not None:
-            object.__setattr__(self, "observer", _parse_spec("observer", self.observer, OBSERVER_METHODS))
+            object.__setattr__(self, "observer", parse_spec("observer", self.observer, OBSERVER_METHODS))
         object.__setattr__(self, "convention", Convention.parse(self.convention))
         for flag in ("integral", "reference_gain", "allow_unstable"):
             if not isinstance(getattr(self, flag), bool):
                 raise ProblemError(f"`{flag}` must be true or false (got {getattr(self, flag)!r})")
-        _check_name("name", self.name)
+        check_name("name", self.name)
         n, m, p = model.n, model.m, model.p
         cont = model.continuous
         A, B, C, D = model.matrices()
@@ -221,21 +152,21 @@ class GainSynthesis(Problem):
             fb.matrices(A_fb.shape[0], m, "feedback")
             modes = uncontrollable_modes(A_fb, B_fb)
             bad = [z for z, u in zip(modes, unstable(modes, cont)) if u]
-            _require_modes("feedback", bad, "unstable uncontrollable", pair, "LQR needs a stabilisable pair" + hint)
+            require_modes("feedback", bad, "unstable uncontrollable", pair, "LQR needs a stabilisable pair" + hint)
         else:
             poles = fb.model_poles(model.dt, A_fb.shape[0], "feedback")
-            _check_stable("feedback", poles, self.allow_unstable, cont)
+            check_stable("feedback", poles, self.allow_unstable, cont)
             if isinstance(fb, PartialPoles):
-                _check_partial("feedback", fb, A_fb, B_fb, pair, cont, self.allow_unstable)
+                check_partial("feedback", fb, A_fb, B_fb, pair, cont, self.allow_unstable)
             else:
-                _require_modes("feedback", uncontrollable_modes(A_fb, B_fb), "uncontrollable", pair,
+                require_modes("feedback", uncontrollable_modes(A_fb, B_fb), "uncontrollable", pair,
                                "pole placement needs a controllable pair" + hint)
         obs = self.observer
         if isinstance(obs, Kalman):
             obs.matrices(model, "observer")
             modes = uncontrollable_modes(A.T, C.T)
             bad = [z for z, u in zip(modes, unstable(modes, cont)) if u]
-            _require_modes("observer", bad, "unstable unobservable", "(A, C)", "a Kalman gain needs a detectable pair")
+            require_modes("observer", bad, "unstable unobservable", "(A, C)", "a Kalman gain needs a detectable pair")
             if isinstance(obs, TimeVaryingKalman):
                 obs.initial_covariance(n, "observer")
                 if not cont:
@@ -245,11 +176,11 @@ class GainSynthesis(Problem):
                                        "(python-control's filter has no feedthrough term)")
         elif obs is not None:
             poles = obs.model_poles(model.dt, n, "observer")
-            _check_stable("observer", poles, self.allow_unstable, cont)
+            check_stable("observer", poles, self.allow_unstable, cont)
             if isinstance(obs, PartialPoles):
-                _check_partial("observer", obs, A.T, C.T, "(A', C')", cont, self.allow_unstable)
+                check_partial("observer", obs, A.T, C.T, "(A', C')", cont, self.allow_unstable)
             else:
-                _require_modes("observer", uncontrollable_modes(A.T, C.T), "unobservable", "(A, C)",
+                require_modes("observer", uncontrollable_modes(A.T, C.T), "unobservable", "(A, C)",
                                "observer pole placement needs an observable pair")
         if self.discretise is not None:
             if not isinstance(self.discretise, Discretisation):
@@ -278,14 +209,14 @@ class GainSynthesis(Problem):
         if isinstance(self.feedback, LQR):
             return None
         A_fb, _ = self.feedback_pair()
-        return _requested(self.feedback, A_fb, self.model.dt, A_fb.shape[0], "feedback")
+        return requested(self.feedback, A_fb, self.model.dt, A_fb.shape[0], "feedback")
 
     def requested_observer_poles(self) -> np.ndarray | None:
         """The observer poles the observer spec asks for (None for Kalman or no observer)."""
         if self.observer is None or isinstance(self.observer, Kalman):
             return None
         A = np.array(self.model.A, dtype=float)
-        return _requested(self.observer, A.T, self.model.dt, self.model.n, "observer")
+        return requested(self.observer, A.T, self.model.dt, self.model.n, "observer")
 
     def lyapunov_weight(self) -> np.ndarray:
         """Q of Eq. 4.8 / 4.11 as a matrix of the loop's size."""
@@ -307,169 +238,4 @@ class GainSynthesis(Problem):
         return jsonable(out)
 
 
-@dataclass(frozen=True, kw_only=True)
-class GainSet:
-    """One set of given gains to analyse.
-
-    Attributes
-    ----------
-    name
-        Identifier (C identifier; used as prefix in exports).
-    K
-        State-feedback gain (m, n); a flat list is one row.
-    L
-        Observer gain (n, p) of Eq. 4.2 / 4.14; a flat list is one column.
-    H
-        Integral gain (m, p) on ``q(k+1) = q(k) + y(k)`` (Eq. 4.5, 4.7); a scalar is 1×1.
-    Kd
-        Reference gain (m, p) of Eq. 4.3; a scalar is 1×1.
-    convention
-        Sign convention of K: ``"u=-Kx"`` (Eq. 4.7, 4.18) or ``"u=Kx"`` (Eq. 4.3).
-    source
-        Where the numbers come from (e.g. ``"Sec. 4.1"``).
-    """
-
-    name: str
-    K: MatrixLike
-    L: MatrixLike | None = None
-    H: MatrixLike | None = None
-    Kd: MatrixLike | None = None
-    convention: Convention = Convention.NEGATIVE
-    source: str = ""
-
-    def __post_init__(self) -> None:
-        if not self.name:
-            raise ProblemError("`gain_sets.name` must be a non-empty C identifier (got '')")
-        _check_name("gain_sets.name", self.name)
-        object.__setattr__(self, "convention", Convention.parse(self.convention, f"{self.name}.convention"))
-        for field, column in (("K", False), ("L", True), ("H", False), ("Kd", False)):
-            value = getattr(self, field)
-            if value is not None:
-                arr = as_matrix(f"{self.name}.{field}", value, row_if_1d=not column)
-                object.__setattr__(self, field, matrix_tuple(arr))
-
-    def arrays(self, model: LTIModel) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None, np.ndarray | None]:
-        """``(K, L, H, Kd)`` as arrays, K converted to ``u = -K x``, shapes checked against ``model``.
-
-        Raises
-        ------
-        ProblemError
-            A gain has the wrong shape for the model.
-        """
-        n, m, p = model.n, model.m, model.p
-        shapes = {"K": (m, n), "L": (n, p), "H": (m, p), "Kd": (m, p)}
-        out = []
-        for field, shape in shapes.items():
-            value = getattr(self, field)
-            out.append(None if value is None else as_matrix(f"{self.name}.{field}", value, shape))
-        out[0] = self.convention.sign * out[0]
-        return tuple(out)  # type: ignore[return-value]
-
-    def to_dict(self) -> dict[str, Any]:
-        """TOML-safe table (None fields left out)."""
-        out = {"name": self.name, "K": self.K, "L": self.L, "H": self.H, "Kd": self.Kd,
-               "convention": self.convention.value, "source": self.source}
-        return jsonable({k: v for k, v in out.items() if v is not None})
-
-
-@dataclass(frozen=True, kw_only=True)
-class GainAnalysis(Problem):
-    """Certificates of given gain sets on one model (the report of :class:`GainSynthesis`).
-
-    Parameters
-    ----------
-    model
-        As for :class:`GainSynthesis` (discrete or continuous).
-    gain_sets
-        One or more :class:`GainSet` (tables ``[[gain_sets]]`` in files); names unique.
-    lyapunov_Q
-        Q of Eq. 4.8 / 4.11 for every set (identity of the loop's size if None).
-    dt
-        Sample time for a python-control model with ``dt = True`` (consumed into the model).
-
-    Raises
-    ------
-    ProblemError
-        No gain set, duplicate names, gains of the wrong shape, non-finite entries.
-    """
-
-    kind: ClassVar[str] = "gain_analysis"
-
-    model: LTIModel | str
-    gain_sets: tuple[GainSet, ...]
-    lyapunov_Q: MatrixLike | None = None
-    dt: float | None = None
-
-    def __post_init__(self) -> None:
-        model = as_lti_model(self.model, dt=self.dt)
-        object.__setattr__(self, "model", model)
-        object.__setattr__(self, "dt", None)
-        sets = self.gain_sets
-        if isinstance(sets, GainSet):
-            sets = (sets,)
-        sets = tuple(s if isinstance(s, GainSet) else from_mapping(GainSet, s, where="`gain_sets`") for s in sets)
-        if not sets:
-            raise ProblemError("`gain_sets` must hold at least one gain set (got none)")
-        names = [s.name for s in sets]
-        dupes = sorted({x for x in names if names.count(x) > 1})
-        if dupes:
-            raise ProblemError(f"`gain_sets` names must be unique (repeated: {dupes})")
-        object.__setattr__(self, "gain_sets", sets)
-        for s in sets:
-            _, _, H, _ = s.arrays(model)
-            if self.lyapunov_Q is not None:
-                size = model.n + (model.p if H is not None else 0)
-                weight_matrix("lyapunov_Q", self.lyapunov_Q, size, definite=True)
-
-    def lyapunov_weight(self, integral: bool) -> np.ndarray:
-        """Q of Eq. 4.8 / 4.11 for a loop with or without integrators."""
-        size = self.model.n + (self.model.p if integral else 0)
-        return np.eye(size) if self.lyapunov_Q is None else weight_matrix("lyapunov_Q", self.lyapunov_Q, size, definite=True)
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON/TOML-safe description; ``from_dict`` reads it back."""
-        out: dict[str, Any] = {"kind": self.kind, "model": model_to_dict(self.model),
-                               "gain_sets": [s.to_dict() for s in self.gain_sets]}
-        if self.lyapunov_Q is not None:
-            out["lyapunov_Q"] = self.lyapunov_Q
-        return jsonable(out)
-
-
-def analyse_gains(model: Any, K: Any, L: Any = None, H: Any = None, Kd: Any = None,
-                  convention: Convention | str = "u=-Kx", *, lyapunov_Q: Any = None, name: str = "gains",
-                  solver: Any = None, dt: float | None = None) -> Any:
-    """Certificates of given gains: ranks, poles, spectral radius, Lyapunov P and ε (Eq. 4.8, 4.13).
-
-    Parameters
-    ----------
-    model
-        ``control.StateSpace`` / ``TransferFunction`` (continuous or with a sample time), or a
-        preset name.
-    K, L, H, Kd
-        Feedback (m, n), observer (n, p), integral (m, p) and reference (m, p) gains.
-    convention
-        ``"u=-Kx"`` (``u = -K x + H q + K_d r``, Eq. 4.7) or ``"u=Kx"`` (Eq. 4.3).
-    lyapunov_Q
-        Q of ``Λ'PΛ - P = -Q``; identity if None.
-    name
-        Identifier of the gain set.
-    solver
-        ``None``/``"control"`` (P from Q) or ``"sdp"`` (P maximising ε; needs ``fishocp[sdp]``).
-    dt
-        Sample time for a model with ``dt = True``.
-
-    Returns
-    -------
-    GainSolution
-        Check ``.stable``; ``.to_dict()`` for export.
-
-    Examples
-    --------
-    >>> sol = analyse_gains("steering_seed", [3.7, -3.33, 2.93], H=0.05)  # Sec. 4.2.4
-    >>> sol.stable, round(sol.spectral_radius, 4)
-    (False, 1.0157)
-    """
-    gains = GainSet(name=name, K=K, L=L, H=H, Kd=Kd, convention=Convention.parse(convention))
-    problem = GainAnalysis(model=model, gain_sets=(gains,), lyapunov_Q=lyapunov_Q, dt=dt)
-    return problem.solve(solver).results[0]
-
+from .analysis import GainAnalysis, GainSet, analyse_gains  # noqa: E402, F401  (re-exported; analysis does not import this module)
