@@ -8,7 +8,10 @@ seed prints (``problems/gains_analyse_seed.toml``) and writes
 * ``02_gain_pole_maps.png``: closed-loop and observer poles in the z-plane, designed vs printed,
   including the experimental gains of Sec. 4.2.4, which are unstable on the identified model;
 * ``02_gain_step_response.png``: nominal closed-loop heading and bias for ψ_d = 1 rad (OSFC,
-  Sec. 4.1) and ψ_d = π/4 rad (PETC, Fig. 4.4), with the observer in the loop.
+  Sec. 4.1) and ψ_d = π/4 rad (PETC, Fig. 4.4), with the observer in the loop;
+* ``02_gain_bcd_lqr.png``, ``02_gain_bcd_poles.png``: the continuous-time designs for the BCD
+  linearised at 5 m (``problems/gains_bcd_*.toml``), their poles in s, the poles of the loop
+  sampled at 0.2 s in z, and the step responses of both (``GainSolution.plot()``).
 
 Run: ``python examples/02_gain_synthesis.py``
 """
@@ -111,6 +114,13 @@ def main() -> None:
         fig.savefig(OUT / name, dpi=120)
         plt.close(fig)
         print(f"wrote {OUT / name}")
+    for name in ("lqr", "poles"):
+        sol = load(ROOT / "problems" / f"gains_bcd_{name}_5m.toml").solve().raise_for_status()
+        print(f"bcd_{name}: {sol.message}; margins {sol.certificates.margins}")
+        fig = sol.plot()[0].figure
+        fig.savefig(OUT / f"02_gain_bcd_{name}.png", dpi=120)
+        plt.close(fig)
+        print(f"wrote {OUT / f'02_gain_bcd_{name}.png'}")
 
 
 if __name__ == "__main__":
