@@ -134,3 +134,12 @@ def test_console_script_on_real_files(path):
     assert report["status"] == "optimal"
     assert done.returncode == (1 if path.stem == "gains_analyse_seed" else 0), done.stderr
     assert report["stable"] is (path.stem != "gains_analyse_seed")
+
+
+@pytest.mark.parametrize("path", GAIN_FILES, ids=lambda p: p.stem)
+def test_plot_every_gain_file(path, tmp_path):
+    """`--plot` writes the pole maps and step responses of every gains file."""
+    figure = tmp_path / f"{path.stem}.png"
+    result = runner.invoke(app, ["gains", str(path), "--json", "--plot", str(figure)])
+    assert result.exit_code == 0, result.output
+    assert figure.stat().st_size > 10_000

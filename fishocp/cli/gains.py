@@ -139,6 +139,7 @@ def gains(
     output: Annotated[Path | None, typer.Option("--output", "-o", help="Write the export to this file instead of stdout")] = None,
     solver: Annotated[str | None, typer.Option(help="Backend: control (default) or sdp (P maximising ε; needs the sdp extra: cvxpy, clarabel)")] = None,
     require_stable: Annotated[bool, typer.Option("--require-stable", help="Exit 1 when a gain set is not stable")] = False,
+    plot: Annotated[Path | None, typer.Option("--plot", help="Write the pole maps and step responses to this file (.png, .pdf, .svg)")] = None,
 ) -> None:
     """Synthesise or analyse controller gains (Sec. 4.1-4.2.1) and export them."""
     from fishocp.core.errors import BackendUnavailable, ConfigError, NoSolution, ProblemError
@@ -168,9 +169,32 @@ def gains(
             print(text, end="" if text.endswith("\n") else "\n")
         else:
             output.write_text(text if text.endswith("\n") else text + "\n")
+    if plot is not None:
+        _write_plot(solution, plot)
     unstable = isinstance(solution, (GainSolution, GainAnalysisSolution)) and not solution.stable
     if failed or (require_stable and unstable):
         if require_stable and unstable and fmt is not ExportFormat.JSON:
             Console(stderr=True).print("[red]error[/]: a gain set is not stable (--require-stable)", highlight=False)
         raise typer.Exit(EXIT_FAILED)
     raise typer.Exit(EXIT_OK)
+
+
+def _write_plot(solution: Any, path: Path) -> None:
+    """Save ``solution.plot()`` (pole maps and step responses) at ``path``; say on stderr when there is none."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from fishocp.core.errors import NoSolution
+
+    try:
+        drawn = solution.plot()
+    except NoSolution as exc:
+        Console(stderr=True).print(f"no figure written: {escape(str(exc))}", highlight=False)
+        return
+    first = np.atleast_1d(np.asarray(drawn, dtype=object)).ravel()[0]
+    figure = first.figure
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
