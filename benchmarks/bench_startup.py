@@ -1,14 +1,17 @@
 """Start-up time: ``import fishocp`` and ``fishocp --help`` against ``import casadi, numpy``.
 
 Each command runs in a fresh interpreter ``--repeats`` times (interleaved, so that load
-on the shared machine hits all three alike); the table gives medians and the ratios to
-the casadi + numpy import.  Targets: ``import fishocp`` <= 1.5x, ``fishocp --help`` <= 1 s.
+on the shared machine hits all of them alike); the table gives median wall time, median
+CPU time of the child (user + system, which other load on the machine inflates much less)
+and the wall-time ratio to the casadi + numpy import.  Targets: ``import fishocp`` <= 1.5x,
+``fishocp --help`` <= 1 s.
 
     python benchmarks/bench_startup.py --repeats 5
 """
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import statistics
 import subprocess
@@ -17,10 +20,14 @@ import time
 from pathlib import Path
 
 
-def _time(cmd: list[str]) -> float:
+def _time(cmd: list[str]) -> tuple[float, float]:
+    """``(wall, cpu)`` seconds of one run of ``cmd`` (cpu: user + system of the child)."""
+    before = os.times()
     start = time.perf_counter()
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return time.perf_counter() - start
+    wall = time.perf_counter() - start
+    after = os.times()
+    return wall, (after.children_user - before.children_user) + (after.children_system - before.children_system)
 
 
 def main() -> None:
@@ -34,17 +41,19 @@ def main() -> None:
         "python -c 'import fishocp; fishocp.MinTimeJerk'": [sys.executable, "-c", "import fishocp; fishocp.MinTimeJerk"],
         "fishocp --help": [script, "--help"],
     }
-    times: dict[str, list[float]] = {name: [] for name in commands}
+    times: dict[str, list[tuple[float, float]]] = {name: [] for name in commands}
     for name, cmd in commands.items():  # warm the file cache once
         _time(cmd)
     for _ in range(args.repeats):
         for name, cmd in commands.items():
             times[name].append(_time(cmd))
-    base = statistics.median(times["python -c 'import casadi, numpy'"])
-    print(f"{'command':<50} {'median [s]':>11} {'min [s]':>9} {'ratio':>7}")
+    base = statistics.median(w for w, _ in times["python -c 'import casadi, numpy'"])
+    print(f"load average (1 min) after the runs: {os.getloadavg()[0]:.2f}")
+    print(f"{'command':<50} {'wall [s]':>9} {'cpu [s]':>8} {'ratio':>7}")
     for name, values in times.items():
-        med = statistics.median(values)
-        print(f"{name:<50} {med:>11.3f} {min(values):>9.3f} {med / base:>6.2f}x")
+        wall = statistics.median(w for w, _ in values)
+        cpu = statistics.median(c for _, c in values)
+        print(f"{name:<50} {wall:>9.3f} {cpu:>8.3f} {wall / base:>6.2f}x")
 
 
 if __name__ == "__main__":
