@@ -27,7 +27,18 @@ Sign conventions (and how the seed's equations are read)
   ``munk_moment=True`` includes it.  Eq. 3.29's ``Y_|r|`` is the ``N_|r|`` of Eq. 3.7.
 * Damping: :attr:`Damping.QUADRATIC` uses ``1/2 rho s c |u| u`` (and ``c_r |r| r``)
   of Eq. 3.7; :attr:`Damping.LINEAR` uses the linearised coefficients of Eq. 3.7 at
-  ``(u_bar, v_bar, r_bar)``, as the seed's simulator (Eq. 3.29) does.
+  ``(u_bar, v_bar, r_bar)`` (the tangent at the median of each range), as the seed's
+  simulator (Eq. 3.29) does; :meth:`Fish2DParams.seed_eq_3_29` is that simulator.
+* ``eq_3_29_printed_signs`` reproduces Eq. 3.29 exactly as printed: ``+ k_F F_xd sin(delta)``
+  and ``+ m2 u r`` in sway.  That is the physical model written for ``-v`` except in the
+  kinematics, so the sideslip enters the positions mirrored and a turn feeds energy
+  into the surge (it runs away when ``Y_|v| < m1 m2 r^2 / X_|u|``); only the heading read
+  from positions sees the difference.  It is the only reading that reproduces the sign of
+  the first Markov parameter of Eq. 3.30; it is a reproduction switch, not a model to control.
+* Three-joint flapping (Eq. 2.8, Fig. 2.8): the servo oscillates,
+  ``delta(t) = bias + B1 sin(omega t + phi_s)``, rotating the DSC about the servo joint;
+  the fin point is ``R(B1 sin(omega t + phi_s)) [l0 + x_d, y_d]`` and its tangent angle
+  ``a2 + B1 sin(...)`` in Eq. 3.13-3.16.  ``servo_amplitude = 0`` is the two-joint mode.
 
 The lateral mean force ``F_yd`` vanishes identically: the half-period shift maps
 ``a_i -> -a_i`` and flips ``F_yd``.
@@ -44,11 +55,12 @@ import casadi as ca
 import numpy as np
 
 from fishocp.core.errors import ProblemError
-from fishocp.core.validation import require_finite, require_in, require_nonnegative, require_positive
+from fishocp.core.validation import require_bool, require_finite, require_in, require_nonnegative, require_positive
 
 from .base import Model
 
-__all__ = ["Damping", "Fish2DParams", "Fish2D", "ENVELOPE_FREQUENCY", "ENVELOPE_BIAS"]
+__all__ = ["Damping", "Fish2DParams", "Fish2D", "ENVELOPE_FREQUENCY", "ENVELOPE_BIAS", "SEED_EQ_3_29_U_BAR",
+           "SEED_EQ_3_29_AMPLITUDE", "SEED_EQ_3_29_R_BAR"]
 
 ENVELOPE_FREQUENCY = 3.0
 """Top flapping frequency of the tested range, Hz (Sec. 2.5: 1.8-3 Hz)."""
@@ -104,6 +116,14 @@ class Fish2DParams:
     u_bar, v_bar, r_bar
         Linearisation point of Eq. 3.7 (m/s, m/s, rad/s); ``None`` derives the
         median of each range over the tested envelope (:meth:`Fish2D.operating_point`).
+    eq_3_29_printed_signs
+        Use the signs Eq. 3.29 prints in sway (see the module docstring); default the
+        physically consistent ones of Eq. 3.5/3.8.
+    servo_amplitude
+        ``B1`` of Eq. 2.8, rad, in ``[0, amplitude1]`` (Eq. 2.8: ``B1 < arcsin(r2/r1)``, the
+        first joint's amplitude): the servo's flapping in three-joint mode; 0 is two-joint.
+    servo_phase
+        ``phi_s`` of the servo flapping relative to the first joint, rad.
     """
 
     mass: float = 0.9
@@ -133,6 +153,9 @@ class Fish2DParams:
     u_bar: float | None = None
     v_bar: float | None = None
     r_bar: float | None = None
+    eq_3_29_printed_signs: bool = False
+    servo_amplitude: float = 0.0
+    servo_phase: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("mass", "inertia", "d0", "l0", "l1", "l2", "fin_span", "fin_depth", "c_x", "c_y", "c_r",
@@ -148,6 +171,9 @@ class Fish2DParams:
         for name in ("u_bar", "v_bar", "r_bar"):
             if getattr(self, name) is not None:
                 require_positive(name, getattr(self, name))
+        require_bool("eq_3_29_printed_signs", self.eq_3_29_printed_signs)
+        require_in("servo_amplitude", self.servo_amplitude, 0.0, self.amplitude1, closed=(True, True))
+        require_finite("servo_phase", self.servo_phase)
 
     @classmethod
     def seed(cls) -> Fish2DParams:
@@ -171,6 +197,33 @@ class Fish2DParams:
         """
         return cls(**CALIBRATED)
 
+    @classmethod
+    def seed_eq_3_29(cls, *, printed_signs: bool = False) -> Fish2DParams:
+        """The seed's simulator Eq. 3.29: Table 3.1 with the damping linearised as Eq. 3.7 says.
+
+        * ``damping = linear``: the tangent of each damping term at the median of its range
+          (the text after Eq. 3.7).
+        * ``u_bar = 0.175 m/s``: the median of the forward-speed range ``[0, 0.35]`` m/s
+          (the top speed, Sec. 2.5); ``X_|u| = rho s_x c_x u_bar = 0.170 N s/m``.
+        * ``A1 = A2 = 0.349139 rad``: Table 3.1 gives no joint amplitudes; fitted so that the
+          steady speed at 3 Hz is the measured 0.35 m/s (Sec. 2.5).
+        * ``r_bar = 0.125037 rad/s``: the steady-turn radius without sideslip,
+          ``N_|r| cos(delta) / (X_|u| d0 sin(delta))``, equals the measured 0.37 m at 0.5 rad
+          (Sec. 2.5).  Its yaw pole ``exp(-0.5 N_|r| / m3) = 0.90992`` is, independently, the
+          modulus of the identified pair of Eq. 3.30 (0.9099 +- 0.009j).
+        * ``v_bar = 0.3 m/s``: no stated number fixes it.  The heading-control results of
+          Ch. 4 change less than their run-to-run spread for ``v_bar`` in 0.1-1 m/s; with the
+          printed signs ``v_bar = 0.068 m/s`` best fits the Markov parameters of Eq. 3.30.
+
+        With these the 2.4-Hz steady turn at 0.5 rad is 0.531 rad/s (measured 0.48; the
+        seed's 20-s test protocol gives 0.463) and the turn rate grows almost linearly with
+        the bias (Fig. 2.10b, 3.6b); 6 s from rest at 3 Hz covers 0.79 m, not the "about
+        2 m" of Sec. 2.5, which no reading of Eq. 3.29 reaches.
+        """
+        return cls(amplitude1=SEED_EQ_3_29_AMPLITUDE, amplitude2=SEED_EQ_3_29_AMPLITUDE, damping=Damping.LINEAR,
+                   u_bar=SEED_EQ_3_29_U_BAR, v_bar=0.068 if printed_signs else 0.3, r_bar=SEED_EQ_3_29_R_BAR,
+                   eq_3_29_printed_signs=printed_signs)
+
     def replace(self, **changes: object) -> Fish2DParams:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)  # type: ignore[arg-type]
@@ -183,6 +236,14 @@ class Fish2DParams:
     tail_length = property(lambda self: self.l0 + self.l1 + self.l2, doc="``l = l0 + l1 + l2``, m (Eq. 3.23).")
     fin_added_mass = property(lambda self: math.pi * self.rho * self.fin_depth**2 / 4.0,
                               doc="``m_i = pi rho d^2 / 4``, kg/m (Eq. 3.9).")
+
+
+SEED_EQ_3_29_U_BAR = 0.175
+"""Median of the forward-speed range [0, 0.35] m/s (Sec. 2.5, Eq. 3.7), m/s."""
+SEED_EQ_3_29_AMPLITUDE = 0.34913895322519767
+"""``A1 = A2``, rad, with steady speed 0.35 m/s at 3 Hz under linear damping at ``u_bar`` (brentq, xtol 1e-15)."""
+SEED_EQ_3_29_R_BAR = 0.1250374283082362
+"""``r_bar`` with ``2 c_r r_bar = 0.37 m * d0 * tan(0.5 rad) * X_|u|`` (the 0.37-m radius at 0.5 rad), rad/s."""
 
 
 CALIBRATED: dict[str, float] = {
@@ -239,10 +300,17 @@ class Fish2D(Model):
         omega = 2 * math.pi * freq
         a1 = p.amplitude1 * ca.sin(theta)  # Eq. 3.11
         a2 = p.amplitude2 * ca.sin(theta + p.phase2)
-        pos = ca.vertcat(p.l1 * ca.cos(a1) + p.l2 * ca.cos(a2), p.l1 * ca.sin(a1) + p.l2 * ca.sin(a2))  # Eq. 3.12
+        xd, yd = p.l1 * ca.cos(a1) + p.l2 * ca.cos(a2), p.l1 * ca.sin(a1) + p.l2 * ca.sin(a2)  # Eq. 3.12
+        if p.servo_amplitude > 0:  # three-joint mode: the servo rotates the DSC about its joint (Eq. 2.8)
+            servo = p.servo_amplitude * ca.sin(theta + p.servo_phase)
+            xd = xd + p.l0
+            pos = ca.vertcat(ca.cos(servo) * xd - ca.sin(servo) * yd, ca.sin(servo) * xd + ca.cos(servo) * yd)
+            fin_angle = a2 + servo
+        else:
+            pos, fin_angle = ca.vertcat(xd, yd), a2
         vel = omega * ca.jacobian(pos, theta)
-        m_hat = ca.vertcat(ca.cos(a2), ca.sin(a2))  # Eq. 3.15
-        n_hat = ca.vertcat(-ca.sin(a2), ca.cos(a2))
+        m_hat = ca.vertcat(ca.cos(fin_angle), ca.sin(fin_angle))  # Eq. 3.15
+        n_hat = ca.vertcat(-ca.sin(fin_angle), ca.cos(fin_angle))
         rel = vel - ca.vertcat(p.v_c, 0)  # Eq. 3.13
         vn, vm = ca.dot(rel, n_hat), ca.dot(rel, m_hat)  # Eq. 3.14
         vn_dot = omega * ca.jacobian(vn, theta)
@@ -330,11 +398,12 @@ class Fish2D(Model):
             xu, yv, nr = self.damping_coefficients()
             xd, yd, nd = xu * su, yv * sv, nr * r
         munk = (p.m1 - p.m2) * su * sv if p.munk_moment else 0.0
+        sway = (-ty - yd + p.m2 * su * r) if p.eq_3_29_printed_signs else (ty - yd - p.m2 * su * r)
         return ca.vertcat(
             su * ca.cos(psi) - sv * ca.sin(psi),
             (tx - xd + p.m1 * sv * r) / p.m2,
             su * ca.sin(psi) + sv * ca.cos(psi),
-            (ty - yd - p.m2 * su * r) / p.m1,
+            sway / p.m1,
             r,
             (nt - nd - munk) / p.m3,
         )
@@ -394,6 +463,7 @@ def steady_state(model: Fish2D, frequency: float, bias: float) -> tuple[float, f
     v0 = math.copysign(math.sqrt(abs(side) / ky), side) if quad else side / ky
     sol = root(lambda w: np.asarray(fun(w)[0]).ravel(), [u0, v0, r0],
                jac=lambda w: np.asarray(fun(w)[1]), method="hybr", options={"xtol": 1e-13})
-    if not sol.success or np.max(np.abs(sol.fun)) > 1e-9 or sol.x[0] <= 0:
+    # the residual is the certificate: hybr reports "no progress" when it starts at the root
+    if not np.all(np.isfinite(sol.fun)) or np.max(np.abs(sol.fun)) > 1e-9 or sol.x[0] <= 0:
         raise ProblemError(f"no steady turn found at `frequency` = {frequency!r} Hz, `bias` = {bias!r} rad ({sol.message})")
     return float(sol.x[0]), float(sol.x[1]), float(sol.x[2])

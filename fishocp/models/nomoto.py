@@ -29,12 +29,20 @@ from .fish2d import Fish2D
 if TYPE_CHECKING:
     import control
 
-__all__ = ["NomotoModel", "EQ_3_31_NUM", "EQ_3_31_DEN", "compare_with_eq_3_31"]
+__all__ = ["EQ_3_31_MEAN_FORCE", "EQ_3_31_OPERATING_POINT", "NomotoModel", "EQ_3_31_NUM", "EQ_3_31_DEN", "compare_with_eq_3_31"]
 
 EQ_3_31_NUM = (-0.0046, -0.0004, 0.004)
 """Numerator of the seed's discretised analytical ``psi/delta`` (Eq. 3.31), powers of z."""
 EQ_3_31_DEN = (1.0, -2.768, 2.55, -0.781)
 """Denominator of Eq. 3.31 (sample time 0.5 s)."""
+EQ_3_31_MEAN_FORCE = -0.035
+"""``F_xd_bar`` of Eq. 3.31, N: "obtained through simulation" (Sec. 3.3)."""
+EQ_3_31_OPERATING_POINT = (0.175, 0.00993, 0.1515)
+"""``(u_bar, v_bar, r_bar)`` (m/s, m/s, rad/s) at which Eq. 3.26-3.28 discretise to the printed Eq. 3.31.
+
+``u_bar`` does not enter; ``v_bar, r_bar`` are fitted: every point of the thin band
+``v_bar`` in [0.0093, 0.0106] m/s, ``r_bar`` in [0.140, 0.164] rad/s prints Eq. 3.31, and this
+one is closest to its numerator."""
 EQ_3_31_DT = 0.5
 """Sample time of Eq. 3.30/3.31, s (Sec. 3.4: bias sent every 0.5 s)."""
 
@@ -99,6 +107,27 @@ class NomotoModel:
         return cls(m1=p.m1, m2=p.m2, m3=p.m3, y_v=y_v, n_r=n_r, y_delta=-p.k_f * f_bar,
                    n_delta=p.k_f * p.d0 * f_bar, u0=fish.steady_speed(frequency), mean_force=f_bar,
                    v_bar=v_bar, r_bar=r_bar)
+
+    @classmethod
+    def eq_3_31(cls, fish: Fish2D | None = None) -> NomotoModel:
+        """The reduction whose ZOH discretisation prints as Eq. 3.31 (every coefficient to its printed digits).
+
+        ``F_xd_bar = -0.035 N`` is the seed's (Sec. 3.3); the frequency and ``u0`` do not enter
+        ``psi/delta`` (Eq. 3.26 is upper triangular), so the operating point reduces to
+        ``(v_bar, r_bar)`` of Eq. 3.7, which the seed does not state: :data:`EQ_3_31_OPERATING_POINT`
+        is fitted (2 numbers to 6 printed coefficients).  Its ``v_bar = 0.0099 m/s`` is the
+        median of the sideslip range of the seed's identification runs, far below the sway
+        damping point of the simulator (:meth:`Fish2DParams.seed_eq_3_29`): the Nomoto model
+        of Eq. 3.31 and the simulator of Eq. 3.29 are linearised at different points, and the
+        thrust of -0.035 N is about a quarter of the simulator's at 2 Hz.
+
+        Parameters
+        ----------
+        fish
+            The planar fish whose Table 3.1 parameters enter (default ``Fish2D()``: Table 3.1).
+        """
+        fish = fish if fish is not None else Fish2D()
+        return cls.from_fish(fish, 2.0, mean_force=EQ_3_31_MEAN_FORCE, operating_point=EQ_3_31_OPERATING_POINT)
 
     @property
     def coefficients(self) -> tuple[float, float, float, float]:
