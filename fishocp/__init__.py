@@ -61,6 +61,8 @@ _EXPORTS: dict[str, str] = {
     "Tomography": "fishocp.applications.tomography", "TomographySolution": "fishocp.applications.tomography",
     # files
     "load": "fishocp.io.problem_files",
+    # C code generation
+    "export_c": "fishocp.io.codegen", "GeneratedLibrary": "fishocp.io.codegen",
 }
 _SUBPACKAGES = ("core", "plot", "models", "results", "sim", "methods", "problems", "control", "applications", "io",
                 "cli")
@@ -102,6 +104,7 @@ if TYPE_CHECKING:  # what static checkers and IDEs see
     )
     from fishocp.core.solution import Solution, SolveStats
     from fishocp.core.status import Status
+    from fishocp.io.codegen import GeneratedLibrary, export_c
     from fishocp.io.problem_files import load
     from fishocp.methods.lti.model import Convention
     from fishocp.methods.subspace import moesp

@@ -1,4 +1,4 @@
-"""Files: problem files <-> problem objects, and gain exports (YAML, JSON, C header).
+"""Files: problem files <-> problem objects, gain exports (YAML, JSON, C header), C code generation.
 
 The names below are imported on first use.
 """
@@ -10,6 +10,7 @@ from typing import Any
 _EXPORTS = {"load": "problem_files", "read_problem_file": "problem_files", "ProblemFile": "problem_files",
             "CompareSpec": "problem_files", "ExportFormat": "export_format", "export": "gains_export",
             "to_c_header": "gains_export", "to_json": "gains_export", "to_yaml": "gains_export",
+            "export_c": "fishocp.io.codegen", "GeneratedLibrary": "fishocp.io.codegen",
             # the schema and kind registry live in fishocp.core; these names stay importable from here
             "read_toml": "fishocp.core.schema", "from_mapping": "fishocp.core.schema",
             "register_kind": "fishocp.core.registry", "problem_kinds": "fishocp.core.registry"}
