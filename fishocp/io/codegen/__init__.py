@@ -15,9 +15,10 @@ from typing import Any
 from fishocp.core.errors import NoSolution, ProblemError
 
 from .cwriter import Precision
+from .library import MANIFEST as MANIFEST_NAME
 from .library import GeneratedLibrary, LibraryFiles, write_library
 
-__all__ = ["export_c", "generate", "Precision", "GeneratedLibrary", "LibraryFiles"]
+__all__ = ["export_c", "generate", "Precision", "GeneratedLibrary", "LibraryFiles", "MANIFEST_NAME"]
 
 _DEFAULT_PREFIX = {"osfc": "osfc", "petc": "petc", "pid": "pid", "ahc": "ahc", "mpc": "mpc", "model": "model"}
 

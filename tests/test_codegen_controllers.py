@@ -1,0 +1,303 @@
+"""Generated C of the OSFC, PID/AHC and both PETC sides, compiled and run against the Python controllers.
+
+Each library is compiled once per precision (module fixtures) with ``-std=c99 -Wall
+-Wextra -Werror`` and driven through ctypes for >= 1000 random samples.  Errors are
+norm-wise relative over the run (``max |c - py| / max |py|``); for quantities formed
+by cancellation (``u = -K z + H q`` of states much larger than ``u``) the scale is that
+of the summands, which is what the rounding of the real type bounds.
+"""
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+import pytest
+
+from fishocp.control import AHC, OSFC, PETC, PID
+from fishocp.io.problem_files import read_problem_file
+
+from codegen_support import RTOL, arr, compile_library, real, scaled_error
+
+PRECISIONS = ("float64", "float32")
+STEPS = 1500
+
+
+# float32 observer/predictor states of the steering model: the realization of Eq. 4.1 is so
+# ill-conditioned (cond(I - A + L C) ~ 6e4) that float32 rounding -- of the constants alone,
+# ~3.5e-5 of the state's size, and of the arithmetic, of the same order -- moves the observer
+# state by 2e-5..5e-5 of its size over a run.  The outputs (the servo commands) meet 1e-5 of
+# the size of their summands; the states are held to this looser bound (README, float32 caveats).
+STATE_RTOL32 = 1e-4
+
+
+def state_rtol(precision):
+    return RTOL[precision] if precision == "float64" else STATE_RTOL32
+
+
+# ------------------------------------------------------------------ OSFC from a gain solution (Eq. 4.2-4.7)
+@pytest.fixture(scope="module", params=["gains_osfc_seed.toml", "gains_petc_seed.toml"])
+def gain_solution(request, root):
+    spec = read_problem_file(root / "problems" / request.param)
+    return spec.problem.solve(spec.solver, **spec.options).raise_for_status()
+
+
+@pytest.fixture(scope="module")
+def osfc_libs(gain_solution, tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("osfc")
+    return {p: compile_library(gain_solution, tmp, p) for p in PRECISIONS}
+
+
+def _osfc_struct(R, n, p, m):
+    class State(ctypes.Structure):
+        _fields_ = [("x_hat", R * n), ("q", R * p), ("u", R * m)]
+    return State
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_osfc_matches_the_closed_loop_of_the_gain_solution(gain_solution, osfc_libs, precision):
+    """C controller + Python plant reproduce ``GainSolution.closed_loop()`` on a random reference."""
+    lib, so = osfc_libs[precision]
+    prefix = lib.prefix
+    R = real(precision)
+    A, B, C, D = gain_solution.model.matrices()
+    n, m, p = A.shape[0], B.shape[1], C.shape[0]
+    cl = gain_solution.closed_loop()
+    Acl, Bcl, Ccl, Dcl = (np.asarray(M) for M in (cl.A, cl.B, cl.C, cl.D))
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=n)
+    s = np.zeros(Acl.shape[0])
+    s[:n] = x
+    st = _osfc_struct(R, n, p, m)()
+    getattr(so, f"{prefix}_init")(ctypes.byref(st))
+    cu, pu, cx, px, scale = [], [], [], [], 0.0
+    for _ in range(STEPS):
+        r = rng.normal(size=p) * 0.5
+        u = (R * m)()
+        x = s[:n]  # the plant state of the reference loop: the comparison is of the controller alone
+        getattr(so, f"{prefix}_output")(ctypes.byref(st), arr(R, r), u)
+        u_c = np.array(u[:])
+        y = C @ x + D @ u_c
+        getattr(so, f"{prefix}_update")(ctypes.byref(st), u, arr(R, y), arr(R, r))
+        x = A @ x + B @ u_c
+        out = Ccl @ s + Dcl @ r
+        cu.append(u_c)
+        pu.append(out[p:])
+        s = Acl @ s + Bcl @ r
+        cx.append(st.x_hat[:])
+        px.append(s[n:2 * n])
+        terms = np.abs(gain_solution.gain) @ np.abs(s[n:2 * n])
+        if gain_solution.H is not None:
+            terms = terms + np.abs(gain_solution.H) @ np.abs(s[2 * n:])
+        if gain_solution.Kd is not None:
+            terms = terms + np.abs(gain_solution.Kd) @ np.abs(r)
+        scale = max(scale, float(terms.max()))
+    assert scaled_error(cu, pu, scale) <= RTOL[precision]
+    assert scaled_error(cx, px) <= RTOL[precision]
+
+
+@pytest.fixture(scope="module")
+def osfc_held_libs(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("osfc_held")
+    return {p: compile_library(OSFC(), tmp, p) for p in PRECISIONS}
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_osfc_remote_side_matches_fishocp_osfc_over_a_lossy_channel(osfc_held_libs, precision):
+    """Eq. 4.21: the remote computes the bias every slot; the robot holds the last one that arrived."""
+    lib, so = osfc_held_libs[precision]
+    R = real(precision)
+    py = OSFC()
+    st = _osfc_struct(R, 3, 1, 1)()
+    so.osfc_init(ctypes.byref(st))
+    rng = np.random.default_rng(5)
+    y, held_c = 0.0, 0.0
+    cu, pu, cx, px, scale = [], [], [], [], 0.0
+    for k in range(STEPS):
+        if k % 250 == 0:
+            y0 = float(rng.normal())
+            py.reset(k, y0)
+            so.osfc_reset_straight(ctypes.byref(st), R(y0))
+        y = 0.95 * y + 0.1 * float(rng.normal())
+        packet = py.remote_packet(k, y)
+        u = (R * 1)()
+        so.osfc_output(ctypes.byref(st), arr(R, [0.0]), u)
+        if rng.random() < 0.6:
+            py.deliver(packet, k)
+            held_c = u[0]
+        up = min(max(py.mirror_input(), -0.5), 0.5)
+        py.advance(up, up, y)
+        # the observer is fed the input the Python loop applied, so that the states compare the
+        # arithmetic of the two implementations, not two diverging loops (C's own held input is u)
+        assert abs(min(max(held_c, -0.5), 0.5) - up) <= 1e-3
+        so.osfc_update(ctypes.byref(st), arr(R, [up]), arr(R, [y]), arr(R, [0.0]))
+        K = np.abs(np.asarray(py.gains.K))
+        scale = max(scale, float(K @ np.abs(py.observer.xbar)) + abs(py.gains.H * py.observer.q3))
+        cu.append(min(max(u[0], -0.5), 0.5))
+        pu.append(min(max(packet.u, -0.5), 0.5))
+        cx.append(st.x_hat[:])
+        px.append(py.observer.xbar.copy())
+    assert scaled_error(cx, px) <= state_rtol(precision)
+    assert scaled_error(cu, pu, scale) <= RTOL[precision]
+
+
+# ------------------------------------------------------------------ PID / AHC (Sec. 4.2.4, Eq. 6.18)
+class _PIDState(ctypes.Structure):
+    pass
+
+
+def _pid_struct(R):
+    class State(ctypes.Structure):
+        _fields_ = [("integral", R), ("previous", R), ("has_previous", ctypes.c_int)]
+    return State
+
+
+@pytest.fixture(scope="module")
+def pid_libs(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("pid")
+    out = {}
+    for p in PRECISIONS:
+        out[p, "free"] = compile_library(PID(), tmp / "free", p, prefix="pidfree", u_max=None)
+        out[p, "clip"] = compile_library(PID(), tmp / "clip", p, prefix="pidclip", anti_windup="none")
+        out[p, "clamp"] = compile_library(PID(), tmp / "clamp", p, prefix="pidaw")
+        out[p, "ahc"] = compile_library(AHC(), tmp / "ahc", p, prefix="ahc", anti_windup="none")
+    return out
+
+
+def _reference_clamp(kp, ki, kd, sign, umax, ys):
+    integral, prev, out = 0.0, None, []
+    for y in ys:
+        e = sign * y
+        de = 0.0 if prev is None else e - prev
+        v = kp * e + ki * (integral + e) + kd * de
+        u = min(max(v, -umax), umax)
+        if not (u != v and ki * e * (v - u) > 0):
+            integral += e
+        prev = e
+        out.append(u)
+    return out
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+@pytest.mark.parametrize("variant", ["free", "clip", "clamp", "ahc"])
+def test_pid_matches_python(pid_libs, precision, variant):
+    """Unbounded: the Python PID; bounded without anti-windup: its clipped output; clamp: conditional integration."""
+    lib, so = pid_libs[precision, variant]
+    R = real(precision)
+    step = getattr(so, f"{lib.prefix}_step")
+    step.restype = R
+    py = AHC() if variant == "ahc" else PID()
+    st = _pid_struct(R)()
+    getattr(so, f"{lib.prefix}_init")(ctypes.byref(st))
+    rng = np.random.default_rng(11)
+    ys = np.cumsum(rng.normal(size=STEPS)) * 0.05
+    cu, pu = [], []
+    for k, y in enumerate(ys):
+        if k % 400 == 0:
+            py.reset(k, float(y))
+            getattr(so, f"{lib.prefix}_reset")(ctypes.byref(st))
+        pu.append(py.remote_packet(k, float(y)).u)
+        py.advance(0.0, 0.0, float(y))
+        cu.append(step(ctypes.byref(st), R(float(y))))
+    pu = np.array(pu)
+    if variant in ("clip", "ahc"):
+        pu = np.clip(pu, -0.5, 0.5)
+    if variant == "clamp":
+        pu = np.concatenate([_reference_clamp(py.kp, py.ki, py.kd, py.sign, 0.5, ys[s:s + 400])
+                             for s in range(0, STEPS, 400)])
+        assert np.any(np.abs(pu) == 0.5)  # the bound is active in this run
+    assert scaled_error(cu, pu) <= RTOL[precision]
+
+
+# ------------------------------------------------------------------ PETC (Eq. 4.14-4.19)
+def _petc_structs(R, n=3, hist=64):
+    class Packet(ctypes.Structure):
+        _fields_ = [("k", ctypes.c_long), ("x_bar", R * n), ("q3", R), ("y", R)]
+
+    class Robot(ctypes.Structure):
+        _fields_ = [("z", R * n), ("q", R), ("pending_y", R), ("pending", ctypes.c_int), ("history", R * hist),
+                    ("k", ctypes.c_long)]
+
+    class Remote(ctypes.Structure):
+        _fields_ = [("x_bar", R * n), ("q3", R), ("mirror", Robot), ("error", R), ("bound", R)]
+    return Packet, Robot, Remote
+
+
+@pytest.fixture(scope="module")
+def petc_libs(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("petc")
+    return {p: compile_library(PETC(), tmp, p) for p in PRECISIONS}
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_petc_robot_and_remote_match_python(petc_libs, precision):
+    """Trigger decisions, delayed and lost packets, robot inputs, predictor and observer states match PETC."""
+    lib, so = petc_libs[precision]
+    R = real(precision)
+    Packet, Robot, Remote = _petc_structs(R)
+    so.petc_robot_step.restype = R
+    robot, remote = Robot(), Remote()
+    so.petc_robot_init(ctypes.byref(robot))
+    so.petc_remote_init(ctypes.byref(remote))
+    py = PETC()
+    rng = np.random.default_rng(1)
+    inbox_py, inbox_c = {}, {}
+    y, sent_py, sent_c, arrived = 0.0, 0, 0, 0
+    cu, pu, cz, pz, cx, px = [], [], [], [], [], []
+    scale_u = 0.0
+    for k in range(2 * STEPS):
+        if k % 300 == 0:
+            y0 = float(rng.normal())
+            py.reset(k, y0)
+            so.petc_robot_reset_straight(ctypes.byref(robot), ctypes.c_long(k), R(y0))
+            so.petc_remote_reset(ctypes.byref(remote), ctypes.c_long(k), R(y0))
+            inbox_py.clear()
+            inbox_c.clear()
+        y = 0.9 * y + 0.1 * float(rng.normal())
+        packet = py.remote_packet(k, y)
+        cp = Packet()
+        fired = so.petc_remote_packet(ctypes.byref(remote), ctypes.c_long(k), R(y), ctypes.byref(cp))
+        err, bound = py.event
+        decisive = abs(err - bound) > 1e-4 * max(bound, 1e-9)  # float32 may flip a tie
+        if precision == "float64" or decisive:
+            assert bool(fired) == (packet is not None), k
+        sent_py += packet is not None
+        sent_c += bool(fired)
+        if packet is not None and fired and rng.random() < 0.5:
+            delay = int(rng.integers(0, 4))
+            inbox_py.setdefault(k + delay, []).append(packet)
+            inbox_c.setdefault(k + delay, []).append(cp)
+        for p in inbox_py.pop(k, []):
+            py.deliver(p, k)
+            arrived += 1
+        for p in inbox_c.pop(k, []):
+            assert so.petc_robot_receive(ctypes.byref(robot), ctypes.byref(p), ctypes.c_long(k)) == 0
+            assert so.petc_remote_deliver(ctypes.byref(remote), ctypes.byref(p), ctypes.c_long(k)) == 0
+        u = min(max(py.robot_input(), -0.5), 0.5)
+        um = min(max(py.mirror_input(), -0.5), 0.5)
+        cu.append(so.petc_robot_step(ctypes.byref(robot)))
+        so.petc_remote_advance(ctypes.byref(remote), R(y))
+        py.advance(u, um, y)
+        pu.append(u)
+        K = np.abs(np.asarray(py.gains.K))
+        scale_u = max(scale_u, float(K @ np.abs(py.robot.z)) + abs(py.gains.H * py.robot.q))
+        cz.append([*robot.z[:], robot.q])
+        pz.append([*py.robot.z, py.robot.q])
+        cx.append([*remote.x_bar[:], remote.q3])
+        px.append([*py.observer.xbar, py.observer.q3])
+    assert arrived > 200 and sent_py > 300
+    if precision == "float64":
+        assert sent_c == sent_py
+    assert scaled_error(cu, pu, scale_u) <= RTOL[precision]
+    assert scaled_error(cz, pz) <= state_rtol(precision)
+    assert scaled_error(cx, px) <= state_rtol(precision)
+
+
+def test_petc_robot_refuses_packets_from_the_future_or_too_old(petc_libs):
+    lib, so = petc_libs["float64"]
+    R = real("float64")
+    Packet, Robot, _ = _petc_structs(R)
+    robot = Robot()
+    so.petc_robot_init(ctypes.byref(robot))
+    assert so.petc_robot_receive(ctypes.byref(robot), ctypes.byref(Packet(k=5)), ctypes.c_long(4)) == -1
+    assert so.petc_robot_receive(ctypes.byref(robot), ctypes.byref(Packet(k=0)), ctypes.c_long(65)) == -1
+    assert so.petc_robot_receive(ctypes.byref(robot), ctypes.byref(Packet(k=0)), ctypes.c_long(64)) == 0
