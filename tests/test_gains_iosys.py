@@ -22,7 +22,6 @@ from fishocp.problems.gains import (  # noqa: E402
     Discretisation,
     GainAnalysis,
     GainSynthesis,
-    Kalman,
     Poles,
     TimeVaryingKalman,
 )
@@ -238,3 +237,11 @@ def test_figures(bcd_poles, tmp_path):
     axes = analysis.plot()
     assert len(axes) == 3 + 2 and axes[0].get_xlabel() == "Re z"
     plt.close("all")
+
+
+def test_codegen_refuses_continuous_design(bcd_lqr, tmp_path):
+    """The OSFC C library runs the discrete observer of Eq. 4.2: a continuous design is refused, naming why."""
+    import fishocp
+
+    with pytest.raises(ProblemError, match="continuous-time design"):
+        fishocp.export_c(bcd_lqr, tmp_path / "bcd")
