@@ -9,7 +9,6 @@ Python step.  Run: ``python benchmarks/bench_codegen.py`` (writes a Markdown tab
 """
 from __future__ import annotations
 
-import re
 import shutil
 import subprocess
 import sys

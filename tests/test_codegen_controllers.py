@@ -12,11 +12,10 @@ import ctypes
 
 import numpy as np
 import pytest
+from codegen_support import RTOL, arr, compile_library, real, scaled_error
 
 from fishocp.control import AHC, OSFC, PETC, PID
 from fishocp.io.problem_files import read_problem_file
-
-from codegen_support import RTOL, arr, compile_library, real, scaled_error
 
 PRECISIONS = ("float64", "float32")
 STEPS = 1500

@@ -12,12 +12,11 @@ import ctypes
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from codegen_support import RTOL, arr, compile_library, real, scaled_error
 
 from fishocp.control.mpc import EventTriggeredMPC
 from fishocp.io.codegen.mpc import AffineQP, affine_qp
 from fishocp.methods.qp import solve_qp
-
-from codegen_support import RTOL, arr, compile_library, real, scaled_error
 
 STEPS = 1000
 

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import shutil
 import tempfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -267,11 +267,11 @@ def generate_mpc(obj: Any, precision: Precision | str = Precision.FLOAT64, prefi
          "/* OSQP status values returned by the solve */",
          *[f"#define {P}_{k.removeprefix('OSQP_')} {v}" for k, v in status.items()],
          f"#define {P}_UPDATE_FAILED (-1)  /* the bounds at p were rejected (l > u) */", "",
-         f"/* cold start: the next solve starts from zero primal and dual iterates */",
+         "/* cold start: the next solve starts from zero primal and dual iterates */",
          f"void {prefix}_reset(void);",
          f"/* same as {prefix}_reset (the solver data are static constants) */",
          f"void {prefix}_init(void);",
-         f"/* solve at p; out = planned inputs; *iterations = ADMM iterations (may be NULL) */",
+         "/* solve at p; out = planned inputs; *iterations = ADMM iterations (may be NULL) */",
          f"int {prefix}_solve(const {R} p[{npar}], {R} out[{nout}], int *iterations);", "", f"#endif /* {g} */"]
     c = [banner(f"Linear MPC, parameter update and output map; see {prefix}.h.", GENERATOR), "",
          f'#include "{prefix}.h"', '#include "osqp.h"', f'#include "{prefix}_workspace.h"', "",

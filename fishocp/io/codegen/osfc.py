@@ -196,16 +196,16 @@ def generate_osfc(spec: ObserverFeedback, precision: Precision | str = Precision
          f"    {R} q[{p}];",
          f"    {R} u[{m}];",
          f"}} {prefix}_state;", "",
-         f"/* zero estimate, integrator and input */",
+         "/* zero estimate, integrator and input */",
          f"void {prefix}_init({prefix}_state *s);",
-         f"/* task divider: restart the observer at x_hat0 (n entries) and the integrator at 0 */",
+         "/* task divider: restart the observer at x_hat0 (n entries) and the integrator at 0 */",
          f"void {prefix}_reset({prefix}_state *s, const {R} x_hat0[{n}]);"]
     if straight is not None:
-        h += [f"/* restart at the straight-swimming state for output error y (Sec. 4.2.2) */",
+        h += ["/* restart at the straight-swimming state for output error y (Sec. 4.2.2) */",
               f"void {prefix}_reset_straight({prefix}_state *s, {R} y);"]
     h += [f"/* {law}" + (", bounded by |u| <= u_max" if has_sat else "") + "; the state is not changed */",
           f"void {prefix}_output(const {prefix}_state *s, const {R} r[{p}], {R} u[{m}]);",
-          f"/* advance observer and integrator with the input u that was applied and the output y */",
+          "/* advance observer and integrator with the input u that was applied and the output y */",
           f"void {prefix}_update({prefix}_state *s, const {R} u[{m}], const {R} y[{p}], const {R} r[{p}]);",
           f"/* one sample: {prefix}_output, then {prefix}_update with that input */",
           f"void {prefix}_step({prefix}_state *s, const {R} y[{p}], const {R} r[{p}], {R} u[{m}]);",

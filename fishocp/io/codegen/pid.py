@@ -91,9 +91,9 @@ def generate_pid(controller: Any, precision: Precision | str = Precision.FLOAT64
           "/* integral of e, previous e, whether there is one */",
           "typedef struct {", f"    {R} integral;", f"    {R} previous;", "    int has_previous;", f"}} {S};", "",
           f"void {prefix}_init({S} *s);",
-          f"/* task divider (Sec. 4.2.2): integral and previous error restart */",
+          "/* task divider (Sec. 4.2.2): integral and previous error restart */",
           f"void {prefix}_reset({S} *s);",
-          f"/* one sample: the bias for output error y (rad), then the integral and previous error advance */",
+          "/* one sample: the bias for output error y (rad), then the integral and previous error advance */",
           f"{R} {prefix}_step({S} *s, {R} y);", "", f"#endif /* {g} */"]
     body = [f"    {R} e = {P}_SIGN * y;", f"    {R} de = s->has_previous ? e - s->previous : 0;",
             f"    {R} v = {P}_KP * e + {P}_KI * (s->integral + e) + {P}_KD * de;", f"    {R} u = v;"]
