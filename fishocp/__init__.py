@@ -35,6 +35,7 @@ _EXPORTS: dict[str, str] = {
     "SolverNotFound": "fishocp.core.errors", "BackendUnavailable": "fishocp.core.errors",
     "SolveFailed": "fishocp.core.errors", "NoSolution": "fishocp.core.errors", "FishocpWarning": "fishocp.core.errors",
     "Status": "fishocp.core.status", "Solution": "fishocp.core.solution", "SolveStats": "fishocp.core.solution",
+    "load_solution": "fishocp.core.solution",
     # results
     "Arc": "fishocp.results.trajectory", "ArcKind": "fishocp.results.trajectory", "Samples": "fishocp.results.trajectory",
     "TrajectoryResiduals": "fishocp.results.trajectory", "TrajectorySolution": "fishocp.results.trajectory",
@@ -100,7 +101,7 @@ if TYPE_CHECKING:  # what static checkers and IDEs see
         SolveFailed,
         SolverNotFound,
     )
-    from fishocp.core.solution import Solution, SolveStats
+    from fishocp.core.solution import Solution, SolveStats, load_solution
     from fishocp.core.status import Status
     from fishocp.io.problem_files import load
     from fishocp.methods.lti.model import Convention

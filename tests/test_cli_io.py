@@ -124,6 +124,14 @@ def test_missing_file_exit_2():
     assert out.returncode == 2 and "no such file" in out.stderr
 
 
+def test_missing_file_with_a_long_path_is_one_unwrapped_line(tmp_path):
+    """The error line carries the whole path, however long: errors are not wrapped to the terminal width."""
+    deep = tmp_path / ("a_rather_long_folder_name_" * 6) / ("and_another_one_" * 5) / "does_not_exist.toml"
+    out = run_in_process("solve", str(deep))
+    assert out.returncode == 2
+    assert out.stderr.count("\n") == 1 and str(deep) in out.stderr and "no such file" in out.stderr
+
+
 @pytest.mark.cli
 def test_failing_solver_exits_1_and_reports_the_status(tmp_path):
     path = write(tmp_path, GOOD + '[solve]\nsolver = "ipopt"\noptions = { max_iter = 1 }\n')

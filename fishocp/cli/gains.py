@@ -7,17 +7,17 @@ unstable), 2 bad input.
 """
 from __future__ import annotations
 
+import math
+import sys
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
-from rich.console import Console
-from rich.markup import escape
-from rich.table import Table
 
 from fishocp.io.export_format import ExportFormat
 
-from .app import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, app, fail
+from .app import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, app, emit_json, guard, warn
+from .table import print_table
 
 __all__ = ["gains", "gains_report"]
 
@@ -58,36 +58,50 @@ def gains_report(path: str | Path, solver: str | None = None) -> tuple[dict[str,
     return jsonable(report), primary, others
 
 
+def _number(v: Any, fmt: str) -> str:
+    if isinstance(v, str):  # "inf" / "-inf" of the JSON-safe report
+        return v
+    if v is None:
+        return "nan"
+    return format(v, fmt)
+
+
 def _fmt_matrix(value: Any) -> str:
     if value is None:
         return "-"
-    rows = ["[" + ", ".join(f"{v:.6g}" for v in row) + "]" for row in value]
+    rows = ["[" + ", ".join(_number(v, ".6g") for v in row) + "]" for row in value]
     return rows[0] if len(rows) == 1 else "[" + ", ".join(rows) + "]"
 
 
 def _fmt_poles(value: Any) -> str:
     if value is None:
         return "-"
-    return ", ".join(f"{re_:.5g}" if im == 0 else f"{re_:.5g}{im:+.3g}j" for re_, im in value)
+    out = []
+    for re_, im in value:
+        if isinstance(im, (int, float)) and im == 0:
+            out.append(_number(re_, ".5g"))
+        elif isinstance(im, (int, float)) and isinstance(re_, (int, float)):
+            out.append(f"{re_:.5g}{im:+.3g}j")
+        else:
+            out.append(f"{_number(re_, '.5g')}{'+' if not str(im).startswith('-') else ''}{_number(im, '.3g')}j")
+    return ", ".join(out)
 
 
 def _fmt_rank(value: Any) -> str:
     if value is None:
         return "-"
-    return f"{value['rank']}/{value['size']} (cond {value['condition']:.3g})"
+    return f"{value['rank']}/{value['size']} (cond {_number(value['condition'], '.3g')})"
 
 
 def _num(value: Any, fmt: str = ".6g") -> str:
     if value is None:
         return "-"
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
     return format(value, fmt) if isinstance(value, (int, float)) and not isinstance(value, bool) else str(value)
 
 
-def _print_gain_table(title: str, sets: list[dict[str, Any]], console: Console) -> None:
-    table = Table(title=title, title_justify="left")
-    table.add_column("quantity")
-    for s in sets:
-        table.add_column(escape(s.get("name") or "gains"), justify="right")
+def _print_gain_table(title: str, sets: list[dict[str, Any]]) -> None:
     rows = [
         ("convention", lambda s: s["convention"]),
         ("K", lambda s: _fmt_matrix(s["K"])),
@@ -96,81 +110,123 @@ def _print_gain_table(title: str, sets: list[dict[str, Any]], console: Console) 
         ("Kd", lambda s: _fmt_matrix(s["Kd"])),
         ("closed-loop poles", lambda s: _fmt_poles(s["closed_loop_poles"])),
         ("observer poles", lambda s: _fmt_poles(s["observer_poles"])),
-        ("spectral radius", lambda s: _num(s["spectral_radius"])),
-        ("stability margin", lambda s: _num(s["stability_margin"])),
-        ("stable", lambda s: "[green]yes[/]" if s["stable"] else "[bold red]NO[/]"),
-        ("ε (Eq. 4.13)", lambda s: _num(s["sigma_bound"])),
+        ("spectral radius [-]", lambda s: _num(s["spectral_radius"])),
+        ("stability margin [-]", lambda s: _num(s["stability_margin"])),
+        ("stable", lambda s: "yes" if s["stable"] else "NO"),
+        ("ε (Eq. 4.13) [-]", lambda s: _num(s["sigma_bound"])),
         ("P method", lambda s: "-" if s["lyapunov"] is None else s["lyapunov"]["method"]),
         ("ctrb rank", lambda s: _fmt_rank(s["controllability"])),
         ("obsv rank", lambda s: _fmt_rank(s["observability"])),
         ("ctrb rank (A', B')", lambda s: _fmt_rank(s["augmented_controllability"])),
         ("design", lambda s: s["feedback_method"] + (f" / {s['observer_method']}" if s["observer_method"] else "")),
     ]
+    body = []
     for label, get in rows:
         cells = [get(s) for s in sets]
         if label == "ctrb rank (A', B')" and all(c == "-" for c in cells):
             continue
-        table.add_row(escape(label), *[c if label == "stable" else escape(c) for c in cells])
-    console.print(table)
+        body.append((label, *cells))
+    headers = ("quantity", *[s.get("name") or "gains" for s in sets])
+    print_table(title, headers, body, [False] + [True] * len(sets))
 
 
-def _print_report(report: dict[str, Any], console: Console) -> None:
+def _print_report(report: dict[str, Any]) -> None:
     title = report.get("title") or report["kind"]
     sets = report["gain_sets"] if "gain_sets" in report else [report]
-    _print_gain_table(title, sets, console)
+    _print_gain_table(title, sets)
     residuals = report.get("residuals") or {}
     flat = residuals if "gain_sets" not in report else {f"{k}.{n}": v for k, r in residuals.items() for n, v in r.items()}
+    lines = []
     if flat:
-        console.print("residuals: " + ", ".join(f"{k} {v:.2e}" for k, v in flat.items()), markup=False)
+        lines.append("residuals: " + ", ".join(f"{k} {_number(v, '.2e')}" for k, v in flat.items()))
     for s in sets:
-        for line in s.get("warnings", []):
-            console.print(f"[bold red]warning:[/] {escape(line)}")
+        lines += [f"warning: {line}" for line in s.get("warnings", [])]
     for entry in report.get("compare", []):
-        console.print(f"compare {entry.get('problem', 'self')} / {entry['solver']}: {entry['status']}, "
-                      f"ε = {_num(entry.get('sigma_bound'))}", markup=False)
-    console.print(f"solver {report['solver']}: {report['status']} — {report['message']}", markup=False, highlight=False)
+        lines.append(f"compare {entry.get('problem', 'self')} / {entry['solver']}: {entry['status']}, "
+                     f"ε = {_num(entry.get('sigma_bound'))}")
+    lines.append(f"solver {report['solver']}: {report['status']} — {report['message']}")
+    for line in lines:
+        sys.stdout.write(line.replace("\n", "; ") + "\n")
+    sys.stdout.flush()
 
 
 @app.command()
 def gains(
     file: Annotated[Path, typer.Argument(help="Gain problem file (TOML), e.g. problems/gains_osfc_seed.toml")],
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object (same as --format json)")] = False,
-    fmt: Annotated[ExportFormat, typer.Option("--format", help="Output format")] = ExportFormat.TABLE,
-    output: Annotated[Path | None, typer.Option("--output", "-o", help="Write the export to this file instead of stdout")] = None,
+    fmt: Annotated[ExportFormat | None, typer.Option("--format", help="Output format (default: table)")] = None,
+    output: Annotated[Path | None, typer.Option("--output", "-o", help="Write the export (json, yaml, c-header) to this file instead of stdout")] = None,
+    plot: Annotated[Path | None, typer.Option(help="Write the pole map to this file (.png, .pdf, .svg, ...)")] = None,
     solver: Annotated[str | None, typer.Option(help="Backend: control (default) or sdp (P maximising ε; needs the sdp extra: cvxpy, clarabel)")] = None,
     require_stable: Annotated[bool, typer.Option("--require-stable", help="Exit 1 when a gain set is not stable")] = False,
 ) -> None:
     """Synthesise or analyse controller gains (Sec. 4.1-4.2.1) and export them."""
-    from fishocp.core.errors import BackendUnavailable, ConfigError, NoSolution, ProblemError
+    from fishocp.core.errors import ConfigError, NoSolution
     from fishocp.io.gains_export import export
     from fishocp.problems.gains import GainAnalysisSolution, GainSolution
 
-    if as_json:
-        fmt = ExportFormat.JSON
-    json_errors = fmt is ExportFormat.JSON
-    try:
+    from .outputs import check_figure_path, no_figure, write_figure, write_text_output
+
+    json_errors = as_json or fmt is ExportFormat.JSON
+    with guard(json_errors):
+        if as_json and fmt not in (None, ExportFormat.JSON):
+            raise ConfigError(f"--json conflicts with --format {fmt.value}: give one of them")
+        fmt = ExportFormat.JSON if as_json else (fmt or ExportFormat.TABLE)
+        if output is not None and fmt is ExportFormat.TABLE:
+            raise ConfigError("--output writes an export: give --format json, yaml or c-header (or --json)")
+        if output is not None:
+            from fishocp.core.files import check_output_path
+
+            check_output_path(output, "export")
+        check_figure_path(plot)
         report, solution, others = gains_report(file, solver)
-    except (ConfigError, ProblemError, BackendUnavailable) as exc:
-        fail(exc, json_errors, EXIT_BAD_INPUT)
-        return
-    failed = not solution.status.has_solution or any(not o.status.has_solution for o in others)
-    if fmt is ExportFormat.TABLE:
-        console = Console()
-        _print_report(report, console if console.is_terminal else Console(width=140))
-    else:
-        try:
-            prefix = file.stem if isinstance(solution, GainAnalysisSolution) else ""
-            text = export(solution, report, fmt, title=str(file), prefix=prefix)
-        except NoSolution as exc:  # a failed design has nothing to export
-            fail(exc, json_errors, EXIT_FAILED)
-            return
-        if output is None:
-            print(text, end="" if text.endswith("\n") else "\n")
+    failed = not solution.ok or any(not o.ok for o in others)
+    notes = []
+    code = EXIT_OK
+    with guard(json_errors):
+        if fmt is ExportFormat.TABLE:
+            _print_report(report)
         else:
-            output.write_text(text if text.endswith("\n") else text + "\n")
+            try:
+                prefix = file.stem if isinstance(solution, GainAnalysisSolution) else ""
+                text = export(solution, report, fmt, title=str(file), prefix=prefix)
+            except NoSolution as exc:  # a failed design has nothing to export
+                from .app import fail
+
+                fail(exc, json_errors, EXIT_FAILED)
+                return
+            text = text if text.endswith("\n") else text + "\n"
+            if output is None:
+                sys.stdout.write(text)
+                sys.stdout.flush()
+            else:
+                notes.append(write_text_output(output, text))
+        if plot is not None:
+            if hasattr(solution, "plot") and getattr(solution, "K", None) is not None:
+                notes.append(write_figure(plot, solution.plot))
+            elif isinstance(solution, GainAnalysisSolution) and solution.results:
+                notes.append(write_figure(plot, lambda: _plot_sets(solution)))
+            else:
+                notes.append(no_figure(plot, f"{plot}: no gains to draw (status {solution.status.value})"))
+    for note in notes:
+        if not note.written:
+            warn(note.line())
+    if any(n.failed for n in notes):
+        raise typer.Exit(EXIT_BAD_INPUT)
     unstable = isinstance(solution, (GainSolution, GainAnalysisSolution)) and not solution.stable
     if failed or (require_stable and unstable):
         if require_stable and unstable and fmt is not ExportFormat.JSON:
-            Console(stderr=True).print("[red]error[/]: a gain set is not stable (--require-stable)", highlight=False)
-        raise typer.Exit(EXIT_FAILED)
-    raise typer.Exit(EXIT_OK)
+            warn("error: a gain set is not stable (--require-stable)")
+        code = EXIT_FAILED
+    raise typer.Exit(code)
+
+
+def _plot_sets(solution: Any) -> Any:
+    """Pole maps of every analysed gain set side by side."""
+    import matplotlib.pyplot as plt
+
+    sets = [r for r in solution.results if r.K is not None]
+    _, axes = plt.subplots(1, len(sets), figsize=(4.5 * len(sets), 4.5), squeeze=False)
+    for r, ax in zip(sets, axes[0]):
+        r.plot(ax=ax)
+    return axes

@@ -8,17 +8,13 @@ requires it not to be), 2 on bad input.
 """
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
-from rich.console import Console
-from rich.markup import escape
-from rich.progress import Progress
-from rich.table import Table
 
-from .app import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, app, fail
+from .app import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, app, emit_json, guard, warn
+from .table import cell, print_table
 
 __all__ = ["simulate"]
 
@@ -27,21 +23,32 @@ __all__ = ["simulate"]
 def simulate(
     file: Annotated[Path, typer.Argument(help="Scenario problem file (TOML)")],
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object instead of the table")] = False,
-    plot: Annotated[Path | None, typer.Option(help="Write a figure of the traces to this PNG")] = None,
+    plot: Annotated[Path | None, typer.Option(help="Write a figure of the traces to this file (.png, .pdf, .svg, ...)")] = None,
     runs: Annotated[int | None, typer.Option(help="Monte Carlo runs per entry (overrides the file)")] = None,
+    save: Annotated[Path | None, typer.Option(help="Save the result (.npz; fishocp.load_solution reads it)")] = None,
 ) -> None:
-    """Simulate a closed-loop scenario and report its metrics."""
-    from fishocp.core.errors import BackendUnavailable, ConfigError, ProblemError
+    """Simulate a closed-loop scenario and report its metrics (exit 1 when its success criterion fails)."""
+    from fishocp.core.errors import ConfigError, ProblemError
+    from fishocp.core.files import check_output_path
     from fishocp.core.problem import Scenario
+    from fishocp.core.solution import SAVE_EXTENSIONS
     from fishocp.io.problem_files import read_problem_file
 
-    try:
+    from .outputs import OutputNote, check_figure_path, no_figure, write_figure
+
+    with guard(as_json):
+        check_figure_path(plot)
+        if save is not None:
+            check_output_path(save, "solution", SAVE_EXTENSIONS)
         spec = read_problem_file(file)
         problem = spec.problem
         if not isinstance(problem, Scenario):
             raise ConfigError(f"{file}: kind {problem.kind!r} is not a simulation scenario (use `fishocp solve`)")
         if runs is not None and runs < 1:
             raise ProblemError(f"`--runs` must be >= 1 (got {runs})")
+        from rich.console import Console
+        from rich.progress import Progress
+
         with Progress(console=Console(stderr=True), transient=True, disable=as_json) as bar:
             task = bar.add_task("simulating", total=None)
 
@@ -49,48 +56,55 @@ def simulate(
                 bar.update(task, completed=done, total=total)
 
             solution = problem.simulate(runs=runs, progress=progress)
-    except (ConfigError, ProblemError, BackendUnavailable) as exc:
-        fail(exc, as_json, EXIT_BAD_INPUT)
-        return
-    report = {"file": str(file), "title": spec.title, **solution.to_dict()}
-    if plot is not None and solution.status.has_solution:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        import numpy as np
-
-        ax = solution.plot()
-        fig = np.atleast_1d(ax).ravel()[0].figure
-        fig.savefig(plot, dpi=120)
-        plt.close(fig)
-    if as_json:
-        print(json.dumps(report))
-    else:
-        console = Console()
-        _print_results(report, console if console.is_terminal else Console(width=140))
+        report = {"file": str(file), "title": spec.title, **solution.to_dict()}
+    notes = []
+    if plot is not None:
+        if getattr(solution, "plotter", None) is None:
+            notes.append(no_figure(plot, f"{plot}: the result has no traces to draw (status {solution.status.value})"))
+        else:
+            notes.append(write_figure(plot, solution.plot))
+    if save is not None:
+        note = OutputNote("solution", save)
+        try:
+            solution.save(save)
+            note.written = True
+        except Exception as exc:  # noqa: BLE001 - the report is still printed
+            note.reason, note.failed = f"{save}: {exc}", True
+        notes.append(note)
+    if notes:
+        report["outputs"] = {n.what: n.to_dict() for n in notes}
+    with guard(as_json):
+        if as_json:
+            emit_json(report)
+        else:
+            _print_results(report)
+    for note in notes:
+        if not note.written:
+            warn(note.line())
+    if any(n.failed for n in notes):
+        raise typer.Exit(EXIT_BAD_INPUT)
     raise typer.Exit(EXIT_OK if solution.ok else EXIT_FAILED)
 
 
-def _cell(value: Any) -> str:
-    if value is None:
-        return "-"
-    return format(value, ".4g") if isinstance(value, float) else str(value)
+def _print_results(report: dict[str, Any]) -> None:
+    import sys
 
-
-def _print_results(report: dict[str, Any], console: Console) -> None:
     results = report.get("results", [])
-    table = Table(title=report.get("title") or report["kind"], title_justify="left")
+    units = report.get("result_units") or {}
     columns: list[str] = []
     for row in results:  # union of the scalar keys, in order of appearance
         columns += [k for k, v in row.items() if k not in columns and not isinstance(v, (dict, list))]
-    for column in columns:
-        first = next(row[column] for row in results if column in row)
-        table.add_column(escape(column), justify="left" if isinstance(first, str) else "right")
-    for row in results:
-        table.add_row(*(escape(_cell(row.get(c))) for c in columns))
-    console.print(table)
-    console.print(f"status: {report['status']}  runs per entry: {report.get('runs')}  wall time: {report['wall_time']:.2f} s",
-                  markup=False)
+    headers = [f"{c} [{units[c]}]" if units.get(c) else c for c in columns]
+    right = [not isinstance(next((row[c] for row in results if row.get(c) is not None), ""), str) for c in columns]
+    rows = [[cell(row.get(c)) for c in columns] for row in results]
+    print_table(report.get("title") or str(report.get("kind", "")), headers, rows, right)
+    lines = [f"status: {report['status']}  runs per entry: {report.get('runs')}  wall time [s]: {report['wall_time']:.2f}"]
     if report.get("message"):
-        console.print(report["message"], markup=False)
+        lines.append(report["message"])
+    for row in results:
+        if row.get("violations"):
+            label = " / ".join(str(row[k]) for k in ("plan", "controller", "channel", "name") if k in row)
+            lines.append(f"{label}: {row.get('outcome', '')}: {row['violations']}")
+    for line in lines:
+        sys.stdout.write(str(line).replace("\n", "; ") + "\n")
+    sys.stdout.flush()

@@ -7,22 +7,22 @@ on stdout).  Exit codes: 0 success, 1 a solver did not reach a usable solution,
 """
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
-from rich.console import Console
-from rich.markup import escape
-from rich.table import Table
 
-from .app import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, app, fail
+from .app import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, app, emit_json, guard, warn
+from .table import print_table
 
 __all__ = ["solve", "solve_file"]
 
 
-def solve_file(path: str | Path, solver: str | None = None) -> tuple[dict[str, Any], list[Any]]:
+def solve_file(path: str | Path, solver: str | None = None, *, duals: bool = False) -> tuple[dict[str, Any], list[Any]]:
     """Solve a problem file and its comparisons.
+
+    ``duals=False`` leaves the solvers' multipliers out of the report (they are kept
+    in the solutions and in :meth:`~fishocp.core.solution.Solution.save`).
 
     Returns
     -------
@@ -33,6 +33,7 @@ def solve_file(path: str | Path, solver: str | None = None) -> tuple[dict[str, A
     from fishocp.core.errors import ConfigError
     from fishocp.core.problem import Scenario
     from fishocp.core.serialize import jsonable
+    from fishocp.core.solution import strip_duals
     from fishocp.io.problem_files import read_problem_file
     from fishocp.results.compare import compare
     from fishocp.results.trajectory import TrajectorySolution
@@ -60,7 +61,10 @@ def solve_file(path: str | Path, solver: str | None = None) -> tuple[dict[str, A
             entry["comparison"] = compare(primary, other).to_dict()
         entries.append(entry)
     report["compare"] = entries
-    return jsonable(report), solutions
+    report = jsonable(report)
+    if not duals:
+        report = strip_duals(report)
+    return report, solutions
 
 
 def _residuals(solution: Any) -> dict[str, Any] | None:
@@ -69,57 +73,83 @@ def _residuals(solution: Any) -> dict[str, Any] | None:
     return solution.residuals().to_dict()
 
 
-def _print_table(report: dict[str, Any], console: Console) -> None:
+def _status_cell(entry: dict[str, Any]) -> str:
+    return entry["status"] if entry.get("ok") else f"{entry['status']} (!)"
+
+
+def _print_table(report: dict[str, Any]) -> None:
     if "final_time" not in report:
-        _print_scalars(report, console)
+        _print_scalars(report)
         return
     title = report.get("title") or report["kind"]
-    table = Table(title=title, title_justify="left")
-    for column in ("problem", "solver", "status", "T [s]", "structure", "wall [s]", "ΔT/T", "u/umax", "ż/x2max"):
-        table.add_column(escape(column), justify="left" if column in ("problem", "solver", "status", "structure") else "right")
-    rows = [{"problem": "self", **report}] + list(report["compare"])
-    for entry in rows:
+    headers = ("problem", "solver", "status", "T [s]", "structure", "wall [s]", "ΔT/T [-]", "u/umax [-]",
+               "ż/x2max [-]")
+    rows = []
+    for entry in [{"problem": "self", **report}] + list(report["compare"]):
         feas = entry.get("feasibility", {})
         comp = entry.get("comparison", {})
-        table.add_row(
-            entry.get("problem", "self"), entry["solver"],
-            f"[green]{entry['status']}[/]" if entry["ok"] else f"[red]{entry['status']}[/]",
+        rows.append((
+            entry.get("problem", "self"), entry["solver"], _status_cell(entry),
             _num(entry.get("final_time"), ".4f"), entry.get("structure") or "-", _num(entry.get("wall_time"), ".3f"),
             _num(comp.get("relative_final_time_difference"), "+.1e"),
             _num(feas.get("peak_input_ratio"), ".3f"), _num(feas.get("peak_velocity_ratio"), ".3f"),
-        )
-    console.print(table)
+        ))
+    print_table(title, headers, rows, [h not in ("problem", "solver", "status", "structure") for h in headers])
+    lines = []
     if "feasibility" in report:
-        console.print("ΔT/T: final time relative to the first row; u/umax, ż/x2max: peaks the nonlinear BCD needs", markup=False)
+        lines.append("ΔT/T: final time relative to the first row; u/umax, ż/x2max: peaks the nonlinear BCD needs")
     if report.get("switch_times") is not None:
-        console.print("switch times [s]: " + ", ".join(f"{t:.6f}" for t in report["switch_times"]), markup=False)
+        lines.append("switch times [s]: " + ", ".join(f"{t:.6f}" for t in report["switch_times"]))
     if "residuals" in report:
         r = report["residuals"]
-        console.print("residuals: " + ", ".join(f"{k} {v:.2e}" for k, v in r.items()), markup=False)
+        lines.append("residuals: " + ", ".join(f"{k} {_num(v, '.2e')}" for k, v in r.items()))
     if report.get("message"):
-        console.print(f"solver message: {report['message']}", markup=False)
+        lines.append(f"solver message: {report['message']}")
     feas = report.get("feasibility")
     if feas is not None:
-        console.print(f"limits: |u| <= {feas['input_limit_ratio']:g} u_max, |ż| <= {feas['velocity_limit_ratio']:g} x2max "
-                      "(peaks above them are unsafe on the nonlinear BCD)", markup=False)
+        lines.append(f"limits: |u| <= {feas['input_limit_ratio']:g} u_max, |ż| <= {feas['velocity_limit_ratio']:g} x2max "
+                     "(peaks above them are unsafe on the nonlinear BCD)")
+    for entry in report["compare"]:
+        if not entry.get("ok"):
+            lines.append(f"compare {entry.get('problem', 'self')} / {entry['solver']}: {entry['status']}: "
+                         f"{entry.get('message', '')}")
+    _print_lines(lines)
 
 
-def _print_scalars(report: dict[str, Any], console: Console) -> None:
+def _print_lines(lines: list[str]) -> None:
+    import sys
+
+    for line in lines:
+        sys.stdout.write(line.replace("\n", "; ") + "\n")
+    sys.stdout.flush()
+
+
+def _scalar_text(value: Any) -> str:
+    if isinstance(value, float):
+        return format(value, ".6g")
+    return str(value)
+
+
+def _print_scalars(report: dict[str, Any]) -> None:
     """Generic table for solutions that are not trajectories: every scalar entry of the report."""
-    table = Table(title=report.get("title") or report["kind"], title_justify="left")
-    table.add_column("quantity")
-    table.add_column("value", justify="right")
+    units = report.get("units") or {}
+    rows = []
     for key, value in report.items():
-        if key in ("title", "compare", "stats") or isinstance(value, (dict, list)):
+        if key in ("title", "compare", "stats", "units") or isinstance(value, (dict, list)):
             continue
-        table.add_row(escape(key), escape(format(value, ".6g") if isinstance(value, float) else str(value)))
-    console.print(table)
-    for entry in report.get("compare", []):
-        console.print(f"compare: {entry.get('problem', 'self')} / {entry['solver']}: {entry['status']}", markup=False)
+        label = f"{key} [{units[key]}]" if units.get(key) else key
+        rows.append((label, "-" if value is None else _scalar_text(value)))
+    print_table(report.get("title") or str(report.get("kind", "")), ("quantity", "value"), rows, (False, True))
+    _print_lines([f"compare: {entry.get('problem', 'self')} / {entry['solver']}: {entry['status']}"
+                  for entry in report.get("compare", [])])
 
 
 def _num(value: Any, fmt: str) -> str:
-    return "-" if value is None else format(value, fmt)
+    if value is None:
+        return "-"
+    if isinstance(value, str):  # "inf" from the JSON-safe report
+        return value
+    return format(value, fmt)
 
 
 @app.command()
@@ -127,48 +157,79 @@ def solve(
     file: Annotated[Path, typer.Argument(help="Problem file (TOML), e.g. problems/bcd_dive_5m_to_6m.toml")],
     solver: Annotated[str | None, typer.Option(help="Backend name or solver profile (solvers/NAME.toml); overrides the file")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object instead of the table")] = False,
-    plot: Annotated[Path | None, typer.Option(help="Write a figure of the solutions to this PNG")] = None,
+    plot: Annotated[Path | None, typer.Option(help="Write a figure of the solutions to this file (.png, .pdf, .svg, ...)")] = None,
+    trajectory: Annotated[Path | None, typer.Option(help="Write the primary solution's trajectory (.csv, .npz, .parquet)")] = None,
+    save: Annotated[Path | None, typer.Option(help="Save the primary solution (.npz; fishocp.load_solution reads it)")] = None,
+    duals: Annotated[bool, typer.Option("--duals", help="Keep the solvers' multipliers in --json")] = False,
 ) -> None:
     """Solve a problem file and compare the solvers it names."""
-    from fishocp.core.errors import BackendUnavailable, ConfigError, ProblemError
+    from fishocp.core.solution import SAVE_EXTENSIONS
 
-    try:
-        report, solutions = solve_file(file, solver)
-    except (ConfigError, ProblemError, BackendUnavailable) as exc:
-        fail(exc, as_json, EXIT_BAD_INPUT)
-        return
-    if plot is not None:
-        _write_plot(solutions, report, plot)
+    from .outputs import check_figure_path, check_trajectory_path
+
+    with guard(as_json):
+        from fishocp.core.files import check_output_path
+
+        check_figure_path(plot)
+        check_trajectory_path(trajectory)
+        if save is not None:
+            check_output_path(save, "solution", SAVE_EXTENSIONS)
+        report, solutions = solve_file(file, solver, duals=duals)
+    notes = _write_outputs(solutions, report, plot, trajectory, save)
+    if notes:
+        report["outputs"] = {n.what: n.to_dict() for n in notes}
     if as_json:
-        print(json.dumps(report))
+        emit_json(report)
     else:
-        console = Console()
-        _print_table(report, console if console.is_terminal else Console(width=120))
-    failed = [s for s in solutions if not s.status.has_solution]
-    raise typer.Exit(EXIT_FAILED if failed else EXIT_OK)
+        _print_table(report)
+    for note in notes:
+        if not note.written:
+            warn(note.line())
+    if any(n.failed for n in notes):
+        raise typer.Exit(EXIT_BAD_INPUT)
+    raise typer.Exit(EXIT_OK if all(s.ok for s in solutions) else EXIT_FAILED)
 
 
-def _write_plot(solutions: list[Any], report: dict[str, Any], path: Path) -> None:
-    import matplotlib
+def _write_outputs(solutions: list[Any], report: dict[str, Any], plot: Path | None, trajectory: Path | None,
+                   save: Path | None) -> list[Any]:
+    from .outputs import OutputNote, no_figure, write_figure, write_trajectory
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
+    notes = []
+    if plot is not None:
+        draw = _drawing(solutions, report)
+        if draw is None:
+            notes.append(no_figure(plot, f"{plot}: no solution to draw (status {solutions[0].status.value}); "
+                                         "an existing file there is left as it was"))
+        else:
+            notes.append(write_figure(plot, draw))
+    if trajectory is not None:
+        notes.append(write_trajectory(trajectory, solutions[0]))
+    if save is not None:
+        note = OutputNote("solution", save)
+        try:
+            solutions[0].save(save)
+            note.written = True
+        except Exception as exc:  # noqa: BLE001 - the report is still printed
+            note.reason, note.failed = f"{save}: {exc}", True
+        notes.append(note)
+    return notes
 
-    from fishocp.plot.trajectory import plot_kinematics
 
+def _drawing(solutions: list[Any], report: dict[str, Any]) -> Any:
+    """A function drawing the figure of the solutions, or None when none of them can be drawn."""
     names = ["self"] + [e.get("problem", "self") for e in report["compare"]]
     pairs = [(s, n) for s, n in zip(solutions, names) if s.status.has_solution]
-    if not pairs or not hasattr(pairs[0][0], "kinematics"):
-        if hasattr(solutions[0], "plot") and solutions[0].status.has_solution:
-            ax = solutions[0].plot()
-            fig = np.atleast_1d(ax).ravel()[0].figure
-            fig.savefig(path, dpi=120)
-            plt.close(fig)
-        return
-    usable = [s for s, _ in pairs]
-    labels = [f"{n} / {s.solver}" for s, n in pairs]
-    bound = getattr(solutions[0].problem, "velocity_bound", getattr(solutions[0].problem, "velocity_max", None))
-    ax = plot_kinematics(usable, labels, velocity_bound=bound, title=report.get("title", ""))
-    ax[0].figure.savefig(path, dpi=120)
-    plt.close(ax[0].figure)
+    if pairs and hasattr(pairs[0][0], "kinematics") and getattr(pairs[0][0], "flow", None) is not None:
+        def draw() -> Any:
+            from fishocp.plot.trajectory import plot_kinematics
+
+            usable = [s for s, _ in pairs]
+            labels = [f"{n} / {s.solver}" for s, n in pairs]
+            problem = solutions[0].problem
+            bound = getattr(problem, "velocity_bound", getattr(problem, "velocity_max", None))
+            return plot_kinematics(usable, labels, velocity_bound=bound, title=report.get("title", ""))
+        return draw
+    primary = solutions[0]
+    if hasattr(primary, "plot") and primary.status.has_solution:
+        return primary.plot
+    return None

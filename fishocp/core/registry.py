@@ -94,7 +94,7 @@ class Profile:
         from .schema import read_toml
 
         path = Path(path)
-        data = read_toml(path)
+        data = read_toml(path, "solver profile")
         unknown = set(data) - {"backend", "options", "description"}
         if unknown:
             raise ConfigError(
@@ -142,7 +142,10 @@ def problem_kind(name: Any, where: str = "problem file") -> type:
         ``name`` is missing, not a string, or not a registered kind.
     """
     if not isinstance(name, str) or name not in _KINDS:
-        raise ConfigError(f"{where}: unknown or missing 'kind' {name!r}; known kinds: {sorted(_KINDS)}")
+        shown = repr(name) if len(repr(name)) <= 60 else repr(name)[:57] + "..."
+        got = "missing 'kind'" if name is None else (f"unknown 'kind' {shown}" if isinstance(name, str)
+                                                      else f"'kind' must be a string (got {type(name).__name__} {shown})")
+        raise ConfigError(f"{where}: {got}; known kinds: {sorted(_KINDS)}")
     return _KINDS[name]
 
 
@@ -238,13 +241,17 @@ def parse_options(cls: type, options: Mapping[str, Any], where: str = "solve()")
     ConfigError
         An option is not a field of ``cls``.
     """
+    from .schema import build
+
+    if not isinstance(options, Mapping):
+        raise ConfigError(f"{where}: options must be a table of name = value (got {type(options).__name__})")
     allowed = {f.name for f in dataclasses.fields(cls) if f.init}
-    unknown = sorted(set(options) - allowed)
+    unknown = sorted(map(str, set(options) - allowed))
     if unknown:
         raise ConfigError(
             f"{where}: unknown option(s) {unknown} for {cls.__name__}; allowed: {sorted(allowed)}"
         )
-    return cls(**options)
+    return build(lambda: cls(**options), f"{where} options")
 
 
 def run(problem: Any, solver: str | Path | Profile | Backend | None, options: Mapping[str, Any]) -> Any:

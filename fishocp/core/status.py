@@ -33,16 +33,35 @@ class Status(enum.StrEnum):
     """Stopped at the wall-time limit."""
     SOLVER_ERROR = "solver_error"
     """The solver failed (numerical trouble, invalid options, unknown code)."""
+    NOT_CERTIFIED = "not_certified"
+    """A result exists but the certificate its method claims does not hold (an LQR gain whose
+    closed loop is unstable, a model identified from data that do not excite it).  Not ok."""
+
+    # outcomes of simulations (scenarios), which have no optimality to claim
+    COMPLETED = "completed"
+    """A simulation ran to its end and every entry met the scenario's criteria."""
+    COMPLETED_WITH_VIOLATIONS = "completed_with_violations"
+    """A simulation ran to its end; some runs violated a bound (counted per entry in the results).
+    Still ok: the scenario's own success criterion holds."""
+    FAILED = "failed"
+    """A simulation whose success criterion failed: the device was lost, metrics are not finite,
+    solver steps failed, or a bound was violated in every run.  Not ok."""
 
     @property
     def has_solution(self) -> bool:
         """Whether a solution that can be used exists (possibly inaccurate)."""
-        return self in (Status.OPTIMAL, Status.OPTIMAL_INACCURATE, Status.FEASIBLE)
+        return self in (Status.OPTIMAL, Status.OPTIMAL_INACCURATE, Status.FEASIBLE, Status.NOT_CERTIFIED,
+                        Status.COMPLETED, Status.COMPLETED_WITH_VIOLATIONS)
 
     @property
     def is_inaccurate(self) -> bool:
-        """Whether the solution is usable but not at the requested accuracy."""
-        return self in (Status.OPTIMAL_INACCURATE, Status.FEASIBLE)
+        """Whether the solution is usable but not at the requested accuracy (or not certified)."""
+        return self in (Status.OPTIMAL_INACCURATE, Status.FEASIBLE, Status.NOT_CERTIFIED)
+
+    @property
+    def ok(self) -> bool:
+        """Whether this is a success: optimal, or a completed simulation."""
+        return self.has_solution and not self.is_inaccurate
 
 
 def map_status(table: Mapping[str, Status], code: str) -> Status:

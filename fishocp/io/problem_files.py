@@ -85,32 +85,71 @@ def load(path: str | Path) -> Any:
     return read_problem_file(path).problem
 
 
+def _path(path: Any) -> Path:
+    if isinstance(path, Path):
+        return path
+    if isinstance(path, str) and path:
+        return Path(path)
+    raise ConfigError(f"a problem file path must be a non-empty string or a Path (got {type(path).__name__} {path!r:.60})")
+
+
+def _solver_name(value: Any, where: str) -> str | None:
+    if value is None or isinstance(value, str):
+        return value
+    raise ConfigError(f"{where}: `solver` must be a string, a backend name or a profile path (got {type(value).__name__})")
+
+
+def _options(value: Any, where: str) -> dict[str, Any]:
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"{where}: `options` must be a table of name = value (got {type(value).__name__} {value!r:.60})")
+    return dict(value)
+
+
+def _text(data: Mapping[str, Any], key: str, where: str) -> str:
+    value = data.get(key, "")
+    if not isinstance(value, str):
+        raise ConfigError(f"{where}: `{key}` must be a string (got {type(value).__name__})")
+    return value
+
+
 def read_problem_file(path: str | Path) -> ProblemFile:
-    """Read a problem file with its ``[solve]`` table."""
-    path = Path(path)
+    """Read a problem file with its ``[solve]`` table.
+
+    Raises
+    ------
+    ConfigError
+        The file cannot be read or parsed, or a key is unknown or of the wrong type.
+    ProblemError
+        A value breaks the problem's rules.
+    """
+    path = _path(path)
     data = read_toml(path)
     _import_problem_packages()
     cls = problem_kind(data.get("kind"), where=str(path))
+    title, source = _text(data, "title", str(path)), _text(data, "source", str(path))
+    _text(data, "description", str(path))
     solve_table = data.get("solve", {})
-    problem = cls.from_table(data, where=str(path))
     if not isinstance(solve_table, Mapping):
-        raise ConfigError(f"{path}: 'solve' must be a table")
-    check_keys(solve_table, {"solver", "options", "compare"}, f"{path} [solve]")
+        raise ConfigError(f"{path}: `solve` must be a table (got {type(solve_table).__name__})")
+    where = f"{path} [solve]"
+    check_keys(solve_table, {"solver", "options", "compare"}, where)
+    solver = _solver_name(solve_table.get("solver"), where)
+    options = _options(solve_table.get("options", {}), where)
+    entries = solve_table.get("compare", [])
+    if not isinstance(entries, list):
+        raise ConfigError(f"{where}: `compare` must be an array of tables ([[solve.compare]]), got {type(entries).__name__}")
+    problem = cls.from_table(data, where=str(path))
     compare = []
-    for i, entry in enumerate(solve_table.get("compare", [])):
+    for i, entry in enumerate(entries):
         where = f"{path} [[solve.compare]] #{i + 1}"
         if not isinstance(entry, Mapping) or "solver" not in entry:
             raise ConfigError(f"{where}: each compare entry is a table with a 'solver' key")
         check_keys(entry, {"solver", "problem", "options"}, where)
-        compare.append(CompareSpec(entry["solver"], entry.get("problem", "self"), dict(entry.get("options", {}))))
-    return ProblemFile(
-        path=path,
-        problem=problem,
-        title=str(data.get("title", "")),
-        source=str(data.get("source", "")),
-        solver=solve_table.get("solver"),
-        options=dict(solve_table.get("options", {})),
-        compare=tuple(compare),
-    )
-
-
+        name = entry.get("problem", "self")
+        if not isinstance(name, str):
+            raise ConfigError(f"{where}: `problem` must be a string, 'self' or a derived problem (got {type(name).__name__})")
+        if name != "self" and name not in getattr(cls, "derived_problems", ()):
+            raise ConfigError(f"{where}: unknown derived problem {name!r}; allowed: {['self', *cls.derived_problems]}")
+        compare.append(CompareSpec(_solver_name(entry["solver"], where), name, _options(entry.get("options", {}), where)))
+    return ProblemFile(path=path, problem=problem, title=title, source=source, solver=solver, options=options,
+                       compare=tuple(compare))

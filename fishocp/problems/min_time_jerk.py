@@ -24,7 +24,7 @@ from fishocp.methods import min_time  # noqa: F401  (registers the numerical bac
 from fishocp.methods.jerk_profiles import Structure, solve_batch, solve_profile
 from fishocp.methods.min_time_ocp import MinTimeOCP
 from fishocp.models.triple_integrator import TripleIntegrator
-from fishocp.results.trajectory import Arc, ArcKind, TrajectorySolution
+from fishocp.results.trajectory import Arc, ArcKind, ColumnFlow, TrajectorySolution
 
 __all__ = ["MinTimeJerk", "MinTimeBatch", "AnalyticOptions", "solve_analytic"]
 
@@ -194,10 +194,7 @@ def solve_analytic(problem: MinTimeJerk, options: AnalyticOptions) -> Trajectory
         arcs.append(Arc(kind, t0, float(duration)))
         t0 += float(duration)
 
-    def flow(tt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        values = profile.evaluate(tt)
-        return values[:, :3], values[:, 3:4]
-
+    flow = ColumnFlow(profile.evaluate, 3)  # a class, not a closure: the solution pickles and saves
     model = problem.model
     return TrajectorySolution(
         problem=problem, status=Status.OPTIMAL, solver="analytic",

@@ -19,7 +19,28 @@ from fishocp.core.errors import NoSolution
 from fishocp.core.serialize import jsonable
 from fishocp.core.solution import Solution
 
-__all__ = ["ArcKind", "Arc", "Samples", "TrajectoryResiduals", "TrajectorySolution", "structure_name"]
+__all__ = ["ArcKind", "Arc", "Samples", "TrajectoryResiduals", "TrajectorySolution", "structure_name", "ColumnFlow"]
+
+
+class ColumnFlow:
+    """``flow(t) -> (x, u)`` from ``evaluate(t)`` returning the columns ``[x..., u...]``.
+
+    A class rather than a closure so that solutions using it can be pickled and saved.
+
+    Parameters
+    ----------
+    evaluate
+        ``evaluate(t) -> (n, nx + nu)`` array (e.g. a closed-form profile's ``evaluate``).
+    nx
+        Number of state columns.
+    """
+
+    def __init__(self, evaluate: Callable[[np.ndarray], np.ndarray], nx: int) -> None:
+        self.evaluate, self.nx = evaluate, nx
+
+    def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        values = np.asarray(self.evaluate(t))
+        return values[:, :self.nx], values[:, self.nx:]
 
 
 class ArcKind(enum.StrEnum):
