@@ -166,7 +166,7 @@ def test_cli_simulate_json_on_both_files():
         stdout, stderr = proc.communicate(timeout=120)
         assert proc.returncode == 0, stderr
         report = json.loads(stdout)  # exactly one JSON object
-        assert report["status"] == "optimal" and report["results"][0]["name"] == "total"
+        assert report["status"] == "completed" and report["results"][0]["name"] == "total"
         assert len(report["results"]) == 1 + len(load(path).phases)
         assert report["results"][0]["depth_change"] < 0  # both end higher than they start
 

@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import fishocp
 import fishocp.applications.tomography as tomo
 from fishocp.applications.tomography import (
     Fan,
@@ -246,10 +247,12 @@ def test_kaczmarz_status_table_is_explicit() -> None:
     assert KACZMARZ_STATUS["converged"] is Status.OPTIMAL
 
 
-def test_iteration_limit_returns_no_numbers(gridded_case) -> None:
+def test_iteration_limit_keeps_the_last_estimate_with_a_non_ok_status(gridded_case) -> None:
     problem, _ = gridded_case
     sol = problem.solve("kaczmarz", max_sweeps=2)
-    assert sol.status is Status.ITERATION_LIMIT and sol.flow is None and not sol.ok
+    assert sol.status is Status.ITERATION_LIMIT and sol.flow is not None and not sol.ok
+    with pytest.raises(fishocp.SolveFailed):
+        sol.raise_for_status()
 
 
 def test_to_dict_is_json_safe_and_problem_round_trips(gridded_case) -> None:

@@ -44,14 +44,17 @@ def gains_report(path: str | Path, solver: str | None = None) -> tuple[dict[str,
     problem = spec.problem
     if not isinstance(problem, (GainSynthesis, GainAnalysis)):
         raise ConfigError(f"{path}: kind {problem.kind!r} is not a gain problem; use `fishocp solve`")
-    primary = problem.solve(solver or spec.solver, **(spec.options if solver is None else {}))
+    from .solve import solve_in_file
+
+    primary = solve_in_file(f"{path} [solve]", problem, solver or spec.solver, spec.options if solver is None else {})
     report: dict[str, Any] = {"file": str(path), "title": spec.title, "source": spec.source, **primary.to_dict()}
     if primary.status.has_solution:
         report["residuals"] = primary.residuals().to_dict()
     others = []
     entries = []
-    for item in spec.compare:
-        other = problem.derived(item.problem).solve(item.solver, **item.options)
+    for i, item in enumerate(spec.compare):
+        other = solve_in_file(f"{path} [[solve.compare]] #{i + 1}", problem.derived(item.problem), item.solver,
+                              item.options)
         others.append(other)
         entries.append({"problem": item.problem, **other.to_dict()})
     report["compare"] = entries

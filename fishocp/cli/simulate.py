@@ -101,10 +101,6 @@ def _print_results(report: dict[str, Any]) -> None:
     lines = [f"status: {report['status']}  runs per entry: {report.get('runs')}  wall time [s]: {report['wall_time']:.2f}"]
     if report.get("message"):
         lines.append(report["message"])
-    for row in results:
-        if row.get("violations"):
-            label = " / ".join(str(row[k]) for k in ("plan", "controller", "channel", "name") if k in row)
-            lines.append(f"{label}: {row.get('outcome', '')}: {row['violations']}")
     for line in lines:
         sys.stdout.write(str(line).replace("\n", "; ") + "\n")
     sys.stdout.flush()

@@ -42,7 +42,7 @@ def solve_file(path: str | Path, solver: str | None = None, *, duals: bool = Fal
     problem = spec.problem
     if isinstance(problem, Scenario):
         raise ConfigError(f"{path}: kind {problem.kind!r} is a simulation scenario; run it with `fishocp simulate {path}`")
-    primary = problem.solve(solver or spec.solver, **(spec.options if solver is None else {}))
+    primary = solve_in_file(f"{path} [solve]", problem, solver or spec.solver, spec.options if solver is None else {})
     report: dict[str, Any] = {"file": str(path), "title": spec.title, **primary.to_dict()}
     residuals = _residuals(primary)
     if residuals is not None:
@@ -50,9 +50,9 @@ def solve_file(path: str | Path, solver: str | None = None, *, duals: bool = Fal
     report.update(problem.report(primary))
     solutions = [primary]
     entries = []
-    for item in spec.compare:
+    for i, item in enumerate(spec.compare):
         other_problem = problem.derived(item.problem)
-        other = other_problem.solve(item.solver, **item.options)
+        other = solve_in_file(f"{path} [[solve.compare]] #{i + 1}", other_problem, item.solver, item.options)
         solutions.append(other)
         entry = {"problem": item.problem, **other.to_dict()}
         entry.update(problem.report(other))
@@ -65,6 +65,23 @@ def solve_file(path: str | Path, solver: str | None = None, *, duals: bool = Fal
     if not duals:
         report = strip_duals(report)
     return report, solutions
+
+
+def solve_in_file(where: str, problem: Any, solver: Any, options: Any) -> Any:
+    """``problem.solve(solver, **options)``; a bad solver or option names the file and table it came from."""
+    from fishocp.core.errors import BackendUnavailable, ConfigError, ProblemError
+
+    try:
+        return problem.solve(solver, **options)
+    except (ConfigError, ProblemError, BackendUnavailable) as exc:
+        text = str(exc)
+        if where.split(" ")[0] in text:
+            raise
+        try:
+            new = type(exc)(f"{where}: {text}")
+        except TypeError:  # an error class with another signature
+            raise exc from None
+        raise new from exc
 
 
 def _residuals(solution: Any) -> dict[str, Any] | None:
@@ -139,7 +156,7 @@ def _print_scalars(report: dict[str, Any]) -> None:
             continue
         label = f"{key} [{units[key]}]" if units.get(key) else key
         rows.append((label, "-" if value is None else _scalar_text(value)))
-    print_table(report.get("title") or str(report.get("kind", "")), ("quantity", "value"), rows, (False, True))
+    print_table(report.get("title") or str(report.get("kind", "")), ("quantity", "value"), rows, (False, False))
     _print_lines([f"compare: {entry.get('problem', 'self')} / {entry['solver']}: {entry['status']}"
                   for entry in report.get("compare", [])])
 

@@ -99,12 +99,6 @@ def check_output_path(path: str | Path, what: str = "output", extensions: Iterab
         raise ConfigError(f"{text!r}: a {what} needs a file name, not a folder")
     if "\x00" in text:
         raise ConfigError(f"{text!r}: not a valid path (NUL byte)")
-    if extensions is not None:
-        allowed = sorted({e.lower().lstrip(".") for e in extensions})
-        suffix = path.suffix.lower().lstrip(".")
-        if suffix not in allowed:
-            got = f"extension {path.suffix!r}" if path.suffix else "no extension"
-            raise ConfigError(f"{path}: {got}; a {what} file must end in one of {', '.join('.' + e for e in allowed)}")
     try:
         info = path.stat()
     except FileNotFoundError:
@@ -116,6 +110,12 @@ def check_output_path(path: str | Path, what: str = "output", extensions: Iterab
             raise ConfigError(f"{path}: is a directory; give a file name for the {what}")
         if not stat.S_ISREG(info.st_mode):
             raise ConfigError(f"{path}: is not a regular file (a device, socket or pipe); the {what} is not written there")
+    if extensions is not None:
+        allowed = sorted({e.lower().lstrip(".") for e in extensions})
+        suffix = path.suffix.lower().lstrip(".")
+        if suffix not in allowed:
+            got = f"extension {path.suffix!r}" if path.suffix else "no extension"
+            raise ConfigError(f"{path}: {got}; a {what} file must end in one of {', '.join('.' + e for e in allowed)}")
     parent = path.parent
     try:
         pinfo = parent.stat()

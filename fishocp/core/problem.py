@@ -39,6 +39,8 @@ class Problem:
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
+        if "__post_init__" in cls.__dict__:
+            cls.__post_init__ = _named_errors(cls.__dict__["__post_init__"], cls.__name__)  # type: ignore[attr-defined]
         if "kind" not in cls.__dict__:
             cls.kind = ""
         elif cls.kind:
@@ -117,6 +119,24 @@ class Problem:
         if data.get("kind") != cls.kind:
             raise ConfigError(f"{path}: kind {data.get('kind')!r} is not {cls.kind!r}")
         return cls.from_table(data, where=str(path))
+
+
+def _named_errors(post_init: Callable[..., None], name: str) -> Callable[..., None]:
+    """Wrap a problem's validation so that a builtin error from a value of the wrong type becomes a ProblemError."""
+    import functools
+
+    from .errors import FishocpError, ProblemError
+
+    @functools.wraps(post_init)
+    def checked(self: Any) -> None:
+        try:
+            post_init(self)
+        except FishocpError:
+            raise
+        except (TypeError, ValueError, ArithmeticError, LookupError, AttributeError) as exc:
+            raise ProblemError(f"{name}: invalid value ({type(exc).__name__}: {exc})") from exc
+
+    return checked
 
 
 class Scenario(Problem):

@@ -251,7 +251,28 @@ def parse_options(cls: type, options: Mapping[str, Any], where: str = "solve()")
         raise ConfigError(
             f"{where}: unknown option(s) {unknown} for {cls.__name__}; allowed: {sorted(allowed)}"
         )
+    _check_tables(cls, options, where)
     return build(lambda: cls(**options), f"{where} options")
+
+
+def _check_tables(cls: type, options: Mapping[str, Any], where: str) -> None:
+    """Options declared as mappings (e.g. ``solver_options``) must be tables, not strings or arrays."""
+    import collections.abc
+    import typing
+
+    try:
+        hints = typing.get_type_hints(cls)
+    except Exception:  # noqa: BLE001 - unresolvable annotations: nothing to check
+        return
+    for name, value in options.items():
+        tp = hints.get(name)
+        args = [a for a in typing.get_args(tp) if a is not type(None)] if typing.get_origin(tp) in (
+            typing.Union, getattr(__import__("types"), "UnionType", typing.Union)) else [tp]
+        mapping = any(typing.get_origin(a) in (dict, collections.abc.Mapping) or a in (dict, collections.abc.Mapping)
+                      for a in args)
+        if mapping and value is not None and not isinstance(value, Mapping):
+            raise ConfigError(f"{where}: option `{name}` must be a table of name = value "
+                              f"(got {type(value).__name__} {str(value)[:40]!r})")
 
 
 def run(problem: Any, solver: str | Path | Profile | Backend | None, options: Mapping[str, Any]) -> Any:

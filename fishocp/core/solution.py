@@ -163,7 +163,12 @@ class Solution:
                                                          "solver": self.solver, "message": self.message}))
 
     def __reduce_ex__(self, protocol: Any) -> Any:
-        return _rebuild, (type(self), {f.name: getattr(self, f.name) for f in dataclasses.fields(self)})
+        """Pickle through the same description as :meth:`save` (so library objects without
+        pickle support, such as python-control systems, travel too)."""
+        from .persist import encode
+
+        description, arrays = encode(self)
+        return _rebuild, (description, arrays)
 
     @property
     def ok(self) -> bool:
@@ -204,10 +209,8 @@ class Solution:
         }
 
 
-def _rebuild(cls: type, state: Mapping[str, Any]) -> Solution:
-    """Unpickle a solution: the same fields, no validation again, arrays read-only."""
-    obj = cls.__new__(cls)
-    for name, value in state.items():
-        object.__setattr__(obj, name, value)
-    freeze_arrays(obj)
-    return obj
+def _rebuild(description: Any, arrays: Mapping[str, Any]) -> Solution:
+    """Unpickle a solution: the same types and values, no validation again, arrays read-only."""
+    from .persist import decode
+
+    return decode(description, arrays)

@@ -10,7 +10,13 @@ import numpy as np
 from .errors import ProblemError
 
 __all__ = ["require_finite", "require_positive", "require_nonnegative", "require_in", "require_real", "require_int",
-           "require_bool", "require_multiple", "as_real_array"]
+           "require_bool", "require_multiple", "as_real_array", "require_size", "MAX_STEPS", "MAX_SAMPLES"]
+
+MAX_STEPS = 50_000_000
+"""Largest number of integration or control steps one solve or simulation may ask for (all runs together)."""
+
+MAX_SAMPLES = 5_000_000
+"""Largest number of stored samples (rows of a trace or a grid) one run may ask for."""
 
 
 def require_real(name: str, value: Any) -> float:
@@ -106,3 +112,31 @@ def as_real_array(name: str, value: Any, *, finite: bool = True) -> np.ndarray:
     if finite and not np.isfinite(arr).all():
         raise ProblemError(f"`{name}` must be finite")
     return arr
+
+
+def require_size(name: str, count: float, limit: int, what: str = "steps") -> int:
+    """Refuse work that would overflow memory or run for hours, before it starts.
+
+    Parameters
+    ----------
+    name
+        The field(s) that set the size, as named in the message (e.g. ``"`schedule.duration` / `dt`"``).
+    count
+        The size they ask for (a float is fine: ``duration / dt`` may be astronomically large).
+    limit
+        The largest accepted size.
+    what
+        What is counted (``"steps"``, ``"samples"``, ``"cells"``).
+
+    Returns
+    -------
+    int
+        ``count`` rounded up.
+    """
+    if isinstance(count, bool) or not isinstance(count, (int, float, np.integer, np.floating)) or math.isnan(count):
+        raise ProblemError(f"{name}: the size they set is not a number (got {count!r})")
+    if not count <= limit:
+        shown = f"{count:.3g}" if isinstance(count, float) else str(count)
+        raise ProblemError(f"{name} ask(s) for {shown} {what}; at most {limit} are allowed (reduce the duration, "
+                           "rate or size)")
+    return int(math.ceil(count))

@@ -19,19 +19,20 @@ test/benchmark references.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import warnings
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from fishocp.core.errors import ProblemError
-from fishocp.core.validation import as_real_array, require_int, require_positive
+from fishocp.core.errors import FishocpWarning, ProblemError
+from fishocp.core.validation import as_real_array, require_bool, require_int, require_positive
 
 if TYPE_CHECKING:
     import control
 
-__all__ = ["moesp", "moesp_fit", "MoespFit", "default_horizon"]
+__all__ = ["moesp", "moesp_fit", "MoespFit", "default_horizon", "horizon_candidates"]
 
 
 @dataclass(frozen=True)
@@ -48,21 +49,44 @@ class MoespFit:
         Singular values of the past-to-future block (order selection: a gap after ``order``).
     horizon
         Block rows used.
+    u_mean, y_mean
+        Means removed from the records before the fit (zeros unless ``center``): the model
+        maps ``u - u_mean`` to ``y - y_mean``.
+    fit_mse
+        Mean-square error of the model's simulation of the record (from ``x0``), in the output's unit squared.
     """
 
     system: control.StateSpace
     x0: np.ndarray
     singular_values: np.ndarray
     horizon: int
+    u_mean: np.ndarray = field(default_factory=lambda: np.zeros(1))
+    y_mean: np.ndarray = field(default_factory=lambda: np.zeros(1))
+    fit_mse: float = float("nan")
+
+    @property
+    def stable(self) -> bool:
+        """Whether every pole of the identified ``A`` lies strictly inside the unit circle."""
+        return bool(np.max(np.abs(np.linalg.eigvals(np.asarray(self.system.A))), initial=0.0) < 1.0)
 
 
 def default_horizon(order: int) -> int:
-    """Block rows used unless given: ``2 order + 2`` (more than the order, not too many)."""
+    """The smallest block-row count tried when none is given: ``2 order + 2``."""
     return 2 * order + 2
 
 
+def horizon_candidates(order: int, n_samples: int, m: int, l: int) -> list[int]:
+    """Block rows tried when none is given: ``k (order + 1)`` for k = 2, 3, 4, 6, those the record is long enough for."""
+    out = []
+    for k in (2, 3, 4, 6):
+        i = k * (order + 1)
+        if n_samples - 2 * i + 1 >= 2 * i * (m + l):
+            out.append(i)
+    return out or [default_horizon(order)]
+
+
 def moesp(u: ArrayLike, y: ArrayLike, order: int = 3, dt: float = 1.0, *, horizon: int | None = None,
-          feedthrough: bool = False) -> control.StateSpace:
+          feedthrough: bool = False, center: bool = False) -> control.StateSpace:
     """Identify a discrete state-space model of ``order`` from input ``u`` and output ``y``.
 
     Parameters
@@ -74,9 +98,18 @@ def moesp(u: ArrayLike, y: ArrayLike, order: int = 3, dt: float = 1.0, *, horizo
     dt
         Sample time, s (the seed's: 0.5 s).
     horizon
-        Block rows ``i > n``; default :func:`default_horizon`.
+        Block rows ``i > n``.  Default: chosen from the data among :func:`horizon_candidates`
+        -- the fit with a stable ``A`` that simulates the record best (a slow system needs
+        more block rows than ``2 n + 2``).
     feedthrough
         Estimate ``D``; ``False`` fixes ``D = 0`` (a strictly proper model, as Eq. 3.30).
+    center
+        Remove the means of ``u`` and ``y`` first (for records around an operating point
+        that is not zero); the means are in :class:`MoespFit`.
+
+    A fit whose ``A`` has a pole on or outside the unit circle is returned with a
+    :class:`~fishocp.core.errors.FishocpWarning` (an integrating plant is legitimate;
+    an unstable fit of a stable plant is a sign of too few block rows or poor data).
 
     Returns
     -------
@@ -86,23 +119,74 @@ def moesp(u: ArrayLike, y: ArrayLike, order: int = 3, dt: float = 1.0, *, horizo
     Raises
     ------
     ProblemError
-        ``u``/``y`` of different lengths, NaN, a bad ``order``/``horizon``, or a
-        record too short for the Hankel matrices the order needs.
+        ``u``/``y`` of different lengths, NaN, a bad ``order``/``horizon``, a record
+        too short for the Hankel matrices the order needs, or an input that does not
+        excite the system (zero, constant, or of fewer than ``order + 1`` independent
+        components): no model identified from it can be trusted.
     """
 
-    return moesp_fit(u, y, order, dt, horizon=horizon, feedthrough=feedthrough).system
+    return moesp_fit(u, y, order, dt, horizon=horizon, feedthrough=feedthrough, center=center).system
 
 
 def moesp_fit(u: ArrayLike, y: ArrayLike, order: int = 3, dt: float = 1.0, *, horizon: int | None = None,
-              feedthrough: bool = False) -> MoespFit:
-    """:func:`moesp`, also returning the initial state and the singular values."""
-    import control
+              feedthrough: bool = False, center: bool = False, warn: bool = True) -> MoespFit:
+    """:func:`moesp`, also returning the initial state, the singular values and the fit's error.
 
+    ``warn=False`` leaves out the warning on an unstable fit (the caller checks :attr:`MoespFit.stable`).
+    """
     u2, y2 = _records(u, y)
     dt = require_positive("dt", dt)
-    require_int('order', order, minimum=1)
-    i = default_horizon(order) if horizon is None else horizon
-    require_int('horizon', i, minimum=order + 1)
+    order = require_int('order', order, minimum=1)
+    if horizon is not None:
+        horizon = require_int('horizon', horizon, minimum=order + 1)
+    feedthrough, center = require_bool("feedthrough", feedthrough), require_bool("center", center)
+    u_mean = u2.mean(axis=0) if center else np.zeros(u2.shape[1])
+    y_mean = y2.mean(axis=0) if center else np.zeros(y2.shape[1])
+    u2, y2 = u2 - u_mean, y2 - y_mean
+    n_samples, m = u2.shape
+    l = y2.shape[1]
+    candidates = [horizon] if horizon is not None else horizon_candidates(order, n_samples, m, l)
+    if n_samples - 2 * candidates[0] + 1 < 2 * candidates[0] * (m + l):
+        _fit(u2, y2, order, dt, candidates[0], feedthrough, u_mean, y_mean)  # raises: the record is too short
+    _check_excitation(u2, order, candidates[0])
+    fits, last_error = [], None
+    for i in candidates:
+        try:
+            fits.append(_fit(u2, y2, order, dt, i, feedthrough, u_mean, y_mean))
+        except ProblemError as exc:
+            last_error = exc
+    if not fits:
+        raise last_error  # type: ignore[misc]
+    fit = min(fits, key=lambda f: (not f.stable, f.fit_mse if np.isfinite(f.fit_mse) else np.inf))
+    if warn and not fit.stable:
+        radius = float(np.max(np.abs(np.linalg.eigvals(np.asarray(fit.system.A)))))
+        warnings.warn(FishocpWarning(
+            f"moesp: the identified model is not stable (spectral radius {radius:.6g} >= 1; horizon {fit.horizon}); "
+            "fine for an integrating plant, otherwise try more data, a larger `horizon` or `center=True`"),
+            stacklevel=2)
+    return fit
+
+
+def _check_excitation(u: np.ndarray, order: int, i: int) -> None:
+    """Refuse an input that cannot identify ``order`` states: its block Hankel matrix has rank <= ``order``."""
+    n_samples, m = u.shape
+    cols = n_samples - 2 * i + 1
+    if cols < 1:
+        return  # too short: _fit says so
+    s = np.linalg.svd(_hankel(u, 0, 2 * i, cols) / np.sqrt(cols), compute_uv=False)
+    rank = int(np.sum(s > 1e-10 * s[0])) if s.size and s[0] > 0 else 0
+    if rank < order + 1:
+        what = "zero" if rank == 0 else f"of rank {rank} (constant or too few frequencies)"
+        raise ProblemError(f"`u` does not excite the system: its block Hankel matrix ({2 * i} block rows) is {what}, "
+                           f"below the `order` + 1 = {order + 1} an order-{order} model needs; no model identified from it "
+                           "can be trusted")
+
+
+def _fit(u2: np.ndarray, y2: np.ndarray, order: int, dt: float, i: int, feedthrough: bool, u_mean: np.ndarray,
+         y_mean: np.ndarray) -> MoespFit:
+    """MOESP with ``i`` block rows on records whose means were removed (or not)."""
+    import control
+
     n_samples, m = u2.shape
     l = y2.shape[1]
     cols = n_samples - 2 * i + 1
@@ -126,7 +210,23 @@ def moesp_fit(u: ArrayLike, y: ArrayLike, order: int = 3, dt: float = 1.0, *, ho
     a = np.linalg.lstsq(gamma[:-l], gamma[l:], rcond=None)[0]
     b, d, x0 = _input_matrices(a, c, u2, y2, feedthrough)
     system = control.ss(a, b, c, d, dt)
-    return MoespFit(system=system, x0=x0, singular_values=sv, horizon=i)
+    return MoespFit(system=system, x0=x0, singular_values=sv, horizon=i, u_mean=u_mean, y_mean=y_mean,
+                    fit_mse=_simulation_mse(a, b, c, d, x0, u2, y2))
+
+
+def _simulation_mse(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray, x0: np.ndarray, u: np.ndarray,
+                    y: np.ndarray) -> float:
+    """Mean-square error of the model simulated from ``x0`` over the record (inf when it blows up)."""
+    x = np.array(x0, float)
+    err = 0.0
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k in range(u.shape[0]):
+            e = y[k] - (c @ x + d @ u[k])
+            err += float(e @ e)
+            x = a @ x + b @ u[k]
+            if not np.all(np.isfinite(x)) or abs(err) > 1e300:
+                return float("inf")
+    return err / (u.shape[0] * y.shape[1])
 
 
 def _records(u: ArrayLike, y: ArrayLike) -> tuple[np.ndarray, np.ndarray]:

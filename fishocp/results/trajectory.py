@@ -208,9 +208,7 @@ class TrajectorySolution(Solution):
         NoSolution
             When the solve failed (there is no trajectory).
         """
-        if self.flow is None:
-            raise NoSolution(f"no trajectory: the solve ended with status {self.status.value}")
-        tt = np.atleast_1d(np.asarray(t, float))
+        tt = self._times(t)
         x, u = self.flow(tt)
         values = {n: x[:, i] for i, n in enumerate(self.state_names)}
         values.update({n: u[:, i] for i, n in enumerate(self.input_names)})
@@ -219,9 +217,22 @@ class TrajectorySolution(Solution):
 
     def kinematics(self, t: ArrayLike) -> np.ndarray:
         """Position, velocity and acceleration at ``t``: (n, 3) array, for :func:`fishocp.results.compare`."""
-        tt = np.atleast_1d(np.asarray(t, float))
+        tt = self._times(t)
         x, u = self.flow(tt)
         return self.problem.kinematics(x, u)
+
+    def _times(self, t: ArrayLike) -> np.ndarray:
+        """``t`` as a 1-D float array of finite times; NoSolution on a failed solve."""
+        if self.flow is None:
+            raise NoSolution(f"no trajectory: the solve ended with status {self.status.value}")
+        from fishocp.core.validation import as_real_array
+
+        tt = np.atleast_1d(as_real_array("t", t))
+        if tt.ndim != 1:
+            from fishocp.core.errors import ProblemError
+
+            raise ProblemError(f"`t` must be a time or a 1-D array of times, s (got shape {tt.shape})")
+        return tt
 
     def residuals(self) -> TrajectoryResiduals:
         """Re-integrate and check dynamics, boundary conditions and bounds (solver-independent).
@@ -253,6 +264,14 @@ class TrajectorySolution(Solution):
             x_viol = float(max(0.0, np.nanmax(self.x - ocp.x_ub), np.nanmax(ocp.x_lb - self.x)))
         return TrajectoryResiduals(defect, bc, u_viol, x_viol)
 
+    def unit_table(self) -> dict[str, str]:
+        """Units of the report's keys: times in s; states and inputs in the model's units."""
+        units = {**super().unit_table(), "final_time": "s", "switch_times": "s", "arcs.start": "s", "arcs.duration": "s"}
+        model_units = getattr(getattr(self.problem, "model", None), "units", None)
+        if isinstance(model_units, dict):
+            units.update({f"trajectory.{k}": v for k, v in model_units.items()})
+        return units
+
     def to_dict(self, *, samples: bool = False) -> dict[str, Any]:
         """JSON-safe dictionary; ``samples=True`` adds the node arrays."""
         out = super().to_dict()
@@ -269,6 +288,8 @@ class TrajectorySolution(Solution):
 
     def plot(self, ax: Any = None) -> Any:
         """Draw the trajectory (see :func:`fishocp.plot.plot_trajectory`); returns the axes."""
+        if self.flow is None or self.t is None:
+            raise NoSolution(f"no figure: the solve ended with status {self.status.value} and has no trajectory")
         from fishocp.plot.trajectory import plot_trajectory
 
         return plot_trajectory(self, ax=ax)

@@ -22,17 +22,27 @@ import numpy as np
 from fishocp.core.errors import ProblemError
 from fishocp.core.problem import Scenario
 from fishocp.core.solution import SolveStats
-from fishocp.core.status import Status
-from fishocp.core.validation import require_finite, require_in, require_int, require_positive
+from fishocp.core.validation import MAX_SAMPLES, MAX_STEPS, require_finite, require_in, require_int, require_positive, require_size
 from fishocp.models.base import rk4_step
 from fishocp.models.bcd import BCD, BCDParams
-from fishocp.results.simulation import SimulationSolution
+from fishocp.results.simulation import EntryOutcome, SimulationSolution, all_finite, overall_status, summary_message
 
 from .depth_change import BCDMinTimeDepthChange
 from .nmpc import DepthNMPC
 from .pda import PDAGains, PDATracker
 
-__all__ = ["TrackingController", "BCDTracking"]
+__all__ = ["TrackingController", "BCDTracking", "MAX_NMPC_STEPS"]
+
+MAX_NMPC_STEPS = 200_000
+"""Largest number of NMPC solves one simulation may ask for (each is an IPOPT solve of ``horizon`` intervals)."""
+
+VELOCITY_TOL = 1e-3
+"""Relative tolerance on the velocity boundary ``x2max`` before a run counts as violating it."""
+
+_FINITE_METRICS = ("tracking_rmse", "peak_input_ratio", "peak_velocity_ratio", "final_error")
+
+RESULT_UNITS = {"plan_time": "s", "tracking_rmse": "m", "final_error": "m", "peak_input_ratio": "u_max",
+                "peak_velocity_ratio": "x2max", "median_step_time": "s", "lost": "runs", "failed_steps": "steps"}
 
 
 class PlanKind(enum.StrEnum):
@@ -122,6 +132,9 @@ class BCDTracking(Scenario):
             raise ProblemError(f"`depth_noise` must be >= 0 m (got {self.depth_noise!r})")
         require_in("settle_time", self.settle_time, 0.0, 1e6, closed=(True, True))
         require_int('runs', self.runs, minimum=1)
+        require_int('seed', self.seed, minimum=0)
+        require_size("`settle_time` / `dt`", self.settle_time / self.dt, MAX_SAMPLES, "control steps per run")
+        require_size("`horizon`", self.horizon, 10_000, "NMPC intervals")
 
     @property
     def planning_problem(self) -> BCDMinTimeDepthChange:
@@ -136,20 +149,28 @@ class BCDTracking(Scenario):
         the electrolyser cannot arrest the dive, Sec. 5.2.2).
         """
         runs = self.runs if runs is None else runs
-        if runs < 1:
-            raise ProblemError(f"`runs` must be >= 1 (got {runs!r})")
+        require_int("runs", runs, minimum=1)
         start = time.perf_counter()
         planning = self.planning_problem
         model = planning.model
         x2max = model.max_descent_velocity()
+        plans = {kind: getattr(planning, kind.value)().solve("analytic").raise_for_status() for kind in self.plans}
+        steps = {kind: (plan.final_time + self.settle_time) / self.dt for kind, plan in plans.items()}
+        for kind, count in steps.items():
+            require_size(f"the {kind.value} plan ({plans[kind].final_time:.4g} s) + `settle_time` at `dt`", count,
+                         MAX_SAMPLES, "control steps per run")
+        require_size("`runs` x plans x controllers x control steps", sum(steps.values()) * runs * len(self.controllers),
+                     MAX_STEPS, "control steps")
+        if TrackingController.NMPC in self.controllers:
+            require_size("`runs` x plans x NMPC steps", sum(steps.values()) * runs, MAX_NMPC_STEPS, "NMPC solves")
         plant = _plant_step(model, self.dt, substeps=10)
-        results, traces, done = [], {}, 0
+        results, traces, done, outcomes = [], {}, 0, []
         total = len(self.plans) * len(self.controllers) * runs
-        rng = np.random.default_rng(self.seed)
         lost_runs = 0
         for plan_kind in self.plans:
-            plan = getattr(planning, plan_kind.value)().solve("analytic")
-            n_steps = int(np.ceil((plan.final_time + self.settle_time) / self.dt))
+            plan = plans[plan_kind]
+            plan_index = list(PlanKind).index(plan_kind)
+            n_steps = int(np.ceil(steps[plan_kind]))
             t = np.arange(n_steps + self.horizon + 1) * self.dt
             ref = plan.sample(t)
             _, u_ref = (np.asarray(v).ravel() for v in model.inverse_dynamics(ref.position, ref.velocity,
@@ -159,6 +180,9 @@ class BCDTracking(Scenario):
                 make = self._controller(controller, model, x2max)
                 metrics = []
                 for r in range(runs):
+                    # one noise stream per (plan, run), shared by the controllers (common random numbers),
+                    # whatever other entries the file lists
+                    rng = np.random.default_rng([self.seed, plan_index, r])
                     noise = rng.normal(0.0, self.depth_noise, n_steps + 1)
                     run = _run(make(), controller, model, plant, ref, u_ref, noise, n_steps, self.horizon, self.dt,
                                limits, self.depth_noise)
@@ -171,13 +195,25 @@ class BCDTracking(Scenario):
                     if progress is not None:
                         progress(done, total)
                 results.append(_summary(plan_kind, plan, controller, metrics))
+                outcome = EntryOutcome(
+                    runs=runs, lost=sum(int(m["lost"]) for m in metrics),
+                    nonfinite=sum(not all_finite([m[k] for k in _FINITE_METRICS]) for m in metrics),
+                    failed_steps=int(sum(m["failed_steps"] for m in metrics)),
+                    violations={"velocity boundary x2max": sum(m["peak_velocity_ratio"] > 1 + VELOCITY_TOL
+                                                               for m in metrics if not m["lost"])})
+                outcomes.append(outcome)
+                results[-1].update(outcome.to_row())
         message = "actuator saturates at |u| <= u_max"
         if lost_runs:
             message += f"; the device was lost (sank past the velocity boundary) in {lost_runs} run(s)"
+        problems = summary_message(outcomes, [f"{r['plan']} / {r['controller']}" for r in results])
+        if problems:
+            message += f"; {problems}"
         return SimulationSolution(
-            problem=self, status=Status.OPTIMAL, solver="+".join(c.value for c in self.controllers),
+            problem=self, status=overall_status(outcomes), solver="+".join(c.value for c in self.controllers),
             message=message, stats=SolveStats(wall_time=time.perf_counter() - start), results=tuple(results),
-            runs=runs, traces={"x2max": x2max, "u_max": self.params.u_max, "runs": traces}, plotter=_plot)
+            runs=runs, result_units=RESULT_UNITS, traces={"x2max": x2max, "u_max": self.params.u_max, "runs": traces},
+            plotter=_plot)
 
     def _controller(self, controller: TrackingController, model: BCD, x2max: float):
         u_max = self.params.u_max

@@ -29,13 +29,16 @@ from fishocp.core.errors import ProblemError
 from fishocp.core.problem import Scenario
 from fishocp.core.serialize import jsonable
 from fishocp.core.solution import SolveStats
-from fishocp.core.status import Status
-from fishocp.core.validation import require_finite, require_multiple, require_positive
+from fishocp.core.validation import MAX_SAMPLES, require_finite, require_multiple, require_positive, require_size
 from fishocp.models.fish3d import Fish3D, Fish3DParams
-from fishocp.results.simulation import SimulationSolution
+from fishocp.results.simulation import EntryOutcome, SimulationSolution, all_finite
 from fishocp.sim.integrators import Method, step_function
 
 __all__ = ["ManeuverPhase", "Fish3DManeuver"]
+
+RESULT_UNITS = {"t_start": "s", "t_end": "s", "depth_start": "m", "depth_end": "m", "depth_change": "m", "min_depth": "m",
+                "max_depth": "m", "turn_deg": "deg", "mean_speed": "m/s", "max_rise_rate": "m/s", "max_dive_rate": "m/s",
+                "lift_off_time": "s", "time_to_surface": "s", "seed_time_to_surface": "s", "seed_turn_deg": "deg"}
 
 REVERSAL_THRESHOLD = 0.01
 """Depth travel, m, that counts as a change of vertical direction (ignores sub-centimetre jitter)."""
@@ -142,6 +145,8 @@ class Fish3DManeuver(Scenario):
         dt = require_positive("dt", self.dt)
         if dt > 0.05:
             raise ProblemError(f"`dt` must be <= 0.05 s to resolve the tail stroke (got {dt!r})")
+        require_size("`phases.duration` / `dt`", sum(require_positive("duration", ph.duration) for ph in self.phases) / dt,
+                     MAX_SAMPLES, "RK4 steps")
         p = self.params
         for i, ph in enumerate(self.phases):
             where = f"phases[{i}]"
@@ -241,9 +246,14 @@ class Fish3DManeuver(Scenario):
             k1 = min(int(round(bounds[i + 1] / self.dt)), len(t) - 1)
             rows.append(self._row(ph.name or f"phase {i + 1}", t, states, k0, k1, None, seed=False))
         message = self._message(rows[0])
+        outcome = EntryOutcome(runs=1, nonfinite=int(not (finite and all_finite(
+            [v for v in rows[0].values() if isinstance(v, float)]))))
+        for row in rows:
+            row.update(outcome.to_row())
         return SimulationSolution(
-            problem=self, status=Status.OPTIMAL if finite else Status.SOLVER_ERROR, solver="rk4",
+            problem=self, status=outcome.status, solver="rk4",
             message=message if finite else "the simulation produced non-finite states",
+            result_units=RESULT_UNITS,
             stats=SolveStats(wall_time=time.perf_counter() - started, iterations=len(t) - 1),
             results=tuple(rows), runs=1,
             traces={"t": t, "x": states, "u": inputs, "phase_starts": np.asarray(starts)},

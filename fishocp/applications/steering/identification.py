@@ -268,7 +268,8 @@ def solve_moesp(problem: SteeringIdentification, options: MoespOptions) -> Steer
     u_val, y_val = problem.runs(problem.validations, problem.validation_duration, rng)
     models, scores, spreads = [], [], []
     for u, y in zip(u_id, y_id):
-        fit = moesp_fit(u, y, problem.order, problem.hold, horizon=options.horizon)
+        fit = moesp_fit(u, y, problem.order, problem.hold, warn=False,
+                        horizon=default_horizon(problem.order) if options.horizon is None else options.horizon)
         mse = simulate_mse(fit.system, u_val, y_val)
         models.append(fit.system)
         scores.append(mse.mean() if np.all(np.isfinite(mse)) else np.inf)

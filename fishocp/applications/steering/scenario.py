@@ -30,17 +30,30 @@ from fishocp.control.triggers import TriggerKind, make_trigger
 from fishocp.core.errors import ProblemError
 from fishocp.core.problem import Scenario
 from fishocp.core.solution import SolveStats
-from fishocp.core.status import Status
-from fishocp.core.validation import require_finite, require_int, require_nonnegative
+from fishocp.core.validation import (
+    MAX_SAMPLES,
+    MAX_STEPS,
+    require_bool,
+    require_finite,
+    require_int,
+    require_nonnegative,
+    require_size,
+)
 from fishocp.models.fish2d import Fish2D, Fish2DParams
 from fishocp.models.flow_fish import AHCGains
-from fishocp.results.simulation import SimulationSolution
+from fishocp.results.simulation import EntryOutcome, SimulationSolution, all_finite, overall_status, summary_message
 from fishocp.sim.channels import ChannelSpec
 
 from .loop import LoopSettings, RunTrace, SubTaskWindow, run_loop
 from .metrics import run_metrics
 
-__all__ = ["SteeringScenario", "SubTask", "ControllerSpec", "ControllerKind", "PlantParams"]
+__all__ = ["SteeringScenario", "SubTask", "ControllerSpec", "ControllerKind", "PlantParams", "MAX_HEADING"]
+
+MAX_HEADING = 1000.0
+"""Largest desired heading accepted, rad (about 160 turns; larger values lose all precision in the heading error)."""
+
+RESULT_UNITS = {"triggers": "packets", "transmissions": "packets", "mse_total": "rad^2", "mse_subtasks": "rad^2",
+                "settling_time": "s", "overshoot": "rad", "max_abs_bias": "rad", "bias_violations": "samples"}
 
 
 class ControllerKind(enum.StrEnum):
@@ -92,7 +105,8 @@ class SubTask:
     rate: float | None = None
 
     def __post_init__(self) -> None:
-        require_finite("schedule.psi_d", self.psi_d)
+        if abs(require_finite("schedule.psi_d", self.psi_d)) > MAX_HEADING:
+            raise ProblemError(f"`schedule.psi_d` must be within ±{MAX_HEADING:g} rad (got {self.psi_d!r})")
         _positive("schedule.duration", self.duration)
         if self.rate is not None:
             _positive("schedule.rate", self.rate)
@@ -219,6 +233,12 @@ class SteeringScenario(Scenario):
         Start of the steady-state window within each sub-task, s (>= 0).
     settle_band
         Settling band, rad (> 0).
+    allow_saturation
+        Whether commands beyond ``bias_max`` (which the servo saturates) are part of the
+        design.  ``False``: an entry whose every run commands beyond the servo bound has
+        failed (exit 1).  ``True``: such runs are counted and reported
+        (``completed_with_violations``) without failing -- for studies of controllers that
+        saturate by design, as the seed's Fig. 4.4.
     """
 
     kind: ClassVar[str] = "steering_scenario"
@@ -238,6 +258,7 @@ class SteeringScenario(Scenario):
     seed: int = 0
     steady_after: float = 10.0
     settle_band: float = 0.15
+    allow_saturation: bool = False
 
     def __post_init__(self) -> None:
         for name, cls in (("controllers", ControllerSpec), ("channels", ChannelSpec), ("schedule", SubTask)):
@@ -255,12 +276,18 @@ class SteeringScenario(Scenario):
         for name in ("straight", "position_noise", "steady_after"):
             require_nonnegative(name, getattr(self, name))
         per = self.sample_time * self.camera_rate
+        total_time = self.straight + sum(t.duration for t in self.schedule)
+        camera_samples = total_time * self.camera_rate
+        require_size("`straight` + `schedule.duration` at `camera_rate`", camera_samples, MAX_SAMPLES, "camera samples per run")
+        require_size("`runs` x entries x camera samples", camera_samples * self.runs * len(self.controllers)
+                     * len(self.channels), MAX_STEPS, "camera samples")
         if abs(per - round(per)) > 1e-9 or round(per) < 1:
             raise ProblemError(f"`camera_rate` * `sample_time` must be a whole number >= 1 (got {per:g})")
         for name in ("heading_lag", "runs"):
             v = getattr(self, name)
             require_int(name, v, minimum=1)
         require_int('seed', self.seed, minimum=0)
+        require_bool("allow_saturation", self.allow_saturation)
         object.__setattr__(self, "params", PlantParams(self.params))
         for c in self.channels:
             if c.delay > 0:
@@ -313,20 +340,26 @@ class SteeringScenario(Scenario):
         """
         runs = self.runs if runs is None else runs
         require_int('runs', runs, minimum=1)
+        total_time = self.straight + sum(t.duration for t in self.schedule)
+        require_size("`runs` x entries x camera samples", total_time * self.camera_rate * runs * len(self.controllers)
+                     * len(self.channels), MAX_STEPS, "camera samples")
         t0 = time.perf_counter()
         settings = self.settings()
         windows = self.windows()
         total, done = len(self.controllers) * len(self.channels) * runs, 0
-        results, traces = [], {}
+        results, traces, outcomes = [], {}, []
         for ci, cspec in enumerate(self.controllers):
             make = cspec.factory()
             for hi, chan in enumerate(self.channels):
-                ms, failures = [], 0
+                ms, failures, nonfinite, violating = [], 0, 0, 0
                 for r in range(runs):
                     tr = run_loop(make(), settings, windows, chan, np.random.default_rng([self.seed, hi, r]))
-                    ms.append(run_metrics(tr, len(windows), self.sample_time, self.bias_max, self.steady_after,
-                                          self.settle_band))
+                    m = run_metrics(tr, len(windows), self.sample_time, self.bias_max, self.steady_after,
+                                    self.settle_band)
+                    ms.append(m)
                     failures += int(tr.extras.get("solver_failures", 0))
+                    nonfinite += not (all_finite(m.mse_total, m.mse, m.max_abs_bias) and all_finite(tr.psi, tr.u_cmd))
+                    violating += m.bias_violations > 0
                     if r == 0:
                         traces[(cspec.name, chan.name)] = tr
                     done += 1
@@ -345,12 +378,19 @@ class SteeringScenario(Scenario):
                     "bias_violations": float(np.mean([m.bias_violations for m in ms])),
                     "solver_failures": failures,
                 })
+                outcome = EntryOutcome(runs=runs, nonfinite=nonfinite, failed_steps=failures,
+                                       violations={"servo bound": violating},
+                                       tolerated=frozenset({"servo bound"} if self.allow_saturation else ()))
+                outcomes.append(outcome)
+                results[-1].update(outcome.to_row())
         from .plot import plot_traces
 
+        problems = summary_message(outcomes, [f"{r['controller']} / {r['channel']}" for r in results])
         return SimulationSolution(
-            problem=self, status=Status.OPTIMAL, solver="fish2d-rk2",
-            message=f"{len(results)} entries x {runs} runs",
+            problem=self, status=overall_status(outcomes), solver="fish2d-rk2",
+            message=f"{len(results)} entries x {runs} runs" + (f"; {problems}" if problems else ""),
             stats=SolveStats(wall_time=time.perf_counter() - t0), results=tuple(results), runs=runs,
+            result_units=RESULT_UNITS,
             traces={"runs": traces, "windows": windows, "sigma": {c.name: c.sigma for c in self.controllers},
                     "bias_max": self.bias_max}, plotter=plot_traces)
 

@@ -107,7 +107,7 @@ class TomographyGrid:
     def __post_init__(self) -> None:
         for name in ("x_range", "y_range"):
             value = getattr(self, name)
-            if len(value) != 2:
+            if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
                 raise ProblemError(f"`{name}` must be (low, high) (got {value!r})")
             lo = require_finite(f"{name}[0]", value[0])
             hi = require_finite(f"{name}[1]", value[1])

@@ -325,6 +325,10 @@ class TomographySolution(Solution):
 
         return plot_tomography(self, ax=ax)
 
+    def unit_table(self) -> dict[str, str]:
+        """Units of the report's keys (flows in m/s)."""
+        return {**super().unit_table(), "rmse": "m/s", "relative_error": "-", "coverage": "-"}
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe summary with ``rmse``, ``relative_error``, ``coverage``, ``iterations``."""
         out = super().to_dict()

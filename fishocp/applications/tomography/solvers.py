@@ -204,7 +204,9 @@ def solve_kaczmarz(problem: Tomography, options: KaczmarzOptions) -> TomographyS
     f = np.column_stack([fx, fy])
     status = map_status(KACZMARZ_STATUS, reason)
     estimated = problem.visited.copy()
-    flow: np.ndarray | None = f if status.has_solution else None
+    # at the sweep limit the last estimate is kept (status iteration_limit says it is not converged)
+    keep = status.has_solution or (status is Status.ITERATION_LIMIT and bool(np.isfinite(f).all()))
+    flow: np.ndarray | None = f if keep else None
     if flow is not None and problem.fill_unvisited:
         flow = _fill(problem, flow)
         estimated[:] = True
@@ -251,6 +253,7 @@ def solve_osqp(problem: Tomography, options: OsqpOptions) -> TomographySolution:
     z = np.zeros(2 * n)
     beta = 1.0
     worst, admm, outer, change, native, message = Status.OPTIMAL, 0, 0, math.inf, "", ""
+    inner_failed = False
     for outer in range(1, options.max_outer + 1):
         hessian, gradient = _qp_pieces(problem, cells, f, reg, options.proximal)
         result = solve_qp(hessian, gradient, box, lb, ub, x0=z if options.warm_start else None,
@@ -259,8 +262,9 @@ def solve_osqp(problem: Tomography, options: OsqpOptions) -> TomographySolution:
         native, status = result.native_status, result.status
         admm += result.iterations
         if not status.has_solution:
-            worst = status
-            message = f"outer iteration {outer}: OSQP status {native}"
+            worst, inner_failed = status, True
+            message = f"outer iteration {outer}: OSQP status {native} ({result.message})" if getattr(
+                result, "message", "") else f"outer iteration {outer}: OSQP status {native}"
             break
         if status.is_inaccurate:
             worst = Status.OPTIMAL_INACCURATE
@@ -280,9 +284,12 @@ def solve_osqp(problem: Tomography, options: OsqpOptions) -> TomographySolution:
     if worst.has_solution:
         message = (f"fixed point on L(f) converged in {outer} outer iterations (residual {change:.3g} m/s, "
                    f"damping {beta:g}), {admm} OSQP iterations, last status {native}")
-    elif worst is Status.ITERATION_LIMIT:
-        message = f"outer fixed point not converged after {outer} iterations (last change {change:.3g} m/s)"
-    flow, filled = _finish(problem, f if worst.has_solution else None, estimated)
+    elif worst is Status.ITERATION_LIMIT and not inner_failed:
+        message = (f"outer fixed point not converged after {outer} iterations (last change {change:.3g} m/s); "
+                   "the last estimate is kept")
+    # the last estimate is kept at the outer iteration limit, not after a failed inner QP
+    keep = worst.has_solution or (worst is Status.ITERATION_LIMIT and not inner_failed and bool(np.isfinite(f).all()))
+    flow, filled = _finish(problem, f if keep else None, estimated)
     if filled.any():
         message += f"; {int(filled.sum())} unvisited cells filled by smoothing"
     return TomographySolution(

@@ -94,6 +94,32 @@ def _stability_warnings(name: str, cert: Certificates) -> list[str]:
             f"pole(s) outside the unit circle: {poles}"]
 
 
+def _broken_certificate(problem: GainSynthesis, cert: Certificates, poles: np.ndarray | None,
+                        observer_poles: np.ndarray | None) -> str:
+    """Why a stabilising design's certificate fails (empty when it holds).
+
+    LQR and Kalman designs claim a stable loop (the stabilising Riccati solution); pole
+    placement claims the requested poles, so a loop that came out unstable although every
+    requested pole lies inside the unit circle has failed numerically.
+    """
+    reasons = []
+    cl = np.abs(cert.closed_loop_poles)
+    if np.any(~np.isfinite(cl)) or np.max(cl, initial=0.0) >= 1.0:
+        lqr = isinstance(problem.feedback, LQR)
+        asked_stable = poles is not None and np.all(np.abs(poles) < 1.0)
+        if lqr or asked_stable:
+            what = "the LQR gain (dlqr)" if lqr else "the placed gain"
+            reasons.append(f"{what} leaves the closed loop unstable (largest |pole| {np.max(cl):.6g} >= 1): "
+                           "the design is numerically unreliable (check the weights' scaling)")
+    if cert.observer_poles is not None:
+        ob = np.abs(cert.observer_poles)
+        kalman = isinstance(problem.observer, Kalman)
+        asked_stable = observer_poles is not None and np.all(np.abs(observer_poles) < 1.0)
+        if (np.any(~np.isfinite(ob)) or np.max(ob, initial=0.0) >= 1.0) and (kalman or asked_stable):
+            reasons.append(f"the observer gain leaves A - L C unstable (largest |pole| {np.max(ob):.6g} >= 1)")
+    return "; ".join(reasons)
+
+
 def _synthesise(problem: GainSynthesis, options: ControlOptions, solver: str) -> GainSolution:
     model = problem.model
     A, B, C, D = model.matrices()
@@ -136,8 +162,12 @@ def _synthesise(problem: GainSynthesis, options: ControlOptions, solver: str) ->
                             stats=SolveStats(wall_time=0.0, iterations=0, backend_status="error"), **common)
     cert = certify(model, K, L, H, problem.lyapunov_weight())
     warnings += _stability_warnings(problem.name, cert)
-    return GainSolution(status=Status.OPTIMAL, message=f"direct design ({feedback_method}"
-                        f"{', ' + observer_method if observer_method else ''}); P from dlyap",
+    status, message = Status.OPTIMAL, (f"direct design ({feedback_method}"
+                                       f"{', ' + observer_method if observer_method else ''}); P from dlyap")
+    broken = _broken_certificate(problem, cert, common["requested_poles"], common["requested_observer_poles"])
+    if broken:
+        status, message = Status.NOT_CERTIFIED, f"{broken}; {message}"
+    return GainSolution(status=status, message=message,
                         stats=SolveStats(wall_time=0.0, iterations=0, backend_status="direct"),
                         K=problem.convention.sign * K, L=L, H=H, Kd=Kd, certificates=cert,
                         feedback_method=feedback_method, observer_method=observer_method,

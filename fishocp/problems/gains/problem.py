@@ -247,6 +247,8 @@ class GainSet:
         if not self.name:
             raise ProblemError("`gain_sets.name` must be a non-empty C identifier (got '')")
         _check_name("gain_sets.name", self.name)
+        if self.K is None:
+            raise ProblemError(f"`{self.name}.K` is required: the state-feedback gain (m, n) to analyse (got None)")
         object.__setattr__(self, "convention", Convention.parse(self.convention, f"{self.name}.convention"))
         for field, column in (("K", False), ("L", True), ("H", False), ("Kd", False)):
             value = getattr(self, field)
