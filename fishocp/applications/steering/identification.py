@@ -24,7 +24,7 @@ from fishocp.core.registry import kinds, register_backend
 from fishocp.core.serialize import jsonable
 from fishocp.core.solution import Solution, SolveStats
 from fishocp.core.status import Status
-from fishocp.core.validation import require_in, require_int, require_multiple, require_positive
+from fishocp.core.validation import MAX_STEPS, require_in, require_int, require_multiple, require_positive, require_size
 from fishocp.methods.subspace import default_horizon, moesp_fit
 from fishocp.models.fish2d import Fish2D, Fish2DParams
 from fishocp.models.nomoto import heading_rate_after_step
@@ -105,6 +105,10 @@ class SteeringIdentification(Problem):
         if samples < need:
             raise ProblemError(f"`duration` = {self.duration!r} s gives {samples} samples at `hold` = {self.hold} s; "
                                f"`order` = {self.order} needs at least {need} ({need * self.hold:g} s)")
+        steps = (self.bank * self.duration + self.validations * self.validation_duration) / self.step
+        require_size("`bank` x `duration` + `validations` x `validation_duration` at `step`", steps, MAX_STEPS,
+                     "simulation steps")
+        require_size("`bank` x `validations`", self.bank * self.validations, 1_000_000, "validation runs")
         if not isinstance(self.method, Method) or self.method is Method.CVODES:
             raise ProblemError(f"`method` must be 'rk2' or 'rk4' (got {self.method!r})")
 

@@ -32,7 +32,7 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike
 
 from fishocp.core.errors import ProblemError
-from fishocp.core.validation import as_real_array, require_finite, require_int
+from fishocp.core.validation import as_real_array, require_finite, require_int, require_size
 
 __all__ = ["TomographyGrid", "Traversal"]
 
@@ -78,6 +78,10 @@ class Traversal:
         return float(self.piece_lengths.sum())
 
 
+MAX_CELLS = 250_000
+"""Largest grid accepted (the seed's grids have 36 to 240 cells; the OSQP problem grows with the square)."""
+
+
 @dataclass(frozen=True)
 class TomographyGrid:
     """A rectangular domain ``D`` split into ``nx * ny`` equal cells ``D_j`` (Sec. 6.1).
@@ -118,6 +122,7 @@ class TomographyGrid:
             value = getattr(self, name)
             require_int(name, value, minimum=1)
             object.__setattr__(self, name, int(value))
+        require_size("`nx` x `ny`", self.nx * self.ny, MAX_CELLS, "cells")
 
     # ------------------------------------------------------------------ geometry
     @property

@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fishocp.core.errors import ProblemError
-from fishocp.core.validation import require_finite, require_int, require_positive
+from fishocp.core.validation import MAX_STEPS, require_finite, require_int, require_positive, require_size
 from fishocp.models.flow_fish import AHCGains, FlowFishParams
 
 from .fields import FlowSpec
@@ -151,6 +151,8 @@ class Scenario:
         require_positive("speed", self.speed)
         require_positive("dt", self.dt)
         require_positive("max_time", self.max_time)
+        require_size("`max_time` / `dt` x vehicles", self.max_time / self.dt * sum(f.count for f in self.fans), MAX_STEPS,
+                     "vehicle steps")
         jitter = require_finite("heading_jitter", self.heading_jitter)
         if jitter < 0:
             raise ProblemError(f"`heading_jitter` must be >= 0 rad (got {self.heading_jitter!r})")
