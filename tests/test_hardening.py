@@ -470,3 +470,16 @@ def test_cli_save_writes_a_loadable_solution(tmp_path):
     code, _, err = cli("solve", write(tmp_path, GOOD), "--save", out)
     assert code == 0, err
     assert fishocp.load_solution(out).structure == "bang-bang"
+
+
+def test_plot_for_the_calibration_and_identification_kinds(tmp_path):
+    ident = (PROBLEMS / "steering_identification.toml").read_text()
+    import re
+
+    ident = re.sub(r"^bank = \d+", "bank = 2", ident, flags=re.M)
+    ident = re.sub(r"^validations = \d+", "validations = 2", ident, flags=re.M)
+    for name, path in (("ident", write(tmp_path, ident, "ident.toml")), ("cal", PROBLEMS / "fish_calibration.toml")):
+        png = tmp_path / f"{name}.png"
+        code, out, err = cli("solve", path, "--plot", png)
+        assert code == 0, err
+        assert png.stat().st_size > 5_000 and "no figure" not in err

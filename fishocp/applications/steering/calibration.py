@@ -36,7 +36,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from fishocp.core.errors import ProblemError
+from fishocp.core.errors import NoSolution, ProblemError
 from fishocp.core.problem import Problem
 from fishocp.core.registry import kinds, register_backend
 from fishocp.core.serialize import jsonable
@@ -185,6 +185,28 @@ class FishCalibrationSolution(Solution):
         fitted = [abs(e) for k, e in err.items() if weight[k] > 0]
         return CalibrationResiduals(worst_fitted_error=max(fitted),
                                     unfitted_errors={k: e for k, e in err.items() if weight[k] == 0})
+
+    def plot(self, ax: Any = None) -> Any:
+        """Measured against fitted values of every calibration target, as relative errors (%); returns the axes.
+
+        Raises
+        ------
+        NoSolution
+            The fit failed (nothing to draw).
+        """
+        import matplotlib.pyplot as plt
+
+        if self.params is None or not self.relative_errors:
+            raise NoSolution(f"no figure: the calibration ended with status {self.status.value}")
+        if ax is None:
+            _, ax = plt.subplots(figsize=(7, 3.5), layout="constrained")
+        names = list(self.relative_errors)
+        ax.bar(range(len(names)), [100 * float(self.relative_errors[n]) for n in names], color="C0")
+        ax.axhline(0.0, color="0.3", lw=0.8)
+        ax.set_xticks(range(len(names)), names, rotation=30, ha="right", fontsize=8)
+        ax.set_ylabel("model - measured [%]")
+        ax.set_title("calibration: relative error per target")
+        return ax
 
     def to_dict(self) -> dict[str, Any]:
         """Status, fitted values, predictions, errors and the thrust they imply."""

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from fishocp.core.errors import ProblemError
+from fishocp.core.errors import NoSolution, ProblemError
 from fishocp.core.problem import Problem
 from fishocp.core.registry import kinds, register_backend
 from fishocp.core.serialize import jsonable
@@ -229,6 +229,36 @@ class SteeringIdentificationSolution(Solution):
         return IdentificationResiduals(holdout_mse=float(simulate_mse(self.system, u, y).mean()),
                                        bank_mse=float(self.bank_mse[self.chosen]),
                                        spectral_radius=float(np.max(np.abs(poles))))
+
+    def plot(self, ax: Any = None) -> Any:
+        """Validation MSE of every bank model (the chosen one marked) and the chosen model's step response.
+
+        Returns
+        -------
+        numpy.ndarray
+            The two axes.
+
+        Raises
+        ------
+        NoSolution
+            The identification failed (nothing to draw).
+        """
+        import control
+        import matplotlib.pyplot as plt
+
+        if self.system is None or self.bank_mse is None:
+            raise NoSolution(f"no figure: the identification ended with status {self.status.value}")
+        if ax is None:
+            _, ax = plt.subplots(1, 2, figsize=(10, 3.6), layout="constrained")
+        mse = np.asarray(self.bank_mse, float)
+        colors = ["C3" if k == self.chosen else "C0" for k in range(mse.size)]
+        ax[0].bar(range(mse.size), np.where(np.isfinite(mse), mse, np.nan), color=colors)
+        ax[0].set(xlabel="bank model", ylabel="validation MSE [rad^2]", title="bank (chosen in red)")
+        steps = int(max(10, round(30.0 / self.system.dt)))
+        response = control.step_response(self.system, T=np.arange(steps) * self.system.dt)
+        ax[1].plot(response.time, np.ravel(response.outputs))
+        ax[1].set(xlabel="t [s]", ylabel="heading [rad] per rad of bias", title="step response of the chosen model")
+        return ax
 
     def to_dict(self) -> dict[str, Any]:
         """Status, the chosen model (matrices, transfer function, poles) and the bank statistics."""
