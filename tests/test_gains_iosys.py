@@ -189,19 +189,20 @@ def test_bcd_designs_sampled_at_nmpc_interval(bcd_lqr, bcd_poles):
     assert np.max(np.linalg.eigvals(np.array(bcd_lqr.model.A)).real) == pytest.approx(0.79530, abs=1e-5)
 
 
-def test_sampling_too_slow_is_infeasible(tmp_path):
+def test_sampling_too_slow_is_not_certified(tmp_path):
     from typer.testing import CliRunner
 
     from fishocp.cli.app import app
 
     problem = load(PROBLEMS / "gains_bcd_lqr_5m.toml").replace(discretise=Discretisation(dt=2.0))
     sol = problem.solve()
-    assert sol.status.value == "infeasible" and "the sampled loop is unstable, spectral radius 4.86" in sol.message
+    assert sol.status.value == "not_certified" and "the sampled loop is unstable, spectral radius 4.86" in sol.message
+    assert not sol.stable and sol.certificates.stable  # the continuous design itself is fine
     path = tmp_path / "slow.toml"
     text = (PROBLEMS / "gains_bcd_lqr_5m.toml").read_text().replace("dt = 0.2                     # s", "dt = 2.0  # s")
     path.write_text(text)
     result = CliRunner().invoke(app, ["gains", str(path), "--json"])
-    assert result.exit_code == 1 and json.loads(result.stdout)["status"] == "infeasible"
+    assert result.exit_code == 1 and json.loads(result.stdout)["status"] == "not_certified"
 
 
 def test_roundtrip_of_continuous_problems(bcd_lqr):

@@ -206,16 +206,17 @@ def test_numerical_failure_is_a_status():
     """LQR whose weight leaves an integrator unobservable has no stabilising Riccati solution.
 
     scipy returns K = 0 (the loop keeps its pole at s = 0): the certificate fails, so the status
-    is solver_error with the pole named; slycot raises, and its message is the status message.
+    is not_certified with the pole named (the gain is kept, for inspection); slycot raises, and
+    its message is the message of a solver_error without gains.
     """
     plant = control.ss([[0.0]], [[1.0]], [[1.0]], 0)
     problem = GainSynthesis(model=plant, feedback=LQR(Q=0.0, R=1.0))
     sol = problem.solve()
-    assert not sol.ok and sol.status.value == "solver_error" and "does not stabilise the loop: pole(s) 0" in sol.message
-    assert sol.K is None and sol.certificates is None and not sol.stable
-    with pytest.raises(fishocp.NoSolution, match="no gains"):
-        sol.closed_loop()
+    assert not sol.ok and sol.status.value == "not_certified" and not sol.stable
+    assert "the LQR gain (lqr) leaves the closed loop unstable (largest Re pole 0 >= 0)" in sol.message
     pytest.importorskip("slycot")
     sol = problem.solve(riccati_method="slycot")
     assert sol.status.value == "solver_error" and "SlycotArithmeticError" in sol.message
-    assert "Hamiltonian" in sol.message
+    assert "Hamiltonian" in sol.message and sol.K is None and sol.certificates is None
+    with pytest.raises(fishocp.NoSolution, match="no gains"):
+        sol.closed_loop()

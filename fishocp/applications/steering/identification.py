@@ -18,13 +18,13 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from fishocp.core.errors import ProblemError
+from fishocp.core.errors import NoSolution, ProblemError
 from fishocp.core.problem import Problem
 from fishocp.core.registry import kinds, register_backend
 from fishocp.core.serialize import jsonable
 from fishocp.core.solution import Solution, SolveStats
 from fishocp.core.status import Status
-from fishocp.core.validation import require_in, require_int, require_multiple, require_positive
+from fishocp.core.validation import MAX_STEPS, require_in, require_int, require_multiple, require_positive, require_size
 from fishocp.methods.subspace import default_horizon, moesp_fit
 from fishocp.models.fish2d import Fish2D, Fish2DParams
 from fishocp.models.nomoto import heading_rate_after_step
@@ -105,6 +105,10 @@ class SteeringIdentification(Problem):
         if samples < need:
             raise ProblemError(f"`duration` = {self.duration!r} s gives {samples} samples at `hold` = {self.hold} s; "
                                f"`order` = {self.order} needs at least {need} ({need * self.hold:g} s)")
+        steps = (self.bank * self.duration + self.validations * self.validation_duration) / self.step
+        require_size("`bank` x `duration` + `validations` x `validation_duration` at `step`", steps, MAX_STEPS,
+                     "simulation steps")
+        require_size("`bank` x `validations`", self.bank * self.validations, 1_000_000, "validation runs")
         if not isinstance(self.method, Method) or self.method is Method.CVODES:
             raise ProblemError(f"`method` must be 'rk2' or 'rk4' (got {self.method!r})")
 
@@ -226,6 +230,36 @@ class SteeringIdentificationSolution(Solution):
                                        bank_mse=float(self.bank_mse[self.chosen]),
                                        spectral_radius=float(np.max(np.abs(poles))))
 
+    def plot(self, ax: Any = None) -> Any:
+        """Validation MSE of every bank model (the chosen one marked) and the chosen model's step response.
+
+        Returns
+        -------
+        numpy.ndarray
+            The two axes.
+
+        Raises
+        ------
+        NoSolution
+            The identification failed (nothing to draw).
+        """
+        import control
+        import matplotlib.pyplot as plt
+
+        if self.system is None or self.bank_mse is None:
+            raise NoSolution(f"no figure: the identification ended with status {self.status.value}")
+        if ax is None:
+            _, ax = plt.subplots(1, 2, figsize=(10, 3.6), layout="constrained")
+        mse = np.asarray(self.bank_mse, float)
+        colors = ["C3" if k == self.chosen else "C0" for k in range(mse.size)]
+        ax[0].bar(range(mse.size), np.where(np.isfinite(mse), mse, np.nan), color=colors)
+        ax[0].set(xlabel="bank model", ylabel="validation MSE [rad^2]", title="bank (chosen in red)")
+        steps = int(max(10, round(30.0 / self.system.dt)))
+        response = control.step_response(self.system, T=np.arange(steps) * self.system.dt)
+        ax[1].plot(response.time, np.ravel(response.outputs))
+        ax[1].set(xlabel="t [s]", ylabel="heading [rad] per rad of bias", title="step response of the chosen model")
+        return ax
+
     def to_dict(self) -> dict[str, Any]:
         """Status, the chosen model (matrices, transfer function, poles) and the bank statistics."""
         out = super().to_dict()
@@ -268,7 +302,8 @@ def solve_moesp(problem: SteeringIdentification, options: MoespOptions) -> Steer
     u_val, y_val = problem.runs(problem.validations, problem.validation_duration, rng)
     models, scores, spreads = [], [], []
     for u, y in zip(u_id, y_id):
-        fit = moesp_fit(u, y, problem.order, problem.hold, horizon=options.horizon)
+        fit = moesp_fit(u, y, problem.order, problem.hold, warn=False,
+                        horizon=default_horizon(problem.order) if options.horizon is None else options.horizon)
         mse = simulate_mse(fit.system, u_val, y_val)
         models.append(fit.system)
         scores.append(mse.mean() if np.all(np.isfinite(mse)) else np.inf)

@@ -4,8 +4,9 @@
 ``dlqr`` / ``lqr`` / ``dlqe`` / ``lqe`` and certifies them with ``control.dlyap`` (``lyap`` in
 continuous time) for the problem's Q (identity by default); a continuous design with
 ``discretise`` is sampled with ``control.c2d`` and certified again in discrete time.  A design
-that claims to stabilise (no ``allow_unstable``) but whose loop is not stable is a failure
-(``solver_error``, or ``infeasible`` when only the sampling destabilises it).  ``sdp`` does
+whose certificate fails -- an LQR or Kalman gain, or poles asked inside the stability region, with
+an unstable loop, or a sampled loop that is unstable -- keeps its gains with the status
+``not_certified``; a numerical failure inside python-control is ``solver_error``.  ``sdp`` does
 the same and then searches the Lyapunov matrix P that maximises the event-trigger bound ε of
 Eq. 4.13 (:func:`~fishocp.methods.lti.trigger_bound.maximise_trigger_bound`, cvxpy + an open SDP
 solver; ``pip install 'fishocp[sdp]'``).  Neither iterates on the gains, so ``iterations`` is 0
@@ -31,6 +32,7 @@ from fishocp.methods.lti.design import (
     place_gain,
     reference_gain,
     repeated_beyond,
+    unstable,
 )
 from fishocp.methods.lti.discretise import discretise_loop
 from fishocp.methods.lti.iosys import closed_loop_system
@@ -150,6 +152,40 @@ def _failed(common: dict, status: Status, message: str) -> GainSolution:
                         stats=SolveStats(wall_time=0.0, iterations=0, backend_status="error"), **common)
 
 
+def _broken_certificate(problem: GainSynthesis, cert: Certificates, poles: np.ndarray | None,
+                        observer_poles: np.ndarray | None) -> str:
+    """Why a stabilising design's certificate fails (empty when it holds).
+
+    LQR and Kalman designs claim a stable loop (the stabilising Riccati solution); pole
+    placement claims the requested poles, so a loop that came out unstable although every
+    requested pole lies inside the stability region (unit circle, left half-plane) has failed
+    numerically.
+    """
+    cont = cert.continuous
+
+    def broken(values: np.ndarray) -> bool:
+        return bool(np.any(~np.isfinite(values)) or np.any(unstable(values, cont)))
+
+    def worst(values: np.ndarray) -> str:
+        return (f"largest Re pole {np.max(values.real):.6g} >= 0" if cont
+                else f"largest |pole| {np.max(np.abs(values)):.6g} >= 1")
+
+    reasons = []
+    if broken(cert.closed_loop_poles):
+        lqr = isinstance(problem.feedback, LQR)
+        asked_stable = poles is not None and not np.any(unstable(poles, cont))
+        if lqr or asked_stable:
+            what = f"the LQR gain ({'lqr' if cont else 'dlqr'})" if lqr else "the placed gain"
+            reasons.append(f"{what} leaves the closed loop unstable ({worst(cert.closed_loop_poles)}): "
+                           "the design is numerically unreliable (check the weights' scaling)")
+    if cert.observer_poles is not None and broken(cert.observer_poles):
+        kalman = isinstance(problem.observer, Kalman)
+        asked_stable = observer_poles is not None and not np.any(unstable(observer_poles, cont))
+        if kalman or asked_stable:
+            reasons.append(f"the observer gain leaves A - L C unstable ({worst(cert.observer_poles)})")
+    return "; ".join(reasons)
+
+
 def _synthesise(problem: GainSynthesis, options: ControlOptions, solver: str) -> GainSolution:
     start = time.perf_counter()
     model = problem.model
@@ -213,12 +249,11 @@ def _synthesise(problem: GainSynthesis, options: ControlOptions, solver: str) ->
         return _failed(common, Status.SOLVER_ERROR, f"design failed: {type(exc).__name__}: {exc}{hint}".strip())
     warnings += _stability_warnings(problem.name, cert)
     methods = f"{feedback_method}{', ' + observer_method if observer_method else ''}"
-    if not cert.stable and not problem.allow_unstable:
-        return _failed(common, Status.SOLVER_ERROR,
-                       f"design ({methods}) does not stabilise the loop: pole(s) {_unstable_poles(cert)}"
-                       f"{' (spectral abscissa ' + format(cert.spectral_abscissa, '.6g') + ')' if cont else ''}")
-    P_method = "lyap" if cont else "dlyap"
-    message = f"direct design ({methods}); P from {P_method}"
+    status = Status.OPTIMAL
+    message = f"direct design ({methods}); P from {'lyap' if cont else 'dlyap'}"
+    broken = _broken_certificate(problem, cert, common["requested_poles"], common["requested_observer_poles"])
+    if broken:
+        status, message = Status.NOT_CERTIFIED, f"{broken}; {message}"
     discretised = None
     if problem.discretise is not None:
         spec = problem.discretise
@@ -230,13 +265,14 @@ def _synthesise(problem: GainSynthesis, options: ControlOptions, solver: str) ->
             return _failed(common, Status.SOLVER_ERROR, f"discretisation failed: {type(exc).__name__}: {exc}")
         where = f"discretised at dt = {spec.dt:g} s (controller {spec.method}, plant {spec.plant_method})"
         if not discretised.stable and not problem.allow_unstable:
-            return _failed(common, Status.INFEASIBLE,
-                           f"{message}; {where}: the sampled loop is unstable, spectral radius "
-                           f"{discretised.spectral_radius:.6g} >= 1: sample faster or design slower poles")
-        message += f"; {where}: spectral radius {discretised.spectral_radius:.6g}"
-        if discretised.sigma_bound is not None:
-            message += f", ε = {discretised.sigma_bound:.3g}"
-    return GainSolution(status=Status.OPTIMAL, message=message,
+            status = Status.NOT_CERTIFIED
+            message += (f"; {where}: the sampled loop is unstable, spectral radius "
+                        f"{discretised.spectral_radius:.6g} >= 1: sample faster or design slower poles")
+        else:
+            message += f"; {where}: spectral radius {discretised.spectral_radius:.6g}"
+            if discretised.sigma_bound is not None:
+                message += f", ε = {discretised.sigma_bound:.3g}"
+    return GainSolution(status=status, message=message,
                         stats=SolveStats(wall_time=time.perf_counter() - start, iterations=0, backend_status="direct"),
                         K=problem.convention.sign * K, L=L, H=H, Kd=Kd, certificates=cert,
                         feedback_method=feedback_method, observer_method=observer_method,
