@@ -246,3 +246,15 @@ def test_codegen_refuses_continuous_design(bcd_lqr, tmp_path):
 
     with pytest.raises(ProblemError, match="continuous-time design"):
         fishocp.export_c(bcd_lqr, tmp_path / "bcd")
+
+
+def test_sampled_design_saves_and_loads(bcd_poles, tmp_path):
+    """A sampled continuous design holds only arrays: it saves, loads, and rebuilds its systems."""
+    from fishocp.core.solution import load_solution
+
+    again = load_solution(bcd_poles.save(tmp_path / "bcd_poles.npz"))
+    np.testing.assert_array_equal(again.K, bcd_poles.K)
+    assert again.discretised.spectral_radius == bcd_poles.discretised.spectral_radius
+    assert list(again.discretised.systems.closed_loop.input_labels) == ["depth_ref"]
+    np.testing.assert_allclose(again.discretised.systems.closed_loop.A, bcd_poles.discretised.systems.closed_loop.A,
+                               rtol=0, atol=0)

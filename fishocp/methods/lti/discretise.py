@@ -24,7 +24,7 @@ import numpy as np
 from fishocp.core.serialize import jsonable
 
 from .certificates import Certificates, certify
-from .iosys import LoopSystems, controller_system, plant_system
+from .iosys import LoopSystems, closed_loop_system, controller_system, plant_system
 from .model import DiscreteLTI, LTIModel
 
 __all__ = ["DiscretisedLoop", "discretise_loop"]
@@ -40,8 +40,9 @@ class DiscretisedLoop:
         Sample time (s) and the ``c2d`` methods of controller and plant.
     model
         The sampled plant (signal names kept).
-    systems
-        Sampled plant, estimator (sampled on its own), controller and their ``interconnect``.
+    continuous_model, K, L, H_continuous, Kd, prewarp_frequency, alpha, name
+        What was sampled (gains in the ``u = -K x`` convention), kept so that :attr:`systems`
+        can be rebuilt: the record itself holds only arrays, so solutions save and load.
     joint
         Whether observer and law were sampled as one controller (methods with feedthrough).
     loop_poles
@@ -65,7 +66,14 @@ class DiscretisedLoop:
     method: str
     plant_method: str
     model: DiscreteLTI
-    systems: LoopSystems
+    continuous_model: LTIModel
+    K: np.ndarray
+    L: np.ndarray | None
+    H_continuous: np.ndarray | None
+    Kd: np.ndarray | None
+    prewarp_frequency: float | None
+    alpha: float | None
+    name: str
     loop_poles: np.ndarray
     mapped_poles: np.ndarray
     spectral_radius: float
@@ -76,6 +84,12 @@ class DiscretisedLoop:
     H: np.ndarray | None
     state_feedback: Certificates | None
     joint: bool = False
+
+    @property
+    def systems(self) -> LoopSystems:
+        """Sampled plant, estimator (sampled on its own), controller and their ``interconnect``."""
+        return _sample(self.continuous_model, self.K, self.L, self.H_continuous, self.Kd, self.dt, self.method,
+                       self.plant_method, self.prewarp_frequency, self.alpha, self.name)[1]
 
     @property
     def pole_map_error(self) -> float:
@@ -132,21 +146,13 @@ def _seed_integral(controller: Any, n: int, p: int, nc: int, K: np.ndarray, dt: 
     return c * C
 
 
-def discretise_loop(model: LTIModel, K: np.ndarray, L: np.ndarray | None, H: np.ndarray | None,
-                    Kd: np.ndarray | None, systems: LoopSystems, dt: float, method: str = "zoh",
-                    plant_method: str = "zoh", prewarp_frequency: float | None = None,
-                    alpha: float | None = None) -> DiscretisedLoop:
-    """Sample the continuous loop ``systems`` of the gains at ``dt`` and certify the result.
-
-    Raises
-    ------
-    ValueError, ArithmeticError
-        ``c2d`` or the certificates fail numerically.
-    """
+def _sample(model: LTIModel, K: np.ndarray, L: np.ndarray | None, H: np.ndarray | None, Kd: np.ndarray | None,
+            dt: float, method: str, plant_method: str, prewarp_frequency: float | None, alpha: float | None,
+            name: str) -> tuple[DiscreteLTI, LoopSystems, Any, LoopSystems, bool]:
+    """``(sampled model, sampled systems, sampled state-feedback law, continuous systems, joint)``."""
     import control
 
-    if systems.estimator is not None and not isinstance(systems.estimator, control.StateSpace):
-        raise ValueError("only a linear (steady-state) estimator can be discretised")
+    systems = closed_loop_system(model, K, L, H, Kd, name=name)
     plant_c = model.ss()
     plant_d_ss = _c2d(plant_c, dt, plant_method, alpha if plant_method == "gbt" else None,
                       prewarp_frequency if plant_method in ("tustin", "bilinear") else None, plant_c.name)
@@ -155,29 +161,47 @@ def discretise_loop(model: LTIModel, K: np.ndarray, L: np.ndarray | None, H: np.
     sig = systems.signals
     extra = dict(alpha=alpha if method == "gbt" else None,
                  prewarp=prewarp_frequency if method in ("tustin", "bilinear") else None)
-    name = systems.controller.name
-    law_sf = controller_system(model, K, H, Kd, sig.state_outputs, name=name)
-    law_sf_d = _c2d(law_sf, dt, method, name=name, **extra)
+    ctrl_name = systems.controller.name
+    law_sf = controller_system(model, K, H, Kd, sig.state_outputs, name=ctrl_name)
+    law_sf_d = _c2d(law_sf, dt, method, name=ctrl_name, **extra)
     estimator = None
     joint = False
     parts = [law_sf_d]
     if systems.estimator is not None:
         estimator = _c2d(systems.estimator, dt, method, name=systems.estimator.name, **extra)
-        law = controller_system(model, K, H, Kd, sig.estimates, name=name)
+        law = controller_system(model, K, H, Kd, sig.estimates, name=ctrl_name)
         joint = bool(np.any(np.asarray(estimator.D)))
         if joint:
             joined = control.interconnect([systems.estimator, law], inplist=sig.commands + sig.outputs,
                                           inputs=sig.commands + sig.outputs, outlist=sig.inputs, outputs=sig.inputs,
-                                          name=name)
-            parts = [_c2d(joined, dt, method, name=name, **extra)]
+                                          name=ctrl_name)
+            parts = [_c2d(joined, dt, method, name=ctrl_name, **extra)]
         else:
-            parts = [estimator, _c2d(law, dt, method, name=name, **extra)]
-    controller = parts[-1]
+            parts = [estimator, _c2d(law, dt, method, name=ctrl_name, **extra)]
     plant = plant_system(model_d, state_output=systems.estimator is None)
     closed = control.interconnect([plant, *parts], inplist=sig.commands, inputs=sig.commands,
                                   outlist=sig.outputs + sig.inputs, outputs=sig.outputs + sig.inputs,
                                   name=f"{systems.closed_loop.name}_sampled")
-    A_cl = np.asarray(closed.A)
+    sampled = LoopSystems(plant=plant, estimator=estimator, controller=parts[-1], closed_loop=closed, signals=sig)
+    return model_d, sampled, law_sf_d, systems, joint
+
+
+def discretise_loop(model: LTIModel, K: np.ndarray, L: np.ndarray | None, H: np.ndarray | None,
+                    Kd: np.ndarray | None, dt: float, method: str = "zoh", plant_method: str = "zoh",
+                    prewarp_frequency: float | None = None, alpha: float | None = None,
+                    name: str = "") -> DiscretisedLoop:
+    """Sample the continuous loop of the gains (``u = -K x`` convention, observer L) at ``dt`` and certify it.
+
+    Raises
+    ------
+    ValueError, ArithmeticError
+        ``c2d`` or the certificates fail numerically.
+    """
+    import control
+
+    model_d, sampled, law_sf_d, systems, joint = _sample(model, K, L, H, Kd, dt, method, plant_method,
+                                                         prewarp_frequency, alpha, name)
+    A_cl = np.asarray(sampled.closed_loop.A)
     poles = np.linalg.eigvals(A_cl)
     rho = float(np.max(np.abs(poles))) if poles.size else 0.0
     c_poles = np.linalg.eigvals(np.asarray(systems.closed_loop.A))
@@ -186,13 +210,14 @@ def discretise_loop(model: LTIModel, K: np.ndarray, L: np.ndarray | None, H: np.
         P = np.asarray(control.dlyap(A_cl.T, np.eye(A_cl.shape[0]), method="scipy"))
         P = (P + P.T) / 2
         residual = float(np.linalg.norm(A_cl.T @ P @ A_cl - P + np.eye(A_cl.shape[0])) / max(1.0, np.linalg.norm(P)))
-    nc = len(sig.commands)
+    nc = len(sampled.signals.commands)
     H_seed = None if H is None else _seed_integral(law_sf_d, model.n, model.p, nc, K, dt)
     seed_form = H is None or H_seed is not None
     state_feedback = certify(model_d, K, None, H_seed, None) if seed_form else None
+    estimator = sampled.estimator
     return DiscretisedLoop(
-        dt=dt, method=method, plant_method=plant_method, model=model_d,
-        systems=LoopSystems(plant=plant, estimator=estimator, controller=controller, closed_loop=closed, signals=sig),
+        dt=dt, method=method, plant_method=plant_method, model=model_d, continuous_model=model, K=K, L=L,
+        H_continuous=H, Kd=Kd, prewarp_frequency=prewarp_frequency, alpha=alpha, name=name,
         loop_poles=poles, mapped_poles=np.exp(c_poles * dt), spectral_radius=rho, stable=bool(rho < 1.0),
         lyapunov_P=P, lyapunov_residual=residual,
         observer_poles=None if estimator is None else np.linalg.eigvals(np.asarray(estimator.A)),

@@ -35,7 +35,6 @@ from fishocp.methods.lti.design import (
     unstable,
 )
 from fishocp.methods.lti.discretise import discretise_loop
-from fishocp.methods.lti.iosys import closed_loop_system
 from fishocp.methods.lti.kalman import kalman_schedule
 from fishocp.methods.lti.model import warn_user
 from fishocp.methods.lti.trigger_bound import maximise_trigger_bound
@@ -258,9 +257,8 @@ def _synthesise(problem: GainSynthesis, options: ControlOptions, solver: str) ->
     if problem.discretise is not None:
         spec = problem.discretise
         try:
-            systems = closed_loop_system(model, K, L, H, Kd, name=problem.name)
-            discretised = discretise_loop(model, K, L, H, Kd, systems, spec.dt, spec.method, spec.plant_method,
-                                          spec.prewarp_frequency, spec.alpha)
+            discretised = discretise_loop(model, K, L, H, Kd, spec.dt, spec.method, spec.plant_method,
+                                          spec.prewarp_frequency, spec.alpha, name=problem.name)
         except _DESIGN_ERRORS as exc:
             return _failed(common, Status.SOLVER_ERROR, f"discretisation failed: {type(exc).__name__}: {exc}")
         where = f"discretised at dt = {spec.dt:g} s (controller {spec.method}, plant {spec.plant_method})"
