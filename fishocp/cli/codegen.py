@@ -12,13 +12,12 @@ be generated, an existing ``--out`` without ``--force``).
 """
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 
-from .app import EXIT_BAD_INPUT, EXIT_OK, app, fail
+from .app import EXIT_BAD_INPUT, EXIT_OK, app, emit_json, fail, guard
 
 __all__ = ["codegen", "codegen_target"]
 
@@ -95,14 +94,15 @@ def codegen(
     from fishocp.core.errors import BackendUnavailable, ConfigError, NoSolution, ProblemError
     from fishocp.io.codegen import export_c
 
-    try:
-        target, options = codegen_target(file, controller=controller, gain_set=gain_set)
-        lib = export_c(target, out, precision=precision, prefix=prefix, force=force, **options)
-    except (ConfigError, ProblemError, NoSolution, BackendUnavailable) as exc:
-        fail(exc, as_json, EXIT_BAD_INPUT)
-        return
+    with guard(as_json):
+        try:
+            target, options = codegen_target(file, controller=controller, gain_set=gain_set)
+            lib = export_c(target, out, precision=precision, prefix=prefix, force=force, **options)
+        except (ConfigError, ProblemError, NoSolution, BackendUnavailable) as exc:
+            fail(exc, as_json, EXIT_BAD_INPUT)
+            return
     if as_json:
-        print(json.dumps(lib.to_dict()))
+        emit_json(lib.to_dict())
     else:
         files = ", ".join(p.name for p in (*lib.headers, *lib.sources[:3]))
         more = f" (+{len(lib.sources) - 3} solver sources)" if len(lib.sources) > 3 else ""
