@@ -102,14 +102,21 @@ def test_bad_file_exits_2_with_json_error(tmp_path):
 
 
 def test_failed_design_exits_1(tmp_path):
-    path = tmp_path / "repeated.toml"
-    path.write_text('kind = "gain_synthesis"\nmodel = "steering_seed"\n[feedback]\nmethod = "poles"\n'
-                    'poles = [0.5, 0.5, 0.2]\n[solve]\nsolver = "control"\noptions = { pole_method = "place" }\n')
+    """No stabilising Riccati solution (an unobservable integrator) is a failing status and exit 1;
+    repeated poles beyond rank(B) are bad input (exit 2)."""
+    path = tmp_path / "undetectable.toml"
+    path.write_text('kind = "gain_synthesis"\nmodel = { A = [[0.0]], B = [[1.0]], C = [[1.0]], dt = 0.0 }\n'
+                    '[feedback]\nmethod = "lqr"\nQ = 0.0\nR = 1.0\n')
     result = runner.invoke(app, ["gains", str(path), "--json"])
     assert result.exit_code == 1
-    assert json.loads(result.stdout)["status"] == "solver_error"
-    header = runner.invoke(app, ["gains", str(path), "--format", "c-header"])
-    assert header.exit_code == 1
+    report = json.loads(result.stdout)
+    assert report["status"] == "not_certified" and "leaves the closed loop unstable" in report["message"]
+    assert runner.invoke(app, ["gains", str(path), "--solver", "control"]).exit_code == 1
+    repeated = tmp_path / "repeated.toml"
+    repeated.write_text('kind = "gain_synthesis"\nmodel = "steering_seed"\n[feedback]\nmethod = "poles"\n'
+                        'poles = [0.5, 0.5, 0.2]\n[solve]\nsolver = "control"\noptions = { pole_method = "place" }\n')
+    result = runner.invoke(app, ["gains", str(repeated), "--json"])
+    assert result.exit_code == 2 and "`feedback.poles` repeats 0.5" in json.loads(result.stdout)["error"]["message"]
 
 
 @pytest.mark.cli
@@ -126,3 +133,12 @@ def test_console_script_on_real_files(path):
     assert report["status"] == "optimal"
     assert done.returncode == (1 if path.stem == "gains_analyse_seed" else 0), done.stderr
     assert report["stable"] is (path.stem != "gains_analyse_seed")
+
+
+@pytest.mark.parametrize("path", GAIN_FILES, ids=lambda p: p.stem)
+def test_plot_every_gain_file(path, tmp_path):
+    """`--plot` writes the pole maps and step responses of every gains file."""
+    figure = tmp_path / f"{path.stem}.png"
+    result = runner.invoke(app, ["gains", str(path), "--json", "--plot", str(figure)])
+    assert result.exit_code == 0, result.output
+    assert figure.stat().st_size > 10_000

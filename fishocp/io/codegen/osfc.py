@@ -113,6 +113,10 @@ class ObserverFeedback:
         if solution.L is None:
             raise ProblemError(f"gain set {solution.name or '(unnamed)'} has no observer gain L: the OSFC "
                                "library needs one (add an [observer] design)")
+        if solution.model.continuous:
+            raise ProblemError(f"gain set {solution.name or '(unnamed)'} is a continuous-time design: the OSFC "
+                               "library runs the discrete observer of Eq. 4.2; design on a sampled model "
+                               "(control.c2d) or export the sampled design with `fishocp gains --format c-header`")
         A, B, C, D = solution.model.matrices()
         return cls._build(A, B, C, D, solution.gain, solution.L, solution.H, solution.Kd, u_max,
                           solution.model.dt, solution.model, names)
