@@ -41,6 +41,7 @@ _EXPORTS: dict[str, str] = {
     "SimulationSolution": "fishocp.results.simulation",
     "compare": "fishocp.results.compare", "Comparison": "fishocp.results.compare",
     # generic problems
+    "OCP": "fishocp.problems.ocp",
     "MinTimeJerk": "fishocp.problems.min_time_jerk", "MinTimeBatch": "fishocp.problems.min_time_jerk",
     "GainSynthesis": "fishocp.problems.gains", "GainAnalysis": "fishocp.problems.gains",
     "GainSet": "fishocp.problems.gains", "analyse_gains": "fishocp.problems.gains", "Poles": "fishocp.problems.gains",
@@ -119,6 +120,7 @@ if TYPE_CHECKING:  # what static checkers and IDEs see
         analyse_gains,
     )
     from fishocp.problems.min_time_jerk import MinTimeBatch, MinTimeJerk
+    from fishocp.problems.ocp import OCP
     from fishocp.results.compare import Comparison, compare
     from fishocp.results.simulation import SimulationSolution
     from fishocp.results.trajectory import Arc, ArcKind, Samples, TrajectoryResiduals, TrajectorySolution

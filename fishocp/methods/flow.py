@@ -8,7 +8,7 @@ import numpy as np
 
 from fishocp.models.base import Model, rk4_step
 
-__all__ = ["ShootingFlow"]
+__all__ = ["ShootingFlow", "CollocationFlow", "DiscreteFlow", "IntegratorFlow"]
 
 
 class ShootingFlow:
@@ -66,4 +66,87 @@ class ShootingFlow:
         before = t < self.t[0]
         x_out[before] = self.x[0]
         u_out[before] = 0.0
+        return x_out, u_out
+
+
+class CollocationFlow:
+    """``flow(t) -> (x, u)`` of a collocation solution: the collocation polynomial of each interval.
+
+    Parameters
+    ----------
+    t
+        Nodes (N+1,).
+    x
+        Node states (N+1, nx).
+    xc
+        Collocation states (N, d, nx) at ``tau[1:]``.
+    u
+        Inputs (N+1, nu) (piecewise constant; the last row repeats).
+    tau
+        ``[0, tau_1..tau_d]`` on ``[0, 1]``.
+    """
+
+    def __init__(self, t: np.ndarray, x: np.ndarray, xc: np.ndarray, u: np.ndarray, tau: np.ndarray) -> None:
+        self.t, self.x, self.xc, self.u, self.tau = t, x, xc, u, np.asarray(tau, float)
+        self.laws: dict[int, ca.Function] = {}
+
+    def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        t = np.asarray(t, float)
+        n = len(self.t) - 1
+        k = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, n - 1)
+        h = self.t[k + 1] - self.t[k]
+        s = np.clip((t - self.t[k]) / np.where(h > 0, h, 1.0), 0.0, 1.0)
+        pts = np.concatenate([self.x[:-1, None, :], self.xc], axis=1)      # (N, d+1, nx)
+        tau = self.tau
+        basis = np.ones((t.size, tau.size))
+        for j in range(tau.size):
+            for r in range(tau.size):
+                if r != j:
+                    basis[:, j] *= (s - tau[r]) / (tau[j] - tau[r])
+        x_out = np.einsum("nj,njx->nx", basis, pts[k])
+        u_out = self.u[k].copy()
+        after = t >= self.t[-1]
+        x_out[after] = self.x[-1]
+        u_out[after] = 0.0
+        before = t < self.t[0]
+        x_out[before] = self.x[0]
+        u_out[before] = 0.0
+        return x_out, u_out
+
+
+class DiscreteFlow:
+    """``flow(t) -> (x, u)`` of a discrete-time solution: the state and input of the step containing ``t``."""
+
+    def __init__(self, t: np.ndarray, x: np.ndarray, u: np.ndarray) -> None:
+        self.t, self.x, self.u = t, x, u
+        self.laws: dict[int, ca.Function] = {}
+
+    def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        t = np.asarray(t, float)
+        k = np.clip(np.searchsorted(self.t, t + 1e-12 * max(1.0, float(self.t[-1])), side="right") - 1,
+                    0, len(self.t) - 1)
+        return self.x[k].copy(), self.u[np.minimum(k, len(self.u) - 1)].copy()
+
+
+class IntegratorFlow:
+    """``flow(t) -> (x, u)`` of a multiple-shooting solution integrated by CVODES (as transcribed)."""
+
+    def __init__(self, model: Model, t: np.ndarray, x: np.ndarray, u: np.ndarray) -> None:
+        self.t, self.x, self.u = t, x, u
+        self.laws: dict[int, ca.Function] = {}
+        xs, us, hs = ca.SX.sym("x", model.nx), ca.SX.sym("u", model.nu), ca.SX.sym("h")
+        dae = {"x": xs, "p": ca.vertcat(us, hs), "ode": hs * model.f(xs, us)}
+        self._F = ca.integrator("flow_cvodes", "cvodes", dae, 0.0, 1.0, {"reltol": 1e-10, "abstol": 1e-10})
+
+    def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        t = np.asarray(t, float)
+        n = len(self.t) - 1
+        k = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, n - 1)
+        tau = np.clip(t - self.t[k], 0.0, self.t[k + 1] - self.t[k])
+        F = self._F.map(t.size)
+        x_out = np.asarray(F(x0=self.x[k].T, p=np.vstack([self.u[k].T, tau[None, :]]))["xf"]).T
+        u_out = self.u[k].copy()
+        after = t >= self.t[-1]
+        x_out[after] = self.x[-1]
+        u_out[after] = 0.0
         return x_out, u_out

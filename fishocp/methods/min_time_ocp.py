@@ -40,6 +40,11 @@ class MinTimeOCP:
     time_max
         Upper bound on the final time, s, when a feasible plan of that duration is
         known (it keeps the free final time from wandering on unstable plants).
+    x_offset
+        Origin of the scaled states, ``x_s = (x - x_offset) / x_scale`` (default 0).
+    xf_lb, xf_ub
+        Box of the final state when some entries are free (default: ``xf`` itself);
+        ``xf`` holds NaN at free entries.
     """
 
     model: Model
@@ -54,6 +59,17 @@ class MinTimeOCP:
     time_guess: float
     guess: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = field(default=None, repr=False)
     time_max: float = np.inf
+    x_offset: np.ndarray | None = None
+    xf_lb: np.ndarray | None = None
+    xf_ub: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.x_offset is None:
+            object.__setattr__(self, "x_offset", np.zeros(len(self.x0)))
+        if self.xf_lb is None:
+            object.__setattr__(self, "xf_lb", np.asarray(self.xf, float))
+        if self.xf_ub is None:
+            object.__setattr__(self, "xf_ub", np.asarray(self.xf, float))
 
 
 def describes_min_time_ocp(problem: object) -> bool:

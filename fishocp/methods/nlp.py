@@ -12,7 +12,8 @@ import numpy as np
 from fishocp.core.errors import ConfigError
 from fishocp.core.status import Status, map_status
 
-__all__ = ["NLP", "NLPResult", "solve_nlp", "ipopt_options", "nlp_status", "IPOPT_STATUS", "FATROP_STATUS"]
+__all__ = ["NLP", "NLPResult", "solve_nlp", "ipopt_options", "nlp_status", "IPOPT_STATUS", "FATROP_STATUS",
+           "SQPMETHOD_STATUS", "PLUGINS"]
 
 IPOPT_STATUS: dict[str, Status] = {
     "Solve_Succeeded": Status.OPTIMAL,
@@ -34,7 +35,14 @@ IPOPT_STATUS: dict[str, Status] = {
 """IPOPT ``return_status`` (as CasADi reports it) -> Status."""
 
 FATROP_STATUS: dict[str, Status] = {
-    "0": Status.OPTIMAL,  # fatrop's own return code for convergence
+    # fatrop's own return flags as CasADi reports them (the order of fatrop's IpSolverReturnFlag);
+    # 0 and 1 are checked by the test suite on a solve that converges and one stopped at max_iter
+    "0": Status.OPTIMAL,                 # Success
+    "1": Status.ITERATION_LIMIT,         # MaxIterExceeded
+    "2": Status.OPTIMAL_INACCURATE,      # StopAtTinyStep
+    "3": Status.OPTIMAL_INACCURATE,      # StopAtAcceptablePoint
+    "4": Status.INFEASIBLE,              # LocalInfeasibility
+    "5": Status.FEASIBLE,                # FeasiblePointFound
     "Solve_Succeeded": Status.OPTIMAL,
     "Acceptable": Status.OPTIMAL_INACCURATE,
     "Maximum_Iterations_Exceeded": Status.ITERATION_LIMIT,
@@ -42,7 +50,18 @@ FATROP_STATUS: dict[str, Status] = {
 }
 """fatrop ``return_status`` -> Status (others: solver error)."""
 
-_TABLES = {"ipopt": IPOPT_STATUS, "fatrop": FATROP_STATUS}
+SQPMETHOD_STATUS: dict[str, Status] = {
+    "Solve_Succeeded": Status.OPTIMAL,
+    "Maximum_Iterations_Exceeded": Status.ITERATION_LIMIT,
+    "Search_Direction_Becomes_Too_Small": Status.OPTIMAL_INACCURATE,
+    "Maximum_WallTime_Exceeded": Status.TIME_LIMIT,
+    "User_Requested_Stop": Status.SOLVER_ERROR,
+}
+"""CasADi ``sqpmethod`` ``return_status`` -> Status (others, e.g. a failed QP: solver error)."""
+
+_TABLES = {"ipopt": IPOPT_STATUS, "fatrop": FATROP_STATUS, "sqpmethod": SQPMETHOD_STATUS}
+PLUGINS = tuple(_TABLES)
+"""The CasADi NLP plugins fishocp drives."""
 
 
 def nlp_status(plugin: str, native: str) -> Status:
@@ -97,21 +116,36 @@ class NLPResult:
     message: str
 
 
-def solve_nlp(nlp: NLP, w0: np.ndarray, plugin: str, *, tol: float, max_iter: int,
-              plugin_options: Mapping[str, Any] | None = None, lam_g0: np.ndarray | None = None) -> NLPResult:
-    """Build and solve ``nlp`` with CasADi plugin ``plugin`` (``"ipopt"`` or ``"fatrop"``).
+DEFAULT_TIME_LIMIT = 300.0
+"""Default wall-time limit of one NLP solve, s (raise it with the ``time_limit`` option)."""
 
-    IPOPT runs with :func:`ipopt_options` (warm-started when ``lam_g0`` is given);
-    ``plugin_options`` override the plugin's options by name.
+
+def solve_nlp(nlp: NLP, w0: np.ndarray, plugin: str, *, tol: float, max_iter: int,
+              plugin_options: Mapping[str, Any] | None = None, lam_g0: np.ndarray | None = None,
+              time_limit: float = DEFAULT_TIME_LIMIT) -> NLPResult:
+    """Build and solve ``nlp`` with CasADi plugin ``plugin`` (``"ipopt"``, ``"fatrop"`` or ``"sqpmethod"``).
+
+    IPOPT runs with :func:`ipopt_options` (warm-started when ``lam_g0`` is given) and
+    ``max_wall_time = time_limit`` (status ``time_limit`` when reached); fatrop has no
+    wall-time option and is bounded by ``max_iter`` only; sqpmethod uses the ``qrqp``
+    QP solver.  ``plugin_options`` override the plugin's options by name.
     """
     extra = dict(plugin_options or {})
     if plugin == "ipopt":
+        if np.isfinite(time_limit):
+            extra.setdefault("max_wall_time", float(time_limit))
         opts: dict[str, Any] = ipopt_options(tol, max_iter, warm_start=lam_g0 is not None, **extra)
     elif plugin == "fatrop":
         inner = {"print_level": 0, "tol": tol, "max_iter": max_iter}
         inner.update(extra)
         opts = {"fatrop": inner, "structure_detection": "auto", "print_time": False, "error_on_fail": False,
                 "expand": True, "equality": [bool(lo == hi) for lo, hi in zip(nlp.lbg, nlp.ubg)]}
+    elif plugin == "sqpmethod":
+        opts = {"qpsol": "qrqp", "max_iter": max_iter, "tol_pr": tol, "tol_du": tol, "print_header": False,
+                "print_iteration": False, "print_status": False, "print_time": False, "error_on_fail": False,
+                "qpsol_options": {"print_iter": False, "print_header": False, "print_info": False,
+                                  "error_on_fail": False}}
+        opts.update(extra)
     else:  # pragma: no cover - guarded by the registry
         raise ConfigError(f"unknown NLP plugin {plugin!r}")
     problem = {"x": nlp.w, "f": nlp.f, "g": nlp.g}

@@ -192,7 +192,7 @@ class RefinedTranscription:
         """Nodes ``t``, ``x``, ``u`` (physical) and the arcs, from scaled ``w``."""
         ocp = self.ocp
         durations = w[self.index["tau"][0]] * self.t_scale
-        xs = [w[s] * ocp.x_scale for s in self.index["x"]]
+        xs = [ocp.x_offset + w[s] * ocp.x_scale for s in self.index["x"]]
         t_nodes, x_nodes, u_nodes, arcs = [0.0], [xs[0]], [], []
         node, start = 0, 0.0
         free = iter(self.index["u"])
@@ -226,8 +226,11 @@ def transcribe_arcs(ocp: MinTimeOCP, arcs: list[ArcPlan], t_scale: float, steps:
     xs, us = ocp.x_scale, ocp.u_scale
     subs = tuple(max(min_subintervals, a.count) for a in arcs)
     # step Functions built once in SX and called on MX symbols: the NLP graph stays small
+    off = ocp.x_offset
     xs_sym, u_sym, h_sym = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("h")
-    shoot = ca.Function("shoot", [xs_sym, u_sym, h_sym], [rk4_step(model.f, xs_sym * xs, u_sym, h_sym, steps) / xs])
+    # the dynamics in scaled states, x_s' = f(off + S x_s, u) / S, integrated as such
+    f_scaled = ca.Function("f_scaled", [xs_sym, u_sym], [model.f(off + xs_sym * xs, u_sym) / xs])
+    shoot = ca.Function("shoot", [xs_sym, u_sym, h_sym], [rk4_step(f_scaled, xs_sym, u_sym, h_sym, steps)])
     tau = ca.MX.sym("tau", len(arcs))
     w_x = [ca.MX.sym(f"X{k}", nx) for k in range(sum(subs) + 1)]
     w, lbw, ubw, g, lbg, ubg = [tau], [np.zeros(len(arcs))], [np.full(len(arcs), np.inf)], [], [], []
@@ -244,17 +247,18 @@ def transcribe_arcs(ocp: MinTimeOCP, arcs: list[ArcPlan], t_scale: float, steps:
 
     laws: dict[int, ca.Function] = {}
     node = 0
-    add_var(w_x[0], ocp.x0 / xs, ocp.x0 / xs, "x")
+    add_var(w_x[0], (ocp.x0 - off) / xs, (ocp.x0 - off) / xs, "x")
     for a, (plan, m) in enumerate(zip(arcs, subs)):
         h = tau[a] * t_scale / m
         if plan.kind is ArcKind.BOUNDARY:
             entry, law, _ = boundary_law(ocp, plan.state, plan.side)
             laws[a] = law
-            f_cl = ca.Function("f_closed_loop", [xs_sym, u_sym], [model.f(xs_sym, law(xs_sym))])
+            x_phys = off + xs_sym * xs
+            f_cl = ca.Function("f_closed_loop", [xs_sym, u_sym], [model.f(x_phys, law(x_phys)) / xs])
             shoot_cl = ca.Function("shoot_closed_loop", [xs_sym, h_sym],
-                                   [rk4_step(f_cl, xs_sym * xs, ca.DM.zeros(nu), h_sym, steps) / xs])
-            law_scaled = ca.Function("u_boundary_scaled", [xs_sym], [law(xs_sym * xs) / us])
-            g.append(entry(w_x[node] * xs) / np.maximum(xs[plan.state], 1e-300))
+                                   [rk4_step(f_cl, xs_sym, ca.DM.zeros(nu), h_sym, steps)])
+            law_scaled = ca.Function("u_boundary_scaled", [xs_sym], [law(x_phys) / us])
+            g.append(entry(off + w_x[node] * xs) / np.maximum(xs[plan.state], 1e-300))
             lbg.append(np.zeros(entry.size1_out(0)))
             ubg.append(np.zeros(entry.size1_out(0)))
         for j in range(m):
@@ -274,8 +278,9 @@ def transcribe_arcs(ocp: MinTimeOCP, arcs: list[ArcPlan], t_scale: float, steps:
                 x_next = shoot(xk, uk * us, h)
             node += 1
             last = node == sum(subs)
-            lb = ocp.xf / xs if last else ocp.x_lb / xs
-            ub = ocp.xf / xs if last else ocp.x_ub / xs
+            lb = (ocp.xf_lb if last else ocp.x_lb) - off
+            ub = (ocp.xf_ub if last else ocp.x_ub) - off
+            lb, ub = lb / xs, ub / xs
             add_var(w_x[node], lb, ub, "x")
             g.append(w_x[node] - x_next)
             lbg.append(np.zeros(nx))
@@ -310,7 +315,7 @@ def refined_guess(rt: RefinedTranscription, t_grid: np.ndarray, flow) -> np.ndar
         node_times += list(starts[a] + durations[a] * np.arange(1, m + 1) / m)
     x_nodes, u_nodes = flow(np.asarray(node_times))
     for s, xk in zip(rt.index["x"], x_nodes):
-        w0[s] = xk / ocp.x_scale
+        w0[s] = (xk - ocp.x_offset) / ocp.x_scale
     free_nodes = []
     k = 0
     for a, (plan, m) in enumerate(zip(rt.arcs, rt.subintervals)):

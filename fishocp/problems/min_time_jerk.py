@@ -20,11 +20,13 @@ from fishocp.core.registry import kinds, register_backend
 from fishocp.core.solution import SolveStats
 from fishocp.core.status import Status
 from fishocp.core.validation import require_finite, require_positive
-from fishocp.methods import min_time  # noqa: F401  (registers the numerical backends)
 from fishocp.methods.jerk_profiles import Structure, solve_batch, solve_profile
 from fishocp.methods.min_time_ocp import MinTimeOCP
 from fishocp.models.triple_integrator import TripleIntegrator
 from fishocp.results.trajectory import Arc, ArcKind, TrajectorySolution
+
+from . import ocp_backend  # noqa: F401  (registers the numerical backends)
+from .ocp import OCP
 
 __all__ = ["MinTimeJerk", "MinTimeBatch", "AnalyticOptions", "solve_analytic"]
 
@@ -111,11 +113,16 @@ class MinTimeJerk(Problem):
             u_ub=np.array([self.jerk_max]),
             x_lb=np.array([-big, -self.velocity_max, -self.acceleration_max]),
             x_ub=np.array([big, self.velocity_max, self.acceleration_max]),
-            x_scale=np.array([max(self.distance, abs(self.start), abs(self.target)), v_peak, a_peak]),
+            x_scale=np.array([self.distance, v_peak, a_peak]),
+            x_offset=np.array([self.start, 0.0, 0.0]),  # positions relative to the start: a small move far out stays exact
             u_scale=np.array([self.jerk_max]),
             time_guess=t_guess,
             guess=guess,
         )
+
+    def to_ocp(self, intervals: int = 100) -> OCP:
+        """The same move as a general :class:`fishocp.OCP` (what the numerical backends solve)."""
+        return OCP.from_min_time(self.ocp(), intervals=intervals)
 
     def kinematics(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Position, velocity, acceleration: the states themselves, (n, 3)."""

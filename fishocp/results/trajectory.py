@@ -89,10 +89,15 @@ def structure_name(arcs: Sequence[Arc], direction: float = 1.0) -> str:
 
 @dataclass(frozen=True)
 class Samples:
-    """Named arrays of a sampled trajectory: ``samples.t``, ``samples.<state or input name>``."""
+    """Named arrays of a sampled trajectory: ``samples.t``, ``samples.<state or input name>``.
+
+    ``states`` (n, nx) and ``inputs`` (n, nu) hold the same numbers as arrays, in model order.
+    """
 
     t: np.ndarray
     values: Mapping[str, np.ndarray]
+    states: np.ndarray | None = None
+    inputs: np.ndarray | None = None
 
     def __getattr__(self, name: str) -> np.ndarray:
         try:
@@ -132,10 +137,12 @@ class TrajectoryResiduals:
     boundary_defect: float
     input_violation: float
     state_violation: float
+    path_violation: float = 0.0
 
     def ok(self, tol: float = 1e-6) -> bool:
         """All defects below ``tol`` (scaled) and no bound violated."""
-        return self.dynamics_defect <= tol and self.boundary_defect <= tol and self.input_violation <= 0 and self.state_violation <= 0
+        return (self.dynamics_defect <= tol and self.boundary_defect <= tol and self.input_violation <= 0
+                and self.state_violation <= 0 and self.path_violation <= tol)
 
     def to_dict(self) -> dict[str, float]:
         """JSON-safe dictionary."""
@@ -161,6 +168,15 @@ class TrajectorySolution(Solution):
         The detected or analytic arcs.
     last_iterate
         On failure, the solver's last iterate ``(t, x, u)`` for diagnosis, else ``None``.
+    parameters
+        Optimal (or fixed) parameters of a general OCP, else ``None``.
+    objective
+        Optimal objective value (physical units), when the backend reports one.
+    check
+        What :meth:`residuals` checks against: an object with ``model``, ``x0``, ``xf`` (NaN
+        where free), input/state boxes and ``x_scale`` (optionally ``x_offset`` and a path
+        constraint Function ``path(x, u, t)`` with ``lbg``, ``ubg``, ``path_at_end``);
+        ``None`` means ``problem.ocp()``.
     """
 
     t: np.ndarray | None = None
@@ -173,6 +189,9 @@ class TrajectorySolution(Solution):
     arcs: tuple[Arc, ...] = ()
     last_iterate: tuple[np.ndarray, np.ndarray, np.ndarray] | None = field(default=None, repr=False)
     flow: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = field(default=None, repr=False, compare=False)
+    parameters: np.ndarray | None = None
+    objective: float | None = None
+    check: Any = field(default=None, repr=False, compare=False)
 
     @property
     def final_time(self) -> float | None:
@@ -193,8 +212,10 @@ class TrajectorySolution(Solution):
         x, u = self.flow(tt)
         values = {n: x[:, i] for i, n in enumerate(self.state_names)}
         values.update({n: u[:, i] for i, n in enumerate(self.input_names)})
-        values.update(self.problem.derived_quantities(x, u))
-        return Samples(tt, values)
+        derived = getattr(self.problem, "derived_quantities", None)
+        if derived is not None:
+            values.update(derived(x, u))
+        return Samples(tt, values, states=x, inputs=u)
 
     def kinematics(self, t: ArrayLike) -> np.ndarray:
         """Position, velocity and acceleration at ``t``: (n, 3) array, for :func:`fishocp.results.compare`."""
@@ -211,26 +232,42 @@ class TrajectorySolution(Solution):
         """
         if self.x is None:
             raise NoSolution(f"no trajectory: the solve ended with status {self.status.value}")
-        ocp = self.problem.ocp()
+        ocp = self.check if self.check is not None else self.problem.ocp()
         xs = ocp.x_scale
+        off = np.asarray(getattr(ocp, "x_offset", np.zeros_like(xs)), float)
         h = np.diff(self.t)
-        laws = getattr(self.flow, "laws", {}) or {}
         ends = np.empty((len(h), ocp.model.nx))
-        groups: dict[int | None, list[int]] = {}
-        for k in range(len(h)):
-            law = laws.get(k)
-            groups.setdefault(None if law is None else id(law), []).append(k)
-        law_by_id = {id(law): law for law in laws.values()}
-        for key, idx in groups.items():
-            step = _reintegrator(ocp.model, xs, law_by_id.get(key)).map(len(idx))
-            p = np.vstack([self.u[idx].T, h[idx][None, :]])
-            ends[idx] = (np.asarray(step(x0=(self.x[idx] / xs).T, p=p)["xf"]).T) * xs
+        if getattr(ocp.model, "discrete", False):  # a discrete step: the defect is the step itself
+            if len(h):
+                ends[:] = np.asarray(ocp.model.f.map(len(h))(self.x[:-1].T, self.u[:-1].T)).T
+        else:
+            laws = getattr(self.flow, "laws", {}) or {}
+            groups: dict[int | None, list[int]] = {}
+            for k in range(len(h)):
+                law = laws.get(k)
+                groups.setdefault(None if law is None else id(law), []).append(k)
+            law_by_id = {id(law): law for law in laws.values()}
+            for key, idx in groups.items():
+                step = _reintegrator(ocp.model, xs, off, law_by_id.get(key)).map(len(idx))
+                p = np.vstack([self.u[idx].T, h[idx][None, :]])
+                ends[idx] = (np.asarray(step(x0=((self.x[idx] - off) / xs).T, p=p)["xf"]).T) * xs + off
         defect = float(np.max(np.abs(ends - self.x[1:]) / xs)) if len(h) else 0.0
-        bc = max(float(np.max(np.abs(self.x[0] - ocp.x0) / xs)), float(np.max(np.abs(self.x[-1] - ocp.xf) / xs)))
-        u_viol = float(max(0.0, np.max(self.u - ocp.u_ub), np.max(ocp.u_lb - self.u)))
         with np.errstate(invalid="ignore"):
+            e0 = np.abs(self.x[0] - np.asarray(ocp.x0, float)) / xs
+            ef = np.abs(self.x[-1] - np.asarray(ocp.xf, float)) / xs
+            bc = float(max(np.nanmax(np.append(e0, 0.0)), np.nanmax(np.append(ef, 0.0))))
+            u_viol = float(max(0.0, np.max(self.u - ocp.u_ub), np.max(ocp.u_lb - self.u)))
             x_viol = float(max(0.0, np.nanmax(self.x - ocp.x_ub), np.nanmax(ocp.x_lb - self.x)))
-        return TrajectoryResiduals(defect, bc, u_viol, x_viol)
+        path_viol = 0.0
+        path = getattr(ocp, "path", None)
+        if path is not None and len(self.t):
+            g = np.atleast_2d(np.asarray(path.map(len(self.t))(self.x.T, self.u.T, self.t[None, :]), float))
+            lbg = np.asarray(ocp.lbg, float)[:, None]
+            ubg = np.asarray(ocp.ubg, float)[:, None]
+            cols = slice(None) if getattr(ocp, "path_at_end", True) else slice(0, len(self.t) - 1)
+            with np.errstate(invalid="ignore"):
+                path_viol = float(max(0.0, np.nanmax((g - ubg)[:, cols]), np.nanmax((lbg - g)[:, cols])))
+        return TrajectoryResiduals(defect, bc, u_viol, x_viol, path_viol)
 
     def to_dict(self, *, samples: bool = False) -> dict[str, Any]:
         """JSON-safe dictionary; ``samples=True`` adds the node arrays."""
@@ -253,14 +290,14 @@ class TrajectorySolution(Solution):
         return plot_trajectory(self, ax=ax)
 
 
-def _reintegrator(model: Any, x_scale: np.ndarray, law: Any = None) -> Any:
+def _reintegrator(model: Any, x_scale: np.ndarray, x_offset: np.ndarray, law: Any = None) -> Any:
     """CVODES over one interval of length ``h`` (a parameter), in scaled states, ``p = [u, h]``."""
     import casadi as ca
 
     x = ca.SX.sym("x", model.nx)
     u = ca.SX.sym("u", model.nu)
     h = ca.SX.sym("h")
-    x_phys = x * x_scale
+    x_phys = x_offset + x * x_scale
     u_used = law(x_phys) if law is not None else u
     ode = h * model.f(x_phys, u_used) / x_scale
     dae = {"x": x, "p": ca.vertcat(u, h), "ode": ode}

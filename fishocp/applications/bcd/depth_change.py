@@ -25,6 +25,7 @@ from fishocp.core.validation import require_finite, require_in
 from fishocp.methods.min_time_ocp import MinTimeOCP
 from fishocp.models.bcd import BCD, BCDParams
 from fishocp.problems.min_time_jerk import MinTimeJerk
+from fishocp.problems.ocp import OCP
 
 __all__ = ["BCDMinTimeDepthChange", "FeasibilityReport"]
 
@@ -165,6 +166,10 @@ class BCDMinTimeDepthChange(Problem):
             guess=guess,
             time_max=1.05 * t_plan,  # the safe plan is feasible: the optimum is no longer
         )
+
+    def to_ocp(self, intervals: int = 100) -> OCP:
+        """The same move as a general :class:`fishocp.OCP` (what the numerical backends solve)."""
+        return OCP.from_min_time(self.ocp(), intervals=intervals)
 
     def kinematics(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Depth, velocity and acceleration (from ``f``), (n, 3)."""
