@@ -1,5 +1,9 @@
-"""The compiled event-triggered MPC: the QP set up once in OSQP, updated and warm-started each step.
+"""The compiled event-triggered MPC: a configuration of :class:`~fishocp.control.linear_mpc.LinearMPC`.
 
+The ``"petc"`` cost is :class:`LinearMPC` on the integrator-augmented model of Eq. 4.6 with
+the PETC law Eq. 4.18 as its pre-stabilising ``feedback`` (condensed QP, ``Q = 0``, ``R =
+rho``, no terminal cost); the ``"lqr"`` cost is :class:`LinearMPC` with the stage weight
+of :attr:`EventTriggeredMPC.Q`, ``R = rho`` and the Riccati terminal cost (sparse QP).
 See :mod:`fishocp.control.mpc.problem` for the QP and the two costs.
 """
 from __future__ import annotations
@@ -11,11 +15,12 @@ import numpy as np
 
 from fishocp.core.errors import ProblemError
 from fishocp.core.status import Status
-from fishocp.methods.qp import QPSolver
+from fishocp.control.linear_mpc import LinearMPC
+from fishocp.methods.lti.model import DiscreteLTI, matrix_tuple
 
 from .problem import EventTriggeredMPC, MPCCost, augmented_model, petc_gain
 
-__all__ = ["MPCController", "MPCPlan", "StepResult"]
+__all__ = ["MPCController", "MPCPlan", "StepResult", "linear_mpc"]
 
 
 @dataclass(frozen=True)
@@ -43,6 +48,19 @@ class StepResult:
     solution: MPCPlan | None
 
 
+def linear_mpc(problem: EventTriggeredMPC) -> LinearMPC:
+    """The :class:`LinearMPC` configuration of ``problem`` on the augmented model ``x' = [x; q]`` (Eq. 4.6)."""
+    Aa, Ba = augmented_model(problem.model)
+    model = DiscreteLTI(A=matrix_tuple(Aa), B=matrix_tuple(Ba), C=matrix_tuple(np.eye(Aa.shape[0])),
+                        dt=problem.model.dt, name="steering_augmented")
+    bounds = dict(u_bounds=problem.bias_max, du_bounds=problem.rate_max, eps=problem.eps)
+    if problem.cost is MPCCost.PETC:
+        return LinearMPC(model, problem.horizon, Q=0.0, R=problem.input_weight, P=None,
+                         feedback=petc_gain(problem.gains)[None, :], formulation="condensed", **bounds)
+    return LinearMPC(model, problem.horizon, Q=problem.Q, R=problem.input_weight, P="dare", formulation="sparse",
+                     **bounds)
+
+
 class MPCController:
     """A compiled :class:`EventTriggeredMPC`: ``step(x, u_prev, ...)`` updates, warm-starts, solves."""
 
@@ -50,15 +68,19 @@ class MPCController:
         if solver not in ("osqp", "qpsolvers"):
             raise ProblemError(f"`solver` must be 'osqp' or 'qpsolvers' (got {solver!r})")
         self.problem, self.solver = problem, solver
-        self.m = problem.qp_matrices()
         self.N = problem.horizon
         self.Aa, self.Ba = augmented_model(problem.model)
         self.Q, (self.K_lqr, self.P_T) = problem.Q, problem.lqr()
-        self.qp = QPSolver(self.m["P"], np.zeros(self.m["A"].shape[1]), self.m["A"], self.m["l"], self.m["u"],
-                           eps_abs=problem.eps, eps_rel=problem.eps)
-        # per-step data, precomputed so that a step is one bound update + one warm-started solve
-        self._E, self._F, self._l0, self._u0 = self.m["E"], self.m["F"], self.m["l"], self.m["u"]
         self._petc = problem.cost is MPCCost.PETC
+        self.linear = linear_mpc(problem)
+        self._m = None
+
+    @property
+    def m(self) -> dict:
+        """The QP matrices of :meth:`EventTriggeredMPC.qp_matrices` (reference path)."""
+        if self._m is None:
+            self._m = self.problem.qp_matrices()
+        return self._m
 
     def solve(self, x: np.ndarray, u_prev: float = 0.0) -> tuple[Status, MPCPlan | None]:
         """Solve the QP at augmented state ``x`` (4,) with previous input ``u_prev`` rad.
@@ -69,10 +91,12 @@ class MPCController:
         x = np.asarray(x, float)
         t0 = time.perf_counter()
         if self.solver == "osqp":
-            shift = self._E @ x + self._F * u_prev
-            self.qp.update(l=self._l0 - shift, u=self._u0 - shift)
-            res = self.qp.solve()  # failures map to a Status, never raise
-            status, w, iters = res.status, res.x, res.iterations
+            step = self.linear.step(x, u_prev=u_prev)  # failures map to a Status, never raise
+            elapsed = time.perf_counter() - t0
+            if step.plan is None:
+                return step.status, None
+            return step.status, MPCPlan(step.plan.inputs[:, 0], step.plan.states, step.plan.cost, step.iterations,
+                                        elapsed)
         else:
             import qpsolvers
 

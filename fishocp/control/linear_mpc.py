@@ -1,0 +1,445 @@
+"""``fishocp.LinearMPC``: linear MPC for any discrete LTI model, one OSQP workspace updated per step.
+
+.. math::
+
+    \\min \\sum_{k=0}^{N-1} \\|x_k - r_k\\|^2_Q + \\|v_k - v^r_k\\|^2_R + \\|x_N - r_N\\|^2_P
+    + \\rho \\sum_k \\|s_k\\|_1
+
+subject to ``x_{k+1} = A x_k + B u_k``, ``u_lb <= u_k <= u_ub``, ``du_lb <= u_k - u_{k-1} <=
+du_ub`` and the soft state box ``x_lb - s_k <= x_k <= x_ub + s_k``, ``s_k >= 0`` (an exact
+L1 penalty: a measured state outside the box never makes the QP infeasible).  ``v_k``
+is the input ``u_k``, or -- with a pre-stabilising ``feedback`` gain ``K`` (the
+closed-loop paradigm) -- the deviation ``c_k = u_k + K x_k`` from the law ``u = -K x``.
+
+``P`` is the discrete Riccati solution by default (the first input then equals the
+infinite-horizon LQR input when no bound is active).  The QP is *sparse* (inputs and
+states are variables, the dynamics equality rows) or *condensed* (inputs -- or
+deviations -- only, states eliminated); it is set up once in OSQP and each
+:meth:`LinearMPC.step` only updates the vectors that depend on ``x_0``, ``u_{-1}`` and
+the reference, warm-starts and solves.
+
+The steering event-triggered MPC (:class:`~fishocp.control.mpc.EventTriggeredMPC`) is
+a configuration of this class on the integrator-augmented model of Eq. 4.6.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+
+from fishocp.core.errors import ProblemError
+from fishocp.core.status import Status
+from fishocp.core.validation import require_int, require_positive
+from fishocp.methods.lti.model import DiscreteLTI, as_model, weight_matrix
+from fishocp.methods.qp import QPSolver
+
+__all__ = ["LinearMPC", "MPCStep", "LinearPlan"]
+
+
+@dataclass(frozen=True)
+class LinearPlan:
+    """The predicted plan of one step: ``inputs`` (N, nu), ``states`` (N+1, nx), its ``cost``."""
+
+    inputs: np.ndarray
+    states: np.ndarray
+    cost: float
+
+
+@dataclass(frozen=True)
+class MPCStep:
+    """What :meth:`LinearMPC.step` and :meth:`~fishocp.control.nonlinear_mpc.NonlinearMPC.step` return.
+
+    Attributes
+    ----------
+    u
+        The input to apply now, (nu,) (``nan`` when the solve failed).
+    status
+        Mapped solver status.
+    plan
+        The predicted plan, or ``None`` on failure.
+    iterations
+        Solver iterations (OSQP ADMM iterations, IPOPT/SQP iterations).
+    time
+        Wall time of the step (update + solve + decode), s.
+    """
+
+    u: np.ndarray
+    status: Status
+    plan: Any
+    iterations: int
+    time: float
+
+    @property
+    def ok(self) -> bool:
+        """Whether the step has a usable optimal plan."""
+        return self.status.has_solution and not self.status.is_inaccurate
+
+
+def _box(name: str, value: Any, n: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(lb, ub)`` from ``None``, a symmetric scalar bound ``b`` (``-b <= . <= b``) or a pair."""
+    if value is None:
+        return None
+    if np.isscalar(value):
+        b = require_positive(name, value, allow_inf=True)
+        return np.full(n, -b), np.full(n, b)
+    try:
+        lo, hi = value
+    except (TypeError, ValueError) as exc:
+        raise ProblemError(f"`{name}` must be a scalar bound or a pair (lower, upper) (got {value!r})") from exc
+    lb = np.broadcast_to(np.asarray(lo, float), (n,)).copy() if np.ndim(lo) <= 1 else None
+    ub = np.broadcast_to(np.asarray(hi, float), (n,)).copy() if np.ndim(hi) <= 1 else None
+    if lb is None or ub is None or lb.shape != (n,) or ub.shape != (n,):
+        raise ProblemError(f"`{name}` bounds must have {n} entries (got {value!r})")
+    if np.isnan(lb).any() or np.isnan(ub).any():
+        raise ProblemError(f"`{name}` must not contain NaN")
+    if np.any(lb > ub):
+        raise ProblemError(f"`{name}`: lower bound exceeds upper bound ({lb.tolist()} > {ub.tolist()})")
+    return lb, ub
+
+
+class LinearMPC:
+    """Linear MPC on a discrete LTI model (see the module docstring).
+
+    Parameters
+    ----------
+    model
+        A :class:`~fishocp.methods.lti.model.DiscreteLTI`, a ``control.StateSpace`` /
+        ``TransferFunction`` with a numeric ``dt > 0`` (``dt=True`` is refused), a preset name
+        or a table of ``A, B, C, dt``.  States are the model's state vector.
+    horizon
+        Prediction horizon ``N`` (>= 1).
+    Q, R
+        Stage weights: ``Q`` (nx x nx, positive semidefinite; scalar or diagonal accepted),
+        ``R`` (nu x nu, positive definite).
+    P
+        Terminal weight: ``"dare"`` (default: the discrete Riccati solution for ``Q``, ``R``;
+        with ``feedback``, that of the closed loop ``A - B K``), ``None`` / ``0`` for none,
+        or a matrix.
+    u_bounds
+        ``|u| <= b`` (a scalar) or ``(lb, ub)``.
+    du_bounds
+        Rate bound ``|u_k - u_{k-1}| <= b`` or ``(lb, ub)`` per step.
+    x_bounds
+        Soft state box ``(lb, ub)`` (``inf`` entries are open), with L1 weight ``soft_weight``.
+    soft_weight
+        Weight of the L1 penalty on state-box violations.
+    feedback
+        Pre-stabilising gain ``K`` (nu x nx): the decision variables become the deviations
+        ``c = u + K x`` and ``R`` weighs them (condensed formulation only).
+    formulation
+        ``"sparse"`` (default) or ``"condensed"``.
+    eps
+        OSQP absolute and relative tolerance.
+    max_iter
+        OSQP iteration limit per step.
+    """
+
+    def __init__(self, model: Any, horizon: int, Q: Any, R: Any, *, P: Any = "dare", u_bounds: Any = None,
+                 du_bounds: Any = None, x_bounds: Any = None, soft_weight: float = 1e4, feedback: Any = None,
+                 formulation: str = "sparse", eps: float = 1e-6, max_iter: int = 4000) -> None:
+        self.model: DiscreteLTI = as_model(model)
+        A, B, _, _ = self.model.matrices()
+        nx, nu = B.shape
+        self.A, self.B, self.nx, self.nu = A, B, nx, nu
+        self.N = N = require_int("horizon", horizon, minimum=1, maximum=100_000)
+        self.Q = weight_matrix("Q", Q, nx, definite=False)
+        self.R = weight_matrix("R", R, nu, definite=True)
+        if formulation not in ("sparse", "condensed"):
+            raise ProblemError(f"`formulation` must be 'sparse' or 'condensed' (got {formulation!r})")
+        self.formulation = formulation
+        self.K = None
+        if feedback is not None:
+            K = np.atleast_2d(np.asarray(feedback, float))
+            if K.shape != (nu, nx) or not np.all(np.isfinite(K)):
+                raise ProblemError(f"`feedback` must be a finite {nu}x{nx} gain (got shape {K.shape})")
+            if formulation != "condensed":
+                raise ProblemError("`feedback` (deviations from u = -K x) needs `formulation = 'condensed'`")
+            self.K = K
+        self.P = self._terminal(P)
+        self.u_box = _box("u_bounds", u_bounds, nu)
+        self.du_box = _box("du_bounds", du_bounds, nu)
+        self.x_box = _box("x_bounds", x_bounds, nx)
+        self.soft_weight = require_positive("soft_weight", soft_weight)
+        self.eps = require_positive("eps", eps)
+        require_int("max_iter", max_iter, minimum=1)
+        self._build()
+        self.qp = QPSolver(self._H, self._q0, self._Acon, self._l0, self._u0, eps_abs=eps, eps_rel=eps,
+                           max_iter=max_iter)
+        self._q_dirty = False
+
+    # ------------------------------------------------------------------ setup
+    def _terminal(self, P: Any) -> np.ndarray:
+        nx = self.nx
+        if isinstance(P, str):
+            if P != "dare":
+                raise ProblemError(f"`P` must be 'dare', None or a matrix (got {P!r})")
+            import scipy.linalg
+
+            A = self.A if self.K is None else self.A - self.B @ self.K
+            try:
+                if self.K is None:
+                    return scipy.linalg.solve_discrete_are(A, self.B, self.Q, self.R)
+                Qk = self.Q + self.K.T @ self.R @ self.K
+                return scipy.linalg.solve_discrete_lyapunov(A.T, Qk)
+            except (np.linalg.LinAlgError, ValueError) as exc:
+                raise ProblemError(f"`P` = 'dare': the Riccati equation has no stabilising solution for this "
+                                   f"model and Q, R ({exc}); give P explicitly") from exc
+        if P is None or (np.isscalar(P) and P == 0):
+            return np.zeros((nx, nx))
+        return weight_matrix("P", P, nx, definite=False)
+
+    def _build(self) -> None:
+        A, B, Q, R, P, N, nx, nu = self.A, self.B, self.Q, self.R, self.P, self.N, self.nx, self.nu
+        rows: list[Any] = []
+        lo: list[np.ndarray] = []
+        hi: list[np.ndarray] = []
+        E: list[np.ndarray] = []        # rows' dependence on x_0 (bounds are l - E x0)
+        F: list[np.ndarray] = []        # and on u_{-1}
+        self._rate_first = None
+        if self.formulation == "condensed":
+            AK = A if self.K is None else A - B @ self.K
+            Phi = np.zeros(((N + 1) * nx, nx))
+            Gam = np.zeros(((N + 1) * nx, N * nu))
+            Phi[:nx] = np.eye(nx)
+            for k in range(N):
+                Phi[(k + 1) * nx:(k + 2) * nx] = AK @ Phi[k * nx:(k + 1) * nx]
+                Gam[(k + 1) * nx:(k + 2) * nx] = AK @ Gam[k * nx:(k + 1) * nx]
+                Gam[(k + 1) * nx:(k + 2) * nx, k * nu:(k + 1) * nu] = B
+            if self.K is None:
+                T, S = np.eye(N * nu), np.zeros((N * nu, nx))
+            else:
+                Kb = np.kron(np.eye(N), self.K)
+                T = np.eye(N * nu) - Kb @ Gam[:N * nx]
+                S = -Kb @ Phi[:N * nx]
+            Qbar = sp.block_diag([Q] * (N - 1) + [P]).toarray() if N > 1 else P.copy()
+            G1 = Gam[nx:]
+            H = 2.0 * (G1.T @ Qbar @ G1 + np.kron(np.eye(N), R))
+            self._Phi, self._Gam, self._T, self._S, self._Qbar = Phi, Gam, T, S, Qbar
+            nv = N * nu
+            if self.u_box is not None:
+                rows.append(T)
+                E.append(S)
+                F.append(np.zeros((N * nu, nu)))
+                lo.append(np.tile(self.u_box[0], N))
+                hi.append(np.tile(self.u_box[1], N))
+            if self.du_box is not None:
+                D = np.eye(N * nu) - np.eye(N * nu, k=-nu)
+                f = np.zeros((N * nu, nu))
+                f[:nu] = -np.eye(nu)
+                self._rate_first = (sum(r.shape[0] for r in rows), nu)
+                rows.append(D @ T)
+                E.append(D @ S)
+                F.append(f)
+                lo.append(np.tile(self.du_box[0], N))
+                hi.append(np.tile(self.du_box[1], N))
+            self._soft = None
+            if self.x_box is not None:
+                keep = np.tile(np.isfinite(self.x_box[0]) | np.isfinite(self.x_box[1]), N)
+                Gx = G1[keep]
+                ns = int(keep.sum())
+                self._soft = (ns, keep)
+                rows = [np.hstack([r, np.zeros((r.shape[0], ns))]) for r in rows]
+                rows.append(np.hstack([Gx, np.eye(ns)]))
+                rows.append(np.hstack([Gx, -np.eye(ns)]))
+                rows.append(np.hstack([np.zeros((ns, nv)), np.eye(ns)]))
+                Px = Phi[nx:][keep]
+                E += [Px, Px, np.zeros((ns, nx))]
+                F += [np.zeros((ns, nu))] * 3
+                xl = np.tile(self.x_box[0], N)[keep]
+                xu = np.tile(self.x_box[1], N)[keep]
+                lo += [xl, np.full(ns, -np.inf), np.zeros(ns)]
+                hi += [np.full(ns, np.inf), xu, np.full(ns, np.inf)]
+                H = sp.block_diag([H, sp.csc_matrix((ns, ns))]).toarray()
+            n_var = H.shape[0]
+            self._H = sp.csc_matrix(H)
+            self._Hd = H
+            self._q_lin = np.zeros(n_var)
+            if self._soft is not None:
+                self._q_lin[nv:] = self.soft_weight
+            Acon = np.vstack(rows) if rows else np.zeros((0, n_var))
+            self._Acon = sp.csc_matrix(Acon)
+        else:
+            nv_u, nv_x = N * nu, N * nx
+            H = sp.block_diag([sp.kron(sp.eye(N), R)] + [sp.csc_matrix(Q)] * (N - 1) + [sp.csc_matrix(P)],
+                              format="csc") * 2.0
+            Bu = sp.kron(sp.eye(N), -B)
+            Ax = sp.eye(nv_x) - sp.kron(sp.eye(N, k=-1), A)
+            rows = [sp.hstack([Bu, Ax])]
+            lo, hi = [np.zeros(nv_x)], [np.zeros(nv_x)]
+            E = [np.vstack([-A, np.zeros(((N - 1) * nx, nx))])]
+            F = [np.zeros((nv_x, nu))]
+            if self.u_box is not None:
+                rows.append(sp.hstack([sp.eye(nv_u), sp.csc_matrix((nv_u, nv_x))]))
+                lo.append(np.tile(self.u_box[0], N))
+                hi.append(np.tile(self.u_box[1], N))
+                E.append(np.zeros((nv_u, nx)))
+                F.append(np.zeros((nv_u, nu)))
+            if self.du_box is not None:
+                D = sp.eye(nv_u) - sp.eye(nv_u, k=-nu)
+                f = np.zeros((nv_u, nu))
+                f[:nu] = -np.eye(nu)
+                self._rate_first = (sum(r.shape[0] for r in rows), nu)
+                rows.append(sp.hstack([D, sp.csc_matrix((nv_u, nv_x))]))
+                lo.append(np.tile(self.du_box[0], N))
+                hi.append(np.tile(self.du_box[1], N))
+                E.append(np.zeros((nv_u, nx)))
+                F.append(f)
+            self._soft = None
+            n_var = nv_u + nv_x
+            if self.x_box is not None:
+                keep = np.tile(np.isfinite(self.x_box[0]) | np.isfinite(self.x_box[1]), N)
+                ns = int(keep.sum())
+                self._soft = (ns, keep)
+                Sx = sp.csc_matrix(np.eye(nv_x)[keep])
+                rows = [sp.hstack([r, sp.csc_matrix((r.shape[0], ns))]) for r in rows]
+                zu = sp.csc_matrix((ns, nv_u))
+                rows.append(sp.hstack([zu, Sx, sp.eye(ns)]))
+                rows.append(sp.hstack([zu, Sx, -sp.eye(ns)]))
+                rows.append(sp.hstack([sp.csc_matrix((ns, n_var)), sp.eye(ns)]))
+                E += [np.zeros((ns, nx))] * 3
+                F += [np.zeros((ns, nu))] * 3
+                xl = np.tile(self.x_box[0], N)[keep]
+                xu = np.tile(self.x_box[1], N)[keep]
+                lo += [xl, np.full(ns, -np.inf), np.zeros(ns)]
+                hi += [np.full(ns, np.inf), xu, np.full(ns, np.inf)]
+                H = sp.block_diag([H, sp.csc_matrix((ns, ns))], format="csc")
+            self._H = sp.csc_matrix(H)
+            self._Hd = None
+            self._q_lin = np.zeros(self._H.shape[0])
+            if self._soft is not None:
+                self._q_lin[n_var:] = self.soft_weight
+            self._Acon = sp.vstack(rows, format="csc")
+        self._l0 = np.concatenate(lo) if lo else np.zeros(0)
+        self._u0 = np.concatenate(hi) if hi else np.zeros(0)
+        self._E = np.vstack(E) if E else np.zeros((0, self.nx))
+        self._F = np.vstack(F) if F else np.zeros((0, self.nu))
+        self._q0 = self._q_lin.copy()
+        self._last_q = self._q0.copy()
+
+    # ------------------------------------------------------------------ per step
+    def _references(self, r: Any, u_ref: Any) -> tuple[np.ndarray | None, np.ndarray | None]:
+        N, nx, nu = self.N, self.nx, self.nu
+        R_ = None
+        if r is not None:
+            ra = np.asarray(r, float)
+            if ra.shape == (nx,):
+                R_ = np.tile(ra, (N + 1, 1))
+            elif ra.shape == (N + 1, nx):
+                R_ = ra
+            else:
+                raise ProblemError(f"`r` must have shape ({nx},) or ({N + 1}, {nx}) (got {ra.shape})")
+        U_ = None
+        if u_ref is not None:
+            ua = np.asarray(u_ref, float)
+            if ua.shape == (nu,):
+                U_ = np.tile(ua, (N, 1))
+            elif ua.shape == (N, nu):
+                U_ = ua
+            else:
+                raise ProblemError(f"`u_ref` must have shape ({nu},) or ({N}, {nu}) (got {ua.shape})")
+        return R_, U_
+
+    def step(self, x: Any, r: Any = None, *, u_prev: Any = None, u_ref: Any = None) -> MPCStep:
+        """Solve at state ``x`` (nx,) with reference ``r`` ((nx,) or (N+1, nx)); return the first input.
+
+        Parameters
+        ----------
+        x
+            Current state.
+        r
+            State reference, constant or over the horizon (default 0).
+        u_prev
+            The input applied at the previous step (for the rate bound on ``u_0``; ``None``
+            leaves ``u_0``'s rate free).
+        u_ref
+            Input reference (nu,) or (N, nu) (default 0; deviation reference with ``feedback``).
+        """
+        t0 = time.perf_counter()
+        x = np.asarray(x, float).ravel()
+        if x.shape != (self.nx,):
+            raise ProblemError(f"`x` must have {self.nx} entries (got {x.shape})")
+        R_, U_ = self._references(r, u_ref)
+        shift = self._E @ x
+        if self._rate_first is not None:
+            if u_prev is None:
+                start, n = self._rate_first
+                shift = shift.copy()
+                lo, hi = self._l0.copy(), self._u0.copy()
+                lo[start:start + n], hi[start:start + n] = -np.inf, np.inf
+            else:
+                up = np.atleast_1d(np.asarray(u_prev, float))
+                shift = shift + self._F @ up
+                lo, hi = self._l0, self._u0
+        else:
+            lo, hi = self._l0, self._u0
+        q = self._linear_term(x, R_, U_)
+        if q is None and self._q_dirty:          # back to no reference after one
+            q = self._q_lin
+        self._q_dirty = q is not None and q is not self._q_lin
+        if q is not None:
+            self.qp.update(q=q, l=lo - shift, u=hi - shift)
+        else:
+            self.qp.update(l=lo - shift, u=hi - shift)
+        res = self.qp.solve()
+        if not res.status.has_solution or res.x is None:
+            return MPCStep(np.full(self.nu, np.nan), res.status, None, res.iterations, time.perf_counter() - t0)
+        inputs, states = self._decode(x, res.x)
+        cost = self._cost(x, res.x, res.objective, R_, U_)
+        return MPCStep(inputs[0].copy(), res.status, LinearPlan(inputs, states, cost), res.iterations,
+                       time.perf_counter() - t0)
+
+    def _linear_term(self, x: np.ndarray, R_: np.ndarray | None, U_: np.ndarray | None) -> np.ndarray | None:
+        N, nx, nu = self.N, self.nx, self.nu
+        if self.formulation == "condensed":
+            if not self.Q.any() and not self.P.any() and U_ is None:
+                return None     # no state cost: q does not depend on x_0 or r
+            e = self._Phi[nx:] @ x
+            if R_ is not None:
+                e = e - R_[1:].ravel()
+            q = self._q_lin.copy()
+            q[:N * nu] = 2.0 * self._Gam[nx:].T @ (self._Qbar @ e)
+            if U_ is not None:
+                q[:N * nu] -= 2.0 * np.kron(np.eye(N), self.R) @ U_.ravel()
+            return q
+        if R_ is None and U_ is None:
+            return None
+        q = self._q_lin.copy()
+        if U_ is not None:
+            q[:N * nu] = -2.0 * (U_ @ self.R).ravel()
+        if R_ is not None:
+            W = np.concatenate([(R_[1:N] @ self.Q).ravel(), R_[N] @ self.P])
+            q[N * nu:N * nu + N * nx] = -2.0 * W
+        return q
+
+    def _decode(self, x: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        N, nx, nu = self.N, self.nx, self.nu
+        if self.formulation == "condensed":
+            c = w[:N * nu]
+            inputs = (self._T @ c + self._S @ x).reshape(N, nu)
+            states = (self._Phi @ x + self._Gam @ c).reshape(N + 1, nx)
+            return inputs, states
+        return w[:N * nu].reshape(N, nu), np.vstack([x, w[N * nu:N * nu + N * nx].reshape(N, nx)])
+
+    def _cost(self, x: np.ndarray, w: np.ndarray, objective: float, R_: np.ndarray | None,
+              U_: np.ndarray | None) -> float:
+        """The MPC objective at the solution, with the constant terms the QP leaves out."""
+        r0 = np.zeros(self.nx) if R_ is None else R_[0]
+        c = float((x - r0) @ self.Q @ (x - r0)) + objective
+        N, nx = self.N, self.nx
+        if self.formulation == "condensed":
+            if self.Q.any() or self.P.any():
+                e = self._Phi[nx:] @ x - (0.0 if R_ is None else R_[1:].ravel())
+                c += float(e @ self._Qbar @ e)
+        elif R_ is not None:
+            rr = R_[1:]
+            c += sum(float(rr[k] @ self.Q @ rr[k]) for k in range(N - 1)) + float(rr[-1] @ self.P @ rr[-1])
+        if U_ is not None:
+            c += sum(float(U_[k] @ self.R @ U_[k]) for k in range(N))
+        return c
+
+    def __repr__(self) -> str:
+        return (f"LinearMPC(nx={self.nx}, nu={self.nu}, horizon={self.N}, formulation={self.formulation!r}, "
+                f"feedback={'yes' if self.K is not None else 'no'})")
