@@ -10,8 +10,8 @@ The package is layered (each layer imports only the ones below it)::
     cli           the command line
     io            problem files, exports
     applications  the seed's robots: bcd, steering, fish3d, tomography
-    control       controllers: PETC, OSFC, PID, triggers, event-triggered MPC
-    problems      generic problems: MinTimeJerk, GainSynthesis, ...
+    control       controllers: LinearMPC, NonlinearMPC, PETC, OSFC, PID, triggers, event-triggered MPC
+    problems      generic problems: OCP, MinTimeJerk, GainSynthesis, ...
     methods, sim  numerical methods; simulation, sensors, channels
     results       trajectories, simulation studies, comparisons
     models        CasADi models
@@ -50,6 +50,8 @@ _EXPORTS: dict[str, str] = {
     "GainAnalysisSolution": "fishocp.problems.gains", "Convention": "fishocp.methods.lti.model",
     "moesp": "fishocp.methods.subspace",
     # controllers
+    "LinearMPC": "fishocp.control.linear_mpc", "NonlinearMPC": "fishocp.control.nonlinear_mpc",
+    "MPCStep": "fishocp.control.linear_mpc",
     "EventTriggeredMPC": "fishocp.control", "PETC": "fishocp.control", "PETCGains": "fishocp.control",
     "OSFC": "fishocp.control", "PID": "fishocp.control", "PIDGains": "fishocp.control", "AHC": "fishocp.control",
     # applications
@@ -91,6 +93,8 @@ if TYPE_CHECKING:  # what static checkers and IDEs see
     from fishocp.applications.steering import FishCalibration, SteeringIdentification, SteeringScenario
     from fishocp.applications.tomography import Grid, Tomography, TomographyGrid, TomographySolution
     from fishocp.control import AHC, OSFC, PETC, PID, EventTriggeredMPC, PETCGains, PIDGains
+    from fishocp.control.linear_mpc import LinearMPC, MPCStep
+    from fishocp.control.nonlinear_mpc import NonlinearMPC
     from fishocp.core.errors import (
         BackendUnavailable,
         ConfigError,
