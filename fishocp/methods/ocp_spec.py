@@ -122,8 +122,8 @@ class OCPSpec:
 
     @property
     def free_time(self) -> bool:
-        """Whether ``T`` is a decision variable."""
-        return self.T_fixed is None
+        """Whether ``T`` is a decision variable (never for a discrete model: ``T = N dt``)."""
+        return self.T_fixed is None and not self.discrete
 
     @property
     def x0_fixed(self) -> bool:

@@ -143,12 +143,30 @@ def _call_on_symbols(fn: Callable, symbols: tuple, name: str, minimum: int = 1) 
             out = ca.vertcat(*out)
         except Exception as exc:
             raise ProblemError(f"`{name}` returned a sequence that is not CasADi expressions ({exc})") from exc
-    if isinstance(out, (int, float, np.ndarray)):
+    if isinstance(out, np.ndarray) and out.dtype == object:
+        try:
+            out = ca.vertcat(*out.ravel())
+        except Exception as exc:
+            raise ProblemError(f"`{name}` returned an array that is not CasADi expressions ({exc})") from exc
+    elif isinstance(out, (int, float, np.ndarray)):
         out = ca.SX(np.asarray(out, float))
     if not isinstance(out, (ca.SX, ca.MX, ca.DM)):
         raise ProblemError(f"`{name}` must return a CasADi expression (got {type(out).__name__}); "
                            "write it with casadi functions (ca.sin, ca.vertcat, ...), not numpy")
+    _refuse_non_finite_constants(name, out)
     return ca.vec(out)
+
+
+def _refuse_non_finite_constants(name: str, out: ca.SX | ca.MX | ca.DM) -> None:
+    """``math.sin(symbol)`` silently gives NaN: a NaN or inf constant means the callable is not CasADi code."""
+    if isinstance(out, ca.MX):
+        return
+    values = ca.SX(out)
+    for i in range(values.nnz()):
+        e = values.nz[i]
+        if e.is_constant() and not np.isfinite(float(e)):
+            raise ProblemError(f"`{name}` produced a {float(e)} constant from symbols: it must build CasADi "
+                               "expressions (ca.sin, ca.exp, ...), not math or plain float arithmetic")
 
 
 def _arity(fn: Callable, most: int) -> int:

@@ -217,11 +217,24 @@ class TrajectorySolution(Solution):
             values.update(derived(x, u))
         return Samples(tt, values, states=x, inputs=u)
 
-    def kinematics(self, t: ArrayLike) -> np.ndarray:
-        """Position, velocity and acceleration at ``t``: (n, 3) array, for :func:`fishocp.results.compare`."""
-        tt = np.atleast_1d(np.asarray(t, float))
-        x, u = self.flow(tt)
-        return self.problem.kinematics(x, u)
+    @property
+    def kinematics(self) -> Callable[[ArrayLike], np.ndarray]:
+        """``kinematics(t)``: position, velocity and acceleration at ``t``, (n, 3), for :func:`fishocp.results.compare`.
+
+        Only solutions of problems that define ``kinematics(x, u)`` (the seed's moves) have
+        it; ``hasattr(solution, "kinematics")`` is false for a general OCP.
+        """
+        if not callable(getattr(self.problem, "kinematics", None)):
+            raise AttributeError(f"{type(self.problem).__name__} solutions have no kinematics (position, velocity, "
+                                 "acceleration): the problem does not define them")
+
+        def kinematics(t: ArrayLike) -> np.ndarray:
+            if self.flow is None:
+                raise NoSolution(f"no trajectory: the solve ended with status {self.status.value}")
+            tt = np.atleast_1d(np.asarray(t, float))
+            x, u = self.flow(tt)
+            return self.problem.kinematics(x, u)
+        return kinematics
 
     def residuals(self) -> TrajectoryResiduals:
         """Re-integrate and check dynamics, boundary conditions and bounds (solver-independent).
