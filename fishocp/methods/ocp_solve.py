@@ -26,6 +26,7 @@ import casadi as ca
 import numpy as np
 
 from fishocp.core.status import Status
+from fishocp.models.base import Model
 from fishocp.results.trajectory import Arc, ArcKind, TrajectorySolution, structure_name
 
 from .flow import CollocationFlow, DiscreteFlow, IntegratorFlow, ShootingFlow
@@ -334,7 +335,8 @@ def _refine_min_time(spec: OCPSpec, st: SolveSettings, plugin: str, g: _Grid, st
     direction = float(np.sign(np.nan_to_num(xf_ref[0] - mt.x0[0])) or 1.0) * _input_sign(mt)
     switch = np.cumsum([a.duration for a in arcs])[:-1]
     T = float(t_nodes[-1])
-    if verdict == "ok" and not _verified(spec, mt, t_nodes, x_nodes, u_nodes, flow, g.p):
+    if verdict == "ok" and not _verified(spec, mt, refined["result"], refined["transcription"], t_nodes, u_nodes,
+                                         _interval_laws(refined["transcription"])):
         status = Status.FEASIBLE
         message += "; the refined trajectory does not re-integrate within 1e-4 (scaled): not certified"
     return OCPResult(status, message, native, iterations, extras, t=t_nodes, x=x_nodes, u=u_nodes, p=g.p,
@@ -409,17 +411,36 @@ class _GridFlowAdapter:
         return self._flow(t)
 
 
-def _verified(spec: OCPSpec, mt: MinTimeOCP, t, x, u, flow, p) -> bool:
-    """Re-integrate the refined trajectory by CVODES: scaled defects within 1e-4 and bounds held."""
-    sol = TrajectorySolution(problem=None, status=Status.OPTIMAL, solver="", t=t, x=x, u=u, flow=flow,
-                             check=residual_check(spec, p))
+class _ScaledModel(Model):
+    """``x_s' = f(off + S x_s, u) / S``: the refined NLP's own coordinates (exact for a small move far out)."""
+
+    def __init__(self, model: Model, off: np.ndarray, scale: np.ndarray) -> None:
+        self.state_names, self.input_names = model.state_names, model.input_names
+        self._m, self._off, self._scale = model, off, scale
+
+    def _rhs(self, x: ca.SX, u: ca.SX) -> ca.SX:
+        return self._m.f(ca.DM(self._off) + x * ca.DM(self._scale), u) / ca.DM(self._scale)
+
+
+def _verified(spec: OCPSpec, mt: MinTimeOCP, rres: NLPResult, rt: Any, t: np.ndarray, u: np.ndarray,
+              laws: dict[int, ca.Function]) -> bool:
+    """Re-integrate the refined nodes by CVODES in the NLP's scaled states: defects within 1e-4, bounds held."""
+    off, S = mt.x_offset, mt.x_scale
+    xs = np.array([rres.w[sl] for sl in rt.index["x"]])
+    model = _ScaledModel(mt.model, off, S)
+    laws_s = {k: ca.Function("law_scaled", [xx := ca.SX.sym("x", mt.model.nx)], [law(ca.DM(off) + xx * ca.DM(S))])
+              for k, law in laws.items()}
+    check = _Check(model, (mt.x0 - off) / S, (mt.xf - off) / S, mt.u_lb, mt.u_ub, (mt.x_lb - off) / S,
+                   (mt.x_ub - off) / S, np.ones_like(S), np.zeros_like(S))
+    flow = ShootingFlow(model, t, xs, u, rt.steps, laws_s)
+    sol = TrajectorySolution(problem=None, status=Status.OPTIMAL, solver="", t=t, x=xs, u=u, flow=flow, check=check)
     try:
         res = sol.residuals()
     except RuntimeError:
         return False
     span = np.maximum(np.abs(spec.u_ub - spec.u_lb), 1e-300)
     return (res.dynamics_defect <= 1e-4 and res.boundary_defect <= 1e-6
-            and res.input_violation <= 1e-9 * float(np.max(span)) and res.path_violation <= 1e-6)
+            and res.input_violation <= 1e-9 * float(np.max(span)) and res.state_violation <= 1e-9)
 
 
 def _input_sign(ocp: MinTimeOCP) -> float:
