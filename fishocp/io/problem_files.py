@@ -69,6 +69,7 @@ class ProblemFile:
 def _import_problem_packages() -> None:
     """Import the packages whose modules define (and thereby register) every problem kind."""
     import fishocp.applications  # noqa: F401
+    import fishocp.control.mpc_scenarios  # noqa: F401  (kinds "linear_mpc", "nonlinear_mpc")
     import fishocp.problems  # noqa: F401
 
 

@@ -19,7 +19,7 @@ from fishocp.core.errors import ProblemError
 from fishocp.core.import_path import is_import_path, resolve
 from fishocp.models.base import Model
 
-__all__ = ["Dynamics", "read_dynamics", "expression_function", "vector", "bounds_pair", "optional_vector"]
+__all__ = ["Dynamics", "read_dynamics", "resolve_model", "expression_function", "vector", "bounds_pair", "optional_vector"]
 
 
 class Dynamics:
@@ -62,20 +62,7 @@ def read_dynamics(value: Any, *, nx: int | None = None, nu: int | None = None, n
         An import path that does not resolve.
     """
     label = value if isinstance(value, str) else type(value).__name__
-    if isinstance(value, str):
-        if not is_import_path(value):
-            raise ProblemError(f"`dynamics` {value!r} must be a model, a casadi.Function or an import path "
-                               "'package.module:attribute'")
-        value = resolve(value, what="model", search=search)
-        if isinstance(value, type) and issubclass(value, Model):
-            value = value()
-        elif callable(value) and not isinstance(value, (ca.Function, Model)):
-            try:
-                made = value()
-            except TypeError:
-                made = value  # a callable on symbols, handled below
-            else:
-                value = made
+    value = resolve_model(value, search)
     if isinstance(value, Model):
         x, u, p = ca.SX.sym("x", value.nx), ca.SX.sym("u", value.nu), ca.SX.sym("p", 0)
         F = ca.Function("f", [x, u, p], [value.f(x, u)], ["x", "u", "p"], ["xdot"])
@@ -115,6 +102,29 @@ def read_dynamics(value: Any, *, nx: int | None = None, nu: int | None = None, n
                         ("",) * nx, ("",) * nu, getattr(value, "__name__", "callable"))
     raise ProblemError(f"`dynamics` must be a fishocp Model, a casadi.Function f(x, u[, p]) or an import path "
                        f"(got {type(value).__name__})")
+
+
+def resolve_model(value: Any, search: Sequence[str] = ()) -> Any:
+    """An import path resolved to its object; a Model class or a factory without arguments called.
+
+    Raises
+    ------
+    ProblemError
+        A string that is not an import path.
+    ConfigError
+        An import path that does not resolve.
+    """
+    if not isinstance(value, str):
+        return value
+    if not is_import_path(value):
+        raise ProblemError(f"`dynamics` {value!r} must be a model, a casadi.Function or an import path "
+                           "'package.module:attribute'")
+    obj = resolve(value, what="model", search=search)
+    if isinstance(obj, type) and issubclass(obj, Model):
+        return obj()
+    if callable(obj) and not isinstance(obj, (ca.Function, Model)) and _arity(obj, 3) == 0:
+        return obj()
+    return obj
 
 
 def _call_on_symbols(fn: Callable, symbols: tuple, name: str, minimum: int = 1) -> ca.SX:
