@@ -114,6 +114,7 @@ class NLPResult:
     iterations: int | None
     wall_time: float
     message: str
+    objective: float = float("nan")
 
 
 DEFAULT_TIME_LIMIT = 300.0
@@ -122,13 +123,16 @@ DEFAULT_TIME_LIMIT = 300.0
 
 def solve_nlp(nlp: NLP, w0: np.ndarray, plugin: str, *, tol: float, max_iter: int,
               plugin_options: Mapping[str, Any] | None = None, lam_g0: np.ndarray | None = None,
-              time_limit: float = DEFAULT_TIME_LIMIT) -> NLPResult:
+              time_limit: float = DEFAULT_TIME_LIMIT, cache: dict | None = None, expand: bool = False) -> NLPResult:
     """Build and solve ``nlp`` with CasADi plugin ``plugin`` (``"ipopt"``, ``"fatrop"`` or ``"sqpmethod"``).
 
     IPOPT runs with :func:`ipopt_options` (warm-started when ``lam_g0`` is given) and
     ``max_wall_time = time_limit`` (status ``time_limit`` when reached); fatrop has no
     wall-time option and is bounded by ``max_iter`` only; sqpmethod uses the ``qrqp``
-    QP solver.  ``plugin_options`` override the plugin's options by name.
+    QP solver.  ``plugin_options`` override the plugin's options by name.  ``cache`` (a
+    dict kept with the NLP) keeps the built solver per option set, so a repeated or
+    warm-started solve of the same NLP does not build it again.  ``expand`` turns an MX
+    NLP into SX before solving (much faster evaluation; only for NLPs without integrators).
     """
     extra = dict(plugin_options or {})
     if plugin == "ipopt":
@@ -148,11 +152,18 @@ def solve_nlp(nlp: NLP, w0: np.ndarray, plugin: str, *, tol: float, max_iter: in
         opts.update(extra)
     else:  # pragma: no cover - guarded by the registry
         raise ConfigError(f"unknown NLP plugin {plugin!r}")
-    problem = {"x": nlp.w, "f": nlp.f, "g": nlp.g}
-    try:
-        solver = ca.nlpsol("fishocp_nlp", plugin, problem, opts)
-    except RuntimeError as exc:
-        raise ConfigError(f"{plugin}: could not build the solver: {exc}") from exc
+    if expand and plugin != "fatrop":
+        opts["expand"] = True
+    key = (plugin, repr(sorted(_flatten(opts))))
+    solver = cache.get(key) if cache is not None else None
+    if solver is None:
+        problem = {"x": nlp.w, "f": nlp.f, "g": nlp.g}
+        try:
+            solver = ca.nlpsol("fishocp_nlp", plugin, problem, opts)
+        except RuntimeError as exc:
+            raise ConfigError(f"{plugin}: could not build the solver: {exc}") from exc
+        if cache is not None:
+            cache[key] = solver
     args: dict[str, Any] = dict(x0=w0, lbx=nlp.lbw, ubx=nlp.ubw, lbg=nlp.lbg, ubg=nlp.ubg)
     if lam_g0 is not None:
         args["lam_g0"] = lam_g0
@@ -168,7 +179,18 @@ def solve_nlp(nlp: NLP, w0: np.ndarray, plugin: str, *, tol: float, max_iter: in
     status = nlp_status(plugin, native)
     iterations = stats.get("iter_count")
     return NLPResult(np.asarray(out["x"], float).ravel(), np.asarray(out["lam_g"], float).ravel(), status, native,
-                     int(iterations) if iterations is not None else None, wall, _describe(plugin, native))
+                     int(iterations) if iterations is not None else None, wall, _describe(plugin, native),
+                     float(out["f"]))
+
+
+def _flatten(opts: Mapping[str, Any], prefix: str = "") -> list[tuple[str, str]]:
+    out: list[tuple[str, str]] = []
+    for k, v in opts.items():
+        if isinstance(v, Mapping):
+            out += _flatten(v, f"{prefix}{k}.")
+        else:
+            out.append((f"{prefix}{k}", repr(v)))
+    return out
 
 
 def _describe(plugin: str, native: str) -> str:

@@ -198,6 +198,13 @@ def _worst(a: Status, b: Status) -> Status:
 
 
 # ---------------------------------------------------------------------------- grid solve
+EXPAND_LIMIT = 20_000
+"""Largest transcription (stage instructions x intervals) solved as an expanded SX NLP.
+
+Expanding makes every IPOPT iteration cheaper but costs time once, growing faster than
+the NLP: worth it for small and medium problems (the race car: 4.7e3), not for the BCD's
+fine grids (6e4-1e5, where building the expanded NLP took longer than solving it)."""
+
 @dataclass
 class _Grid:
     res: NLPResult
@@ -210,10 +217,22 @@ class _Grid:
     xc: np.ndarray | None
 
 
+def _transcription(spec: OCPSpec, st: SolveSettings, intervals: int, steps: int, smoothing: float
+                   ) -> tuple[Transcription, dict]:
+    """The transcription of ``spec`` on this grid, and the solver cache that goes with it (kept on the spec)."""
+    key = (intervals, st.method, st.integrator, steps, st.degree, st.scheme, smoothing)
+    store = spec.cache.setdefault("transcriptions", {})
+    if key not in store:
+        if len(store) >= 8:                      # a sweep of grids: keep the cache bounded
+            store.pop(next(iter(store)))
+        store[key] = (transcribe(spec, intervals, method=st.method, integrator=st.integrator, steps=steps,
+                                 degree=st.degree, scheme=st.scheme, smoothing=smoothing), {})
+    return store[key]
+
+
 def _grid_solve(spec: OCPSpec, st: SolveSettings, intervals: int, steps: int, plugin: str, smoothing: float,
                 warm: tuple[float, Any, np.ndarray | None, np.ndarray | None] | None) -> _Grid:
-    tr = transcribe(spec, intervals, method=st.method, integrator=st.integrator, steps=steps, degree=st.degree,
-                    scheme=st.scheme, smoothing=smoothing)
+    tr, solvers = _transcription(spec, st, intervals, steps, smoothing)
     lam0 = None
     if warm is not None:
         T_w, flow_w, p_w, lam0 = warm
@@ -230,7 +249,8 @@ def _grid_solve(spec: OCPSpec, st: SolveSettings, intervals: int, steps: int, pl
     else:
         w0 = tr.initial_guess()
     res = solve_nlp(tr.nlp, w0, plugin, tol=st.tol, max_iter=st.max_iter, plugin_options=st.solver_options,
-                    lam_g0=lam0, time_limit=st.time_limit)
+                    lam_g0=lam0, time_limit=st.time_limit, cache=solvers,
+                    expand=0 < tr.size <= EXPAND_LIMIT)
     parts = tr.unpack(res.w)
     T = float(parts["T"])
     return _Grid(res, tr, T, np.linspace(0.0, T, intervals + 1), parts["x"], parts["u"], parts["p"], parts["xc"])
@@ -249,8 +269,7 @@ def _flow(spec: OCPSpec, g: _Grid, steps: int):
 
 
 def _objective(g: _Grid) -> float:
-    f = ca.Function("objective", [g.tr.nlp.w], [g.tr.nlp.f])
-    return float(f(g.res.w)) * g.tr.objective_scale
+    return g.res.objective * g.tr.objective_scale
 
 
 def _warm_from(spec: OCPSpec, ws: Any, intervals: int):
@@ -366,7 +385,8 @@ def _refine(mt: MinTimeOCP, plans: list[ArcPlan], g: _Grid, steps: int, st: Solv
             return f"not possible ({exc})", info
         w0 = refined_guess(rt, g.t, _GridFlowAdapter(g, steps, mt))
         # fatrop needs the stage structure that only the grid NLP has; the arc NLP is small and dense.
-        rres = solve_nlp(rt.nlp, w0, "ipopt", tol=st.tol, max_iter=st.max_iter, time_limit=st.time_limit)
+        rres = solve_nlp(rt.nlp, w0, "ipopt", tol=st.tol, max_iter=st.max_iter, time_limit=st.time_limit,
+                         expand=sum(rt.subintervals) * steps * 50 <= EXPAND_LIMIT)
         info["stages"]["refine" if round_ == 0 else "refine_retry"] = _stage(rres)
         if not rres.status.has_solution:
             return f"failed ({rres.message})", info

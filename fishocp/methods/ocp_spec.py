@@ -119,6 +119,8 @@ class OCPSpec:
     input_names: tuple[str, ...] = ()
     parameter_names: tuple[str, ...] = ()
     dt: float | None = None
+    cache: dict = field(default_factory=dict, repr=False, compare=False)
+    """Transcriptions and built solvers of this problem (repeated and warm-started solves reuse them)."""
 
     @property
     def free_time(self) -> bool:

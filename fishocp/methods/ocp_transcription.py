@@ -88,6 +88,8 @@ class Transcription:
     nlp: NLP
     t_scale: float
     objective_scale: float
+    size: int = 0
+    """Instructions of the stage Function times the intervals: how big the expanded (SX) NLP would be."""
 
     @property
     def n_globals(self) -> int:
@@ -358,7 +360,8 @@ def transcribe(spec: OCPSpec, intervals: int, *, method: str = "multiple_shootin
               lbw=np.concatenate([np.ravel(v) for v in lbw]), ubw=np.concatenate([np.ravel(v) for v in ubw]),
               lbg=np.concatenate([np.ravel(v) for v in lbg]) if lbg else np.zeros(0),
               ubg=np.concatenate([np.ravel(v) for v in ubg]) if ubg else np.zeros(0))
-    return Transcription(spec, N, method, integrator, steps, d, scheme, nlp, t_scale, obj_scale)
+    size = stage.n_instructions() * N if Sym is ca.SX else 0
+    return Transcription(spec, N, method, integrator, steps, d, scheme, nlp, t_scale, obj_scale, size)
 
 
 def _fixed_T(s: OCPSpec, N: int) -> float:
