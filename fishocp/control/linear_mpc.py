@@ -361,7 +361,7 @@ class LinearMPC:
         x = np.asarray(x, float).ravel()
         if x.shape != (self.nx,):
             raise ProblemError(f"`x` must have {self.nx} entries (got {x.shape})")
-        R_, U_ = self._references(r, u_ref)
+        R_, U_ = (None, None) if r is None and u_ref is None else self._references(r, u_ref)
         shift = self._E @ x
         if self._rate_first is not None:
             if u_prev is None:
@@ -382,7 +382,7 @@ class LinearMPC:
         if q is not None:
             self.qp.update(q=q, l=lo - shift, u=hi - shift)
         else:
-            self.qp.update(l=lo - shift, u=hi - shift)
+            self.qp.update_bounds(lo - shift, hi - shift)
         res = self.qp.solve()
         if not res.status.has_solution or res.x is None:
             return MPCStep(np.full(self.nu, np.nan), res.status, None, res.iterations, time.perf_counter() - t0)
@@ -421,7 +421,10 @@ class LinearMPC:
             inputs = (self._T @ c + self._S @ x).reshape(N, nu)
             states = (self._Phi @ x + self._Gam @ c).reshape(N + 1, nx)
             return inputs, states
-        return w[:N * nu].reshape(N, nu), np.vstack([x, w[N * nu:N * nu + N * nx].reshape(N, nx)])
+        states = np.empty((N + 1, nx))
+        states[0] = x
+        states[1:] = w[N * nu:N * nu + N * nx].reshape(N, nx)
+        return w[:N * nu].reshape(N, nu), states
 
     def _cost(self, x: np.ndarray, w: np.ndarray, objective: float, R_: np.ndarray | None,
               U_: np.ndarray | None) -> float:

@@ -31,17 +31,25 @@ class ShootingFlow:
     """
 
     def __init__(self, model: Model, t: np.ndarray, x: np.ndarray, u: np.ndarray, steps: int = 1,
-                 laws: Mapping[int, ca.Function] | None = None) -> None:
+                 laws: Mapping[int, ca.Function] | None = None, step: ca.Function | None = None) -> None:
         self.t, self.x, self.u = t, x, u
         self.laws = dict(laws or {})
-        xs, us, hs = ca.SX.sym("x", model.nx), ca.SX.sym("u", model.nu), ca.SX.sym("h")
-        self._step = ca.Function("flow_step", [xs, us, hs], [rk4_step(model.f, xs, us, hs, steps)])
+        self._step = step if step is not None else ShootingFlow.step_function(model, steps)
+        self._maps: dict[int, ca.Function] = {}
         self._closed: dict[int, ca.Function] = {}
+        if self.laws:
+            xs, us, hs = ca.SX.sym("x", model.nx), ca.SX.sym("u", model.nu), ca.SX.sym("h")
         for k, law in self.laws.items():
             key = id(law)
             if key not in self._closed:
                 f_cl = ca.Function("f_closed_loop", [xs, us], [model.f(xs, law(xs))])
                 self._closed[key] = ca.Function("flow_closed", [xs, hs], [rk4_step(f_cl, xs, ca.DM.zeros(model.nu), hs, steps)])
+
+    @staticmethod
+    def step_function(model: Model, steps: int) -> ca.Function:
+        """``step(x, u, h)``: ``steps`` RK4 steps of total length ``h`` (what the flow evaluates)."""
+        xs, us, hs = ca.SX.sym("x", model.nx), ca.SX.sym("u", model.nu), ca.SX.sym("h")
+        return ca.Function("flow_step", [xs, us, hs], [rk4_step(model.f, xs, us, hs, steps)])
 
     def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         t = np.asarray(t, float)
@@ -50,10 +58,13 @@ class ShootingFlow:
         tau = np.clip(t - self.t[k], 0.0, self.t[k + 1] - self.t[k])
         x_out = np.empty((t.size, self.x.shape[1]))
         u_out = np.empty((t.size, self.u.shape[1]))
-        boundary = np.array([kk in self.laws for kk in k], dtype=bool)
+        boundary = np.array([kk in self.laws for kk in k], dtype=bool) if self.laws else np.zeros(t.size, bool)
         plain = ~boundary
         if plain.any():
-            step = self._step.map(int(plain.sum()))
+            m = int(plain.sum())
+            if m not in self._maps:
+                self._maps[m] = self._step.map(m)
+            step = self._maps[m]
             x_out[plain] = np.asarray(step(self.x[k[plain]].T, self.u[k[plain]].T, tau[plain][None, :])).T
             u_out[plain] = self.u[k[plain]]
         for idx in np.flatnonzero(boundary):

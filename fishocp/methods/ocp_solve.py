@@ -265,7 +265,11 @@ def _flow(spec: OCPSpec, g: _Grid, steps: int):
         return CollocationFlow(g.t, g.x, g.xc, u_ext, g.tr.tau)
     if g.tr.integrator == "cvodes":
         return IntegratorFlow(model, g.t, g.x, u_ext)
-    return ShootingFlow(model, g.t, g.x, u_ext, steps)
+    key = ("flow_step", steps, tuple(np.round(g.p, 15)) if spec.np else ())
+    step = spec.cache.get(key)
+    if step is None:
+        step = spec.cache[key] = ShootingFlow.step_function(model, steps)
+    return ShootingFlow(model, g.t, g.x, u_ext, steps, step=step)
 
 
 def _objective(g: _Grid) -> float:

@@ -120,6 +120,10 @@ class QPSolver:
             self._q = changes["q"].copy()
         self._solver.update(**changes)
 
+    def update_bounds(self, l: np.ndarray, u: np.ndarray) -> None:
+        """Replace ``l`` and ``u`` (float arrays of the right size; the per-step path of MPC)."""
+        self._solver.update(l=l, u=u)
+
     def warm_start(self, x: np.ndarray | None = None, y: np.ndarray | None = None) -> None:
         """Start the next solve from ``x`` (and multipliers ``y``)."""
         self._solver.warm_start(x=x, y=y)
@@ -131,8 +135,9 @@ class QPSolver:
         elapsed = time.perf_counter() - start
         native = self._names.get(res.info.status_val, "OSQP_UNSOLVED")
         status = map_status(OSQP_STATUS, native)
-        x = None if res.x is None or not np.all(np.isfinite(res.x)) else np.asarray(res.x, float)
-        objective = float(0.5 * x @ (self._P_full @ x) + self._q @ x) if x is not None else float("nan")
+        x = None if res.x is None or not np.isfinite(res.x).all() else res.x
+        # OSQP reports the objective of the returned (unscaled) iterate itself
+        objective = float(res.info.obj_val) if x is not None else float("nan")
         if x is None and status.has_solution:
             status = Status.SOLVER_ERROR
         y = None if res.y is None else np.asarray(res.y, float)
