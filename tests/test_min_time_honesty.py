@@ -94,3 +94,30 @@ def test_seed_problems_are_instances_of_ocp():
     bcd = fishocp.BCDMinTimeDepthChange(5.0, 5.05).to_ocp()
     assert bcd.spec.nx == 3 and bcd.spec.x_ub[1] == pytest.approx(fishocp.BCDMinTimeDepthChange(5.0, 5.05).velocity_bound)
     np.testing.assert_allclose(bcd.spec.u_ub, [fishocp.BCDMinTimeDepthChange(5.0, 5.05).input_bound])
+
+
+def test_a_user_problem_with_only_ocp_is_solvable():
+    """A user's Problem that describes itself by ocp() alone finds ipopt and fatrop (no kinematics needed)."""
+    import casadi as ca
+
+    from fishocp.core.problem import Problem
+    from fishocp.methods.min_time_ocp import MinTimeOCP
+    from fishocp.models import Model
+
+    class Cart(Model):
+        state_names, input_names = ("p", "v"), ("F",)
+
+        def _rhs(self, x, u):
+            return ca.vertcat(x[1], u[0])
+
+    @dataclasses.dataclass(frozen=True)
+    class CartMove(Problem):
+        def ocp(self):
+            return MinTimeOCP(model=Cart(), x0=np.zeros(2), xf=np.array([1.0, 0.0]), u_lb=np.array([-1.0]),
+                              u_ub=np.array([1.0]), x_lb=np.full(2, -np.inf), x_ub=np.full(2, np.inf),
+                              x_scale=np.ones(2), u_scale=np.ones(1), time_guess=2.0)
+
+    sol = CartMove().solve()
+    assert sol.ok and sol.final_time == pytest.approx(2.0, abs=1e-9)
+    assert not hasattr(sol, "kinematics")
+    assert CartMove().solve("fatrop").ok

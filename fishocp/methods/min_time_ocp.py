@@ -73,10 +73,11 @@ class MinTimeOCP:
 
 
 def describes_min_time_ocp(problem: object) -> bool:
-    """Whether ``problem`` describes itself by ``ocp() -> MinTimeOCP`` (and the kinematics the solutions need).
+    """Whether ``problem`` describes itself by ``ocp() -> MinTimeOCP``.
 
     The support test of the numerical minimum-time backends: any problem with
-    ``ocp()``, ``kinematics(x, u)`` and ``derived_quantities(x, u)`` can be solved
-    by them, whatever its class.
+    ``ocp()`` can be solved by them, whatever its class.  ``kinematics(x, u)`` (for
+    :func:`fishocp.compare`) and ``derived_quantities(x, u)`` (extra sampled
+    quantities) are optional.
     """
-    return all(callable(getattr(problem, name, None)) for name in ("ocp", "kinematics", "derived_quantities"))
+    return callable(getattr(problem, "ocp", None))
