@@ -19,7 +19,8 @@ Minimum-time cases are solved with ``refine=False`` (the same NLP as the peers';
 refinement has no counterpart there).  IPOPT runs with fishocp's options in both tools
 (tol 1e-10, adaptive mu, acceptable_tol 1e-7, no bound relaxation, print level 0).
 
-Timings, medians of ``--repeats`` (rockit cold: ``--rockit-repeats``):
+Timings, medians of ``--repeats`` warm and ``--rockit-repeats`` cold solves, the two tools
+interleaved call by call (the shared machine's load drifts):
 
 * cold: fishocp ``OCP(...)`` + ``solve()``; rockit ``Ocp`` + transcription + ``solve()``;
 * warm: fishocp ``solve(warm_start=previous)`` on the same problem object (its NLP and
@@ -165,30 +166,41 @@ def opti_objective(name: str) -> float | None:
 
 
 def bench(name: str, args: argparse.Namespace) -> dict[str, float]:
-    # fishocp cold: the problem object and its NLP built in the timed call
-    f_cold_t, f_cold = timed(lambda: fishocp_case(name).solve("ipopt", tol=TOL, refine=False), args.repeats)
+    """Cold and warm solves of both tools, interleaved (the machine's load drifts)."""
+    f_cold_t, r_cold_t = [], []
+    f_cold = r_sol = None
+    for _ in range(args.rockit_repeats):
+        t0 = time.perf_counter()
+        f_cold = fishocp_case(name).solve("ipopt", tol=TOL, refine=False)   # the problem and its NLP built here
+        f_cold_t.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        ocp, x, u, free = rockit_case(name)
+        r_sol = ocp.solve()
+        r_cold_t.append(time.perf_counter() - t0)
     problem = fishocp_case(name)
     first = problem.solve("ipopt", tol=TOL, refine=False)
     problem.solve("ipopt", tol=TOL, refine=False, warm_start=first)     # builds the warm-start solver once
-    f_warm_t, f_warm = timed(lambda: problem.solve("ipopt", tol=TOL, refine=False, warm_start=first), args.repeats)
-
-    def rockit_cold() -> tuple[Any, Any]:
-        ocp, x, u, free = rockit_case(name)
-        return (ocp, x, u, free), ocp.solve()
-
-    r_cold_t, ((ocp, x, u, free), r_sol) = timed(rockit_cold, args.rockit_repeats)
     fn = rockit_function(ocp, x, u, free)
     _, Xv = r_sol.sample(x, grid="control")
     _, Uv = r_sol.sample(u, grid="control")
     Uv = np.asarray(Uv).ravel()[:-1]
     guess = ([float(r_sol.value(ocp.T))] if free else []) + [np.asarray(Xv).T, np.asarray(Uv).ravel()[None, :]]
-    r_warm_t, r_warm = timed(lambda: fn(*guess), args.repeats)
+    fn(*guess)
+    f_warm_t, r_warm_t = [], []
+    for _ in range(args.repeats):
+        t0 = time.perf_counter()
+        f_warm = problem.solve("ipopt", tol=TOL, refine=False, warm_start=first)
+        f_warm_t.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        fn(*guess)
+        r_warm_t.append(time.perf_counter() - t0)
+    r_iters = fn.stats().get("iter_count")
     J_f, J_r = f_cold.objective, rockit_objective(ocp, r_sol, free)
     J_o = opti_objective(name)
     out = {"J_fishocp": J_f, "J_rockit": J_r, "rel_rockit": abs(J_f - J_r) / abs(J_r),
            "rel_casadi": abs(J_f - J_o) / abs(J_o) if J_o is not None else float("nan"),
            "cold_f": med(f_cold_t), "cold_r": med(r_cold_t), "warm_f": med(f_warm_t), "warm_r": med(r_warm_t),
-           "iters_cold": f_cold.stats.iterations, "iters_warm": f_warm.stats.iterations}
+           "iters_cold": f_cold.stats.iterations, "iters_warm": f_warm.stats.iterations, "iters_warm_r": r_iters}
     print(f"\n=== {name} ===")
     print(f"  objective: fishocp {J_f:.12g}, rockit {J_r:.12g} (rel {out['rel_rockit']:.1e})"
           + (f", CasADi example {J_o:.12g} (rel {out['rel_casadi']:.1e})" if J_o is not None else "")
@@ -196,7 +208,8 @@ def bench(name: str, args: argparse.Namespace) -> dict[str, float]:
     print(f"  cold  fishocp {out['cold_f']:.4f} s ({out['iters_cold']} it)  rockit {out['cold_r']:.4f} s   "
           f"ratio {out['cold_f'] / out['cold_r']:.3f}   runs f {[round(t, 4) for t in f_cold_t]} "
           f"r {[round(t, 4) for t in r_cold_t]}")
-    print(f"  warm  fishocp {out['warm_f']:.4f} s ({out['iters_warm']} it)  rockit to_function {out['warm_r']:.4f} s"
+    print(f"  warm  fishocp {out['warm_f']:.4f} s ({out['iters_warm']} it)  rockit to_function {out['warm_r']:.4f} s "
+          f"({out['iters_warm_r']} it)"
           f"   ratio {out['warm_f'] / out['warm_r']:.3f}   runs f {[round(t, 4) for t in f_warm_t]} "
           f"r {[round(t, 4) for t in r_warm_t]}")
     return out
@@ -204,8 +217,8 @@ def bench(name: str, args: argparse.Namespace) -> dict[str, float]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--rockit-repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=21, help="warm solves of each tool (interleaved)")
+    parser.add_argument("--rockit-repeats", type=int, default=3, help="cold solves of each tool (interleaved)")
     parser.add_argument("--cases", nargs="*", default=["race_car", "vdp_ms", "vdp_collocation", "hello_world", "car"])
     args = parser.parse_args()
     start = time.perf_counter()

@@ -154,7 +154,7 @@ def solve_nlp(nlp: NLP, w0: np.ndarray, plugin: str, *, tol: float, max_iter: in
         raise ConfigError(f"unknown NLP plugin {plugin!r}")
     if expand and plugin != "fatrop":
         opts["expand"] = True
-    key = (plugin, repr(sorted(_flatten(opts))))
+    key = (plugin, tol, max_iter, lam_g0 is not None, time_limit, expand, repr(sorted(extra.items())))
     solver = cache.get(key) if cache is not None else None
     if solver is None:
         problem = {"x": nlp.w, "f": nlp.f, "g": nlp.g}
@@ -181,16 +181,6 @@ def solve_nlp(nlp: NLP, w0: np.ndarray, plugin: str, *, tol: float, max_iter: in
     return NLPResult(np.asarray(out["x"], float).ravel(), np.asarray(out["lam_g"], float).ravel(), status, native,
                      int(iterations) if iterations is not None else None, wall, _describe(plugin, native),
                      float(out["f"]))
-
-
-def _flatten(opts: Mapping[str, Any], prefix: str = "") -> list[tuple[str, str]]:
-    out: list[tuple[str, str]] = []
-    for k, v in opts.items():
-        if isinstance(v, Mapping):
-            out += _flatten(v, f"{prefix}{k}.")
-        else:
-            out.append((f"{prefix}{k}", repr(v)))
-    return out
 
 
 def _describe(plugin: str, native: str) -> str:

@@ -234,8 +234,11 @@ def _grid_solve(spec: OCPSpec, st: SolveSettings, intervals: int, steps: int, pl
                 warm: tuple[float, Any, np.ndarray | None, np.ndarray | None] | None) -> _Grid:
     tr, solvers = _transcription(spec, st, intervals, steps, smoothing)
     lam0 = None
-    if warm is not None:
-        T_w, flow_w, p_w, lam0 = warm
+    same = warm is not None and len(warm) == 5 and warm[4] is not None and warm[4][0] is tr
+    if same:  # a solution of this very NLP: start from its own primal-dual point
+        w0, lam0 = warm[4][1], warm[4][2]
+    elif warm is not None:
+        T_w, flow_w, p_w, lam0 = warm[:4]
         T_w = float(T_w) if spec.free_time else tr._fixed_T()
         t = np.linspace(0.0, T_w, intervals + 1)
         x_w, u_w = flow_w(t)
@@ -281,7 +284,8 @@ def _warm_from(spec: OCPSpec, ws: Any, intervals: int):
         return None
     lam0 = ws.stats.extras.get("grid_lam_g") if ws.stats.extras.get("grid_intervals") == intervals else None
     p = ws.parameters if getattr(ws, "parameters", None) is not None and len(ws.parameters) == spec.np else None
-    return ws.final_time, ws.flow, p, None if lam0 is None else np.asarray(lam0)
+    point = getattr(ws.flow, "nlp_point", None)   # (transcription, w, lam_g) of the grid solve that made it
+    return ws.final_time, ws.flow, p, None if lam0 is None else np.asarray(lam0), point
 
 
 # ---------------------------------------------------------------------------- the engine
@@ -300,6 +304,7 @@ def solve_spec(spec: OCPSpec, st: SolveSettings, plugin: str) -> OCPResult:
         return OCPResult(g.res.status, g.res.message, g.res.native_status, iterations, {"stages": stages},
                          last_iterate=(g.t, g.x, g.u))
     flow = _flow(spec, g, steps)
+    flow.nlp_point = (g.tr, g.res.w, g.res.lam_g)
     extras: dict[str, Any] = {"stages": stages, "refined": False}
     base = dict(t=g.t, x=g.x, u=np.vstack([g.u, g.u[-1:]]), p=g.p, flow=flow, check=residual_check(spec, g.p))
     if not spec.min_time or not st.refine or why_not:

@@ -22,6 +22,7 @@ graph stays small however many intervals and sub-steps there are.
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import casadi as ca
@@ -39,6 +40,7 @@ INTEGRATORS = ("rk4", "cvodes")
 SCHEMES = ("legendre", "radau")
 
 
+@functools.lru_cache(maxsize=32)
 def collocation_coefficients(degree: int, scheme: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``(tau, C, D, B)`` of a collocation scheme on ``[0, 1]``.
 
@@ -59,6 +61,8 @@ def collocation_coefficients(degree: int, scheme: str) -> tuple[np.ndarray, np.n
         for r in range(degree + 1):
             C[j, r] = deriv(tau[r])
         B[j] = np.polyint(basis)(1.0)
+    for arr in (tau, C, D, B):
+        arr.setflags(write=False)
     return tau, C, D, B
 
 
