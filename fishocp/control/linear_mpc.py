@@ -144,7 +144,7 @@ class LinearMPC:
         A, B, _, _ = self.model.matrices()
         nx, nu = B.shape
         self.A, self.B, self.nx, self.nu = A, B, nx, nu
-        self.N = N = require_int("horizon", horizon, minimum=1, maximum=100_000)
+        self.N = require_int("horizon", horizon, minimum=1, maximum=100_000)
         self.Q = weight_matrix("Q", Q, nx, definite=False)
         self.R = weight_matrix("R", R, nu, definite=True)
         if formulation not in ("sparse", "condensed"):

@@ -236,7 +236,7 @@ class NonlinearMPC:
         return R_, U_
 
     def _initial(self, x: np.ndarray, R_: np.ndarray, U_: np.ndarray) -> np.ndarray:
-        N, nx = self.N, self.nx
+        N = self.N
         tracked = (np.diag(self.Q) > 0) | (np.diag(self.P) > 0)
         X = np.where(tracked[None, :], R_ / self.x_scale, np.tile(x / self.x_scale, (N + 1, 1)))
         X[0] = x / self.x_scale

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fishocp.control.linear_mpc import LinearMPC
 from fishocp.core.errors import ProblemError
 from fishocp.core.status import Status
-from fishocp.control.linear_mpc import LinearMPC
 from fishocp.methods.lti.model import DiscreteLTI, matrix_tuple
 
 from .problem import EventTriggeredMPC, MPCCost, augmented_model, petc_gain
