@@ -35,6 +35,7 @@ _EXPORTS: dict[str, str] = {
     "SolverNotFound": "fishocp.core.errors", "BackendUnavailable": "fishocp.core.errors",
     "SolveFailed": "fishocp.core.errors", "NoSolution": "fishocp.core.errors", "FishocpWarning": "fishocp.core.errors",
     "Status": "fishocp.core.status", "Solution": "fishocp.core.solution", "SolveStats": "fishocp.core.solution",
+    "load_solution": "fishocp.core.solution",
     # results
     "Arc": "fishocp.results.trajectory", "ArcKind": "fishocp.results.trajectory", "Samples": "fishocp.results.trajectory",
     "TrajectoryResiduals": "fishocp.results.trajectory", "TrajectorySolution": "fishocp.results.trajectory",
@@ -48,6 +49,8 @@ _EXPORTS: dict[str, str] = {
     "ContinuousPoles": "fishocp.problems.gains", "ContinuousSpec": "fishocp.problems.gains",
     "LQR": "fishocp.problems.gains", "Kalman": "fishocp.problems.gains", "GainSolution": "fishocp.problems.gains",
     "GainAnalysisSolution": "fishocp.problems.gains", "Convention": "fishocp.methods.lti.model",
+    "PartialPoles": "fishocp.problems.gains", "TimeVaryingKalman": "fishocp.problems.gains",
+    "Discretisation": "fishocp.problems.gains", "LTIModel": "fishocp.methods.lti.model",
     "moesp": "fishocp.methods.subspace",
     # controllers
     "LinearMPC": "fishocp.control.linear_mpc", "NonlinearMPC": "fishocp.control.nonlinear_mpc",
@@ -64,6 +67,8 @@ _EXPORTS: dict[str, str] = {
     "Tomography": "fishocp.applications.tomography", "TomographySolution": "fishocp.applications.tomography",
     # files
     "load": "fishocp.io.problem_files",
+    # C code generation
+    "export_c": "fishocp.io.codegen", "GeneratedLibrary": "fishocp.io.codegen",
 }
 _SUBPACKAGES = ("core", "plot", "models", "results", "sim", "methods", "problems", "control", "applications", "io",
                 "cli")
@@ -105,22 +110,26 @@ if TYPE_CHECKING:  # what static checkers and IDEs see
         SolveFailed,
         SolverNotFound,
     )
-    from fishocp.core.solution import Solution, SolveStats
+    from fishocp.core.solution import Solution, SolveStats, load_solution
     from fishocp.core.status import Status
+    from fishocp.io.codegen import GeneratedLibrary, export_c
     from fishocp.io.problem_files import load
-    from fishocp.methods.lti.model import Convention
+    from fishocp.methods.lti.model import Convention, LTIModel
     from fishocp.methods.subspace import moesp
     from fishocp.problems.gains import (
         LQR,
         ContinuousPoles,
         ContinuousSpec,
+        Discretisation,
         GainAnalysis,
         GainAnalysisSolution,
         GainSet,
         GainSolution,
         GainSynthesis,
         Kalman,
+        PartialPoles,
         Poles,
+        TimeVaryingKalman,
         analyse_gains,
     )
     from fishocp.problems.min_time_jerk import MinTimeBatch, MinTimeJerk
