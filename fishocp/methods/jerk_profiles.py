@@ -1,13 +1,18 @@
-"""Closed-form rest-to-rest minimum-time profiles for the triple integrator.
+"""Closed-form minimum-time jerk-limited profiles; the entry point for every profile of Eq. 5.25-5.37.
 
-The plant is ``p' = v, v' = a, a' = j`` with ``|j| <= J``, ``|a| <= A`` and
-``|v| <= V`` (``A`` and ``V`` may be ``inf``), moved from ``p0`` at rest to
-``p1`` at rest (dissertation Eqs. 5.25 and 5.33-5.37).  The optimal profile is
-symmetric and is described by three phase lengths: the jerk phase ``Tj``, the
-constant-acceleration plateau ``Ta >= 0`` and the cruise ``Tv >= 0``, laid out
-as ``[Tj, Ta, Tj, Tv, Tj, Ta, Tj]`` with jerks ``[+J, 0, -J, 0, -J, 0, +J]``
-(signs flipped when ``p1 < p0``).  Every formula is explicit: no iteration and
-no root-finding loop.
+Rest to rest (this module): the plant is ``p' = v, v' = a, a' = j`` with ``|j| <= J``,
+``|a| <= A`` and ``|v| <= V`` (``A`` and ``V`` may be ``inf``), moved from ``p0`` at rest to
+``p1`` at rest (dissertation Eqs. 5.25 and 5.33-5.37).  The optimal profile is symmetric and
+is described by three phase lengths: the jerk phase ``Tj``, the constant-acceleration
+plateau ``Ta >= 0`` and the cruise ``Tv >= 0``, laid out as ``[Tj, Ta, Tj, Tv, Tj, Ta, Tj]``
+with jerks ``[+J, 0, -J, 0, -J, 0, +J]`` (signs flipped when ``p1 < p0``).  Every formula is
+explicit: no iteration and no root-finding loop.
+
+General boundary states and asymmetric bounds (:func:`solve_general`,
+:func:`solve_general_batch`), prescribed durations (:func:`minimum_duration`) and several
+synchronised axes (:func:`synchronize`) live in :mod:`~fishocp.methods.jerk_general`,
+:mod:`~fishocp.methods.jerk_chain` and :mod:`~fishocp.methods.jerk_sync` and are re-exported
+here.
 """
 from __future__ import annotations
 
@@ -20,19 +25,46 @@ from numpy.typing import ArrayLike
 
 from fishocp.core.errors import ProblemError
 
-__all__ = ["Structure", "JerkProfile", "solve_profile", "solve_batch"]
+from .jerk_arcs import knots, sample_arcs  # noqa: F401  (_propagate: old name)
+
+__all__ = ["Structure", "STRUCTURES", "JerkProfile", "solve_profile", "solve_batch",
+           "Profile", "GeneralBatch", "solve_general", "solve_general_batch",
+           "ArcProfile", "Synchronized", "minimum_duration", "synchronize"]
 
 
 class Structure(enum.StrEnum):
-    """Switching structure of a rest-to-rest profile (jerk signs for ``p1 > p0``)."""
+    """Family of a profile: which plateaus and cruise its phases use, and a brake pre-phase.
+
+    The first four (codes 0-3) are the rest-to-rest structures (jerk signs for ``p1 > p0``).
+    """
 
     BANG_BANG = "bang-bang"  # +J, -J, +J
     BANG_OFF_BANG = "bang-off-bang"  # +J, -J, 0, -J, +J (velocity bound reached, Eq. 5.37)
     BANG_BANG_ACC = "bang-bang-acc"  # +J, 0, -J, 0, +J (acceleration plateau, no cruise)
     BANG_OFF_BANG_ACC = "bang-off-bang-acc"  # +J, 0, -J, 0, -J, 0, +J (plateau and cruise)
+    BANG_BANG_ACC_START = "bang-bang-acc-start"  # plateau in the first half only
+    BANG_OFF_BANG_ACC_START = "bang-off-bang-acc-start"
+    BANG_BANG_ACC_END = "bang-bang-acc-end"  # plateau in the second half only
+    BANG_OFF_BANG_ACC_END = "bang-off-bang-acc-end"
+    BRAKE_BANG_BANG = "brake, bang-bang"  # codes 8-15: a brake pre-phase, then the family of code - 8
+    BRAKE_BANG_OFF_BANG = "brake, bang-off-bang"
+    BRAKE_BANG_BANG_ACC = "brake, bang-bang-acc"
+    BRAKE_BANG_OFF_BANG_ACC = "brake, bang-off-bang-acc"
+    BRAKE_BANG_BANG_ACC_START = "brake, bang-bang-acc-start"
+    BRAKE_BANG_OFF_BANG_ACC_START = "brake, bang-off-bang-acc-start"
+    BRAKE_BANG_BANG_ACC_END = "brake, bang-bang-acc-end"
+    BRAKE_BANG_OFF_BANG_ACC_END = "brake, bang-off-bang-acc-end"
+    # profiles of a prescribed duration (minimum_duration) that are not time-optimal shapes
+    BLEND = "blend"  # convex combination of two profiles of the same duration
+    BRAKE_BLEND = "brake, blend"
+    HOLD = "hold"  # the time-optimal move, then rest at the (resting) target
+    BRAKE_HOLD = "brake, hold"
+    REST = "rest"  # the start state is the target state: nothing to do
 
 
-_STRUCTURES = list(Structure)
+STRUCTURES = list(Structure)
+"""``list(Structure)``: structure codes index it."""
+_STRUCTURES = STRUCTURES
 # Unit jerk pattern of the 7-slot layout [Tj, Ta, Tj, Tv, Tj, Ta, Tj].
 _SLOT_JERK = np.array([1.0, 0.0, -1.0, 0.0, -1.0, 0.0, 1.0])
 # A bound that is touched to within this relative margin counts as touched, not exceeded:
@@ -139,14 +171,7 @@ class JerkProfile:
         states : numpy.ndarray
             ``(n_arcs + 1, 3)`` columns position (m), velocity (m/s), acceleration (m/s^2).
         """
-        times = np.concatenate(([0.0], np.cumsum(self.durations)))
-        states = np.zeros((self.durations.size + 1, 3))
-        x = np.zeros(3)  # displacement from ``start`` keeps the propagation well scaled
-        for k, (dt, j) in enumerate(zip(self.durations, self.jerks)):
-            x = _propagate(x, j, dt)
-            states[k + 1] = x
-        states[:, 0] += self.start
-        return times, states
+        return knots(self.durations, self.jerks, (self.start, 0.0, 0.0))
 
     def evaluate(self, t: ArrayLike) -> np.ndarray:
         """Exact piecewise-polynomial trajectory.
@@ -155,44 +180,21 @@ class JerkProfile:
         ----------
         t : array_like
             Times, s (any shape; flattened).  Before 0 the robot is at ``start``
-            at rest, after ``final_time`` at ``target`` at rest; the jerk is 0 outside
-            ``[0, final_time]``.  A switch instant belongs to the arc that starts there.
+            at rest; from ``final_time`` on exactly at ``target`` at rest (the jerk is 0
+            outside ``[0, final_time)``).  A switch instant belongs to the arc that
+            starts there; the time inside an arc is clamped to the arc.
 
         Returns
         -------
         numpy.ndarray
             ``(n_t, 4)`` columns position (m), velocity (m/s), acceleration (m/s^2), jerk (m/s^3).
         """
-        tt = np.asarray(t, dtype=float).ravel()
-        times, states = self.knots()
-        t_end = times[-1]
-        k = np.clip(np.searchsorted(times, tt, side="right") - 1, 0, self.durations.size - 1)
-        dt = np.clip(tt, 0.0, t_end) - times[k]
-        out = np.empty((tt.size, 4))
-        out[:, :3] = _propagate(states[k], self.jerks[k], dt)
-        out[:, 3] = self.jerks[k]
-        out[tt < 0.0] = (self.start, 0.0, 0.0, 0.0)
-        out[tt > t_end] = (self.target, 0.0, 0.0, 0.0)
-        return out
+        return sample_arcs(self.durations, self.jerks, (self.start, 0.0, 0.0), (self.target, 0.0, 0.0), t)
+
+    sample = evaluate
 
 
 _HAS_PLATEAU = (Structure.BANG_BANG_ACC, Structure.BANG_OFF_BANG_ACC)
-
-
-def _propagate(x: np.ndarray, j: ArrayLike, dt: ArrayLike) -> np.ndarray:
-    """State(s) ``[p, v, a]`` (last axis) after time ``dt`` under constant jerk ``j``."""
-    x = np.asarray(x, dtype=float)
-    j = np.asarray(j, dtype=float)
-    dt = np.asarray(dt, dtype=float)
-    p, v, a = x[..., 0], x[..., 1], x[..., 2]
-    return np.stack(
-        (
-            p + v * dt + a * dt**2 / 2.0 + j * dt**3 / 6.0,
-            v + a * dt + j * dt**2 / 2.0,
-            a + j * dt,
-        ),
-        axis=-1,
-    )
 
 
 def _check_bound(name: str, value: float, *, allow_inf: bool) -> float:
@@ -380,3 +382,8 @@ def _solve_block(
     durations[:, 4] = tj
     durations[:, 5] = 0.0
     durations[:, 6] = tj
+
+
+# General states, prescribed durations and synchronisation (imported last: they build on the closed form above).
+from .jerk_general import GeneralBatch, Profile, solve_general, solve_general_batch  # noqa: E402
+from .jerk_sync import ArcProfile, Synchronized, minimum_duration, synchronize  # noqa: E402

@@ -1,0 +1,396 @@
+"""Time-optimal jerk-limited profiles between arbitrary states: the extremal chain (vectorised numpy).
+
+Why a chain
+-----------
+Let ``[P_D(T), P_U(T)]`` be the end positions reachable at time ``T`` with the target
+velocity and acceleration.  By Pontryagin's principle the profile reaching ``P_U(T)`` has
+jerk ``+J, -J, +J`` (costate quadratic in t) with bound arcs inserted: it is a profile of the
+``s = +1`` families of :mod:`~fishocp.methods.jerk_families`; ``P_D`` is reached by ``s = -1``.
+In the canonical frame of a sign, these profiles form one curve ordered by ``T``: the trough
+``a2`` falls from ``af`` (first ``none``, or ``acc0`` where ``a1`` would exceed ``aM``), then
+with ``a2 = am`` held the crossing velocity ``w`` rises to ``vM`` (``acc1``, then ``acc01``),
+then the cruise lengthens.  Along it ``T`` increases strictly.  The curve has a gap where
+``a1 < a0`` would be needed (``a2^2 < a0^2 - J dc``): there no profile reaches ``(vf, af)``
+at all, so the feasible durations form at most two *components*, each starting with a
+single reachable position.
+
+The minimum time is the first ``T`` at which the target enters ``[P_D, P_U]``.  At the start
+of a component the interval is one point ``P_c``: if ``pd > P_c`` it is entered through
+``P_U`` (sign +1), else through ``P_D`` (sign -1), and for that sign it is the first ``T`` on the
+curve where ``P - pd`` reaches 0 from below.  ``P - pd`` is evaluated at checkpoints along the
+curve -- the family boundaries and the local maxima of each family's position polynomial
+(closed form: roots of quadratics) -- so between consecutive checkpoints it has no local
+maximum; the first checkpoint where it is ``>= 0`` brackets a unique root, found by
+Newton's method safeguarded by bisection (at most 100 steps; each bisection halves the
+bracket).  The profile is then polished by two Newton steps on the exactly integrated end
+position.  If the first component has no root the second is examined the same way.
+
+Every step is elementwise on 1-D arrays; no candidate enumeration, no Python loop per row.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .jerk_families import (
+    ACC0,
+    ACC01,
+    ACC1,
+    CRUISE,
+    NONE,
+    Frame,
+    durations_acc0,
+    durations_acc01,
+    durations_acc1,
+    durations_cruise,
+    durations_none,
+    endpos,
+)
+
+__all__ = ["time_optimal"]
+
+_EPS = np.finfo(float).eps
+_MAX_STEPS = 100  # Newton/bisection steps of one root (bisection alone needs ~64 to exhaust a double)
+_N_SLOTS = 12
+
+
+class _Chain:
+    """The extremal curve of each row of a frame: its components and the checkpoints' inputs."""
+
+    def __init__(self, f: Frame) -> None:
+        J, a0, af, aM, am, vM, vm, c0, cf, dc = f.J, f.a0, f.af, f.aM, f.am, f.vM, f.vm, f.c0, f.cf, f.dc
+        tolv, tola = f.tolv, f.tola
+        # a0 < 0 < a1 passes a = 0 at v = c0 (every profile of the frame has a1 >= 0)
+        dead = (a0 < 0.0) & (c0 < vm - tolv)
+        self.Rb = np.sqrt(np.maximum(aM * aM - J * dc, 0.0))  # acc0 where |a2| > Rb
+        gap = (a0 > 0.0) & (a0 * a0 > J * dc)  # a1 >= a0 fails for |a2| < rg
+        rg = np.where(gap, np.sqrt(np.maximum(a0 * a0 - J * dc, 0.0)), 0.0)
+        S = np.sqrt(J * (vM - cf))  # a2 = -S: the crossing velocity w reaches vM
+        # a2 < 0 passes a = 0 on the last arc at v = cf, and peaks at w >= c0 + a0^2/J when a0 > 0
+        restrict = ((af > 0.0) & (cf < vm - tolv)) | ((a0 > 0.0) & (c0 + a0 * a0 / J > vM + tolv))
+        a2_end = np.maximum(am, -S)
+        a2_end = np.where(restrict, np.maximum(a2_end, 0.0), a2_end)
+        dead |= af < a2_end - tola
+        split = gap & (af >= rg)  # the gap lies inside [a2_end, af]: an upper component first
+        up_lo = np.maximum(rg, a2_end)
+        self.has_upper = split & (up_lo <= af + tola) & ~dead
+        self.up_lo, self.up_hi = np.minimum(up_lo, af), af
+        low_hi = np.where(split, -rg, np.where(gap, np.minimum(af, -rg), af))
+        self.has_lower = (a2_end <= low_hi + tola) & ~dead
+        self.low_lo, self.low_hi = np.minimum(a2_end, low_hi), low_hi
+        self.w2 = np.maximum(cf + am * am / J, c0 + np.maximum(a0, 0.0) ** 2 / J)
+        self.has_p2 = (am > -S) & ~restrict & ~dead & (self.w2 <= vM)
+        self.has_cruise = np.isfinite(vM) & ~restrict & ~dead
+        self.has_last = self.has_lower | self.has_p2 | self.has_cruise
+        self.wsat = c0 + aM * aM / J
+
+    def take(self, idx: np.ndarray) -> _Chain:
+        out = object.__new__(_Chain)
+        for k, v in self.__dict__.items():
+            setattr(out, k, v[idx])
+        return out
+
+    def component(self, comp: int) -> tuple:
+        """``(exists, has_interval, lo, hi, is_last)`` of component 1 or 2 of every row."""
+        if comp == 1:
+            up = self.has_upper
+            has_iv = np.where(up, True, self.has_lower)
+            lo = np.where(up, self.up_lo, self.low_lo)
+            hi = np.where(up, self.up_hi, self.low_hi)
+            return up | self.has_last, has_iv, lo, hi, ~up
+        return self.has_upper & self.has_last, self.has_lower, self.low_lo, self.low_hi, self.has_upper
+
+
+# ---------------------------------------------------------------------------- sign of P - pd at checkpoints
+def _sign_phase1(f: Frame, ch: _Chain, a2: np.ndarray, polys: dict) -> np.ndarray:
+    """A number with the sign of ``P - pd`` at trough ``a2`` (``+inf`` at ``a2 = -inf``)."""
+    J = f.J
+    qc, qd, qe = polys[NONE]
+    a1 = np.sqrt(a2 * a2 + J * f.dc)
+    tau = np.where(a2 > 0.0, f.dc / (a1 + a2), (a1 - a2) / J)
+    r_none = (tau * tau + qc) * tau + qd + np.where(qe == 0.0, 0.0, qe / tau)
+    b, c, d, e = polys[ACC0]
+    r_acc0 = (((a2 + b) * a2 + c) * a2 + d) * a2 + e
+    r = np.where(np.abs(a2) >= ch.Rb, r_acc0, r_none)
+    return np.where(a2 == -np.inf, np.inf, r)
+
+
+def _sign_phase2(f: Frame, ch: _Chain, w: np.ndarray, polys: dict) -> np.ndarray:
+    """A number with the sign of ``P - pd`` at crossing velocity ``w`` with ``a2 = am`` (``+inf`` at ``inf``)."""
+    x = np.sqrt(f.J * (w - f.c0))
+    b, c, d, e = polys[ACC1]
+    r_acc1 = (((x + b) * x + c) * x + d) * x + e
+    c2, c1, c0 = polys[ACC01]
+    r = np.where(w >= ch.wsat, (c2 * w + c1) * w + c0, r_acc1)
+    return np.where(w == np.inf, np.inf, r)
+
+
+def _quad_roots(b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Roots ``x_lo <= x_hi`` of ``x^2 + b x + c`` (NaN when complex), without cancellation."""
+    disc = b * b - 4.0 * c
+    q = -0.5 * (b + np.copysign(np.sqrt(disc), b))
+    r1, r2 = q, c / q
+    return np.minimum(r1, r2), np.maximum(r1, r2)
+
+
+def _checkpoints(f: Frame, ch: _Chain, comp: int, polys: dict):
+    """Coordinates, validity and signs of the checkpoints of component ``comp``, in the order of the curve.
+
+    Slots 0-6 are in phase 1 (coordinate ``a2``, falling), 7-9 in phase 2 (``w``, rising),
+    10 is the start of the cruise (when it starts the component) and 11 the cruise itself.
+    """
+    exists, has_iv, lo, hi, last = ch.component(comp)
+    J, aM, cf, dc, vM = f.J, f.aM, f.cf, f.dc, f.vM
+    has_iv &= exists
+    # local maximum of the acc0 polynomial along the curve: larger root of 2x^2 - aM x + 2 J cf
+    _, xh = _quad_roots(-0.5 * aM, J * cf)
+    # local maximum of the none polynomial: smaller root u of 3u^2 + qc u - qe (u = tau^2)
+    qc, _, qe = polys[NONE]
+    ulo, uhi = _quad_roots(qc / 3.0, -qe / 3.0)
+    ulo = np.where(uhi > 0.0, (-qe / 3.0) / uhi, np.nan)  # the product form: no cancellation
+    tc = np.sqrt(ulo)
+    a2c = 0.5 * (dc / tc - J * tc)
+    Rb = ch.Rb
+    inside = lambda x: has_iv & (lo < x) & (x < hi)  # noqa: E731
+    p1 = [(hi, has_iv), (xh, inside(xh) & (xh > Rb)), (Rb, inside(Rb)), (a2c, inside(a2c) & (np.abs(a2c) < Rb)),
+          (-Rb, inside(-Rb)), (xh, inside(xh) & (xh < -Rb)), (lo, has_iv & (lo < hi))]
+    p2 = last & exists & ch.has_p2
+    w2 = ch.w2
+    p2_ = [(w2, p2 & ~has_iv), (ch.wsat, p2 & (w2 < ch.wsat) & (ch.wsat < vM)), (vM, p2 & (w2 < vM))]
+    cr = last & exists & ch.has_cruise
+    coords = [c for c, _ in p1] + [c for c, _ in p2_] + [vM, vM]
+    valid = [v for _, v in p1] + [v for _, v in p2_] + [cr & ~has_iv & ~p2, cr]
+    signs = [_sign_phase1(f, ch, c, polys) for c, _ in p1] + [_sign_phase2(f, ch, c, polys) for c, _ in p2_]
+    t = durations_cruise(f)
+    start_cruise = endpos([*t[:3], np.zeros_like(t[3]), *t[4:]], f.v0, f.a0, J) - f.pd  # P - pd with t4 = 0
+    signs += [start_cruise, np.full_like(start_cruise, np.inf)]
+    return coords, valid, signs, exists
+
+
+def _first_crossing(coords, valid, signs):
+    """Index of the first valid checkpoint with ``sign >= 0``, of the valid one before it, and found flags."""
+    n = coords[0].shape[0]
+    valid = np.stack(valid, axis=1)
+    hit = valid & (np.stack(signs, axis=1) >= 0.0)
+    found = hit.any(axis=1)
+    k = np.argmax(hit, axis=1)
+    idx = np.where(valid, np.arange(_N_SLOTS), -1)
+    prev_table = np.maximum.accumulate(idx, axis=1)
+    rows = np.arange(n)
+    prev = np.where(k > 0, prev_table[rows, np.maximum(k - 1, 0)], -1)
+    return k, prev, found
+
+
+# ---------------------------------------------------------------------------- root of one family per row
+def _fujiwara(c3, c2, c1, c0) -> np.ndarray:
+    """Bound on the magnitude of the roots of the monic quartic ``x^4 + c3 x^3 + c2 x^2 + c1 x + c0``."""
+    return 2.0 * np.maximum.reduce([np.abs(c3), np.sqrt(np.abs(c2)), np.cbrt(np.abs(c1)),
+                                    np.sqrt(np.sqrt(np.abs(0.5 * c0))), np.full_like(c0, 1e-300)])
+
+
+def _bracketed_root(c4, c3, c2, c1, c0, xa, xb, pa, pb) -> np.ndarray:
+    """Root of ``c4 x^4 + ... + c0`` in ``[xa, xb]`` where the signs ``pa``, ``pb`` differ (or one is 0).
+
+    Newton steps that stay inside the shrinking bracket, bisection otherwise; the loop ends
+    when every row has converged (step or bracket below 4 ulp) or after ``_MAX_STEPS``.
+    """
+    x = np.where(pa == 0.0, xa, np.where(pb == 0.0, xb, 0.5 * (xa + xb)))
+    secant = xa - pa * (xb - xa) / (pb - pa)
+    x = np.where((pa != 0.0) & (pb != 0.0) & (secant > xa) & (secant < xb), secant, x)
+    active = np.flatnonzero((pa != 0.0) & (pb != 0.0))
+    neg_a = pa < 0.0
+    for _ in range(_MAX_STEPS):
+        if active.size == 0:
+            break
+        xs, lo, hi, na = x[active], xa[active], xb[active], neg_a[active]
+        d4, d3, d2, d1, d0 = c4[active], c3[active], c2[active], c1[active], c0[active]
+        p = (((d4 * xs + d3) * xs + d2) * xs + d1) * xs + d0
+        dp = ((4.0 * d4 * xs + 3.0 * d3) * xs + 2.0 * d2) * xs + d1
+        left = (p < 0.0) == na  # the root is to the right of xs
+        lo = np.where(left, xs, lo)
+        hi = np.where(left, hi, xs)
+        step = p / dp
+        xn = xs - step
+        inside = (xn >= lo) & (xn <= hi)
+        tiny = 4.0 * _EPS * np.maximum(np.abs(lo), np.abs(hi))
+        done = (p == 0.0) | (np.abs(step) <= tiny) | (hi - lo <= tiny)
+        x[active] = np.where(done, np.where(inside & (p != 0.0), xn, xs),
+                             np.where(inside & (xn > lo) & (xn < hi), xn, 0.5 * (lo + hi)))
+        xa[active], xb[active] = lo, hi
+        active = active[~done]
+    return x
+
+
+def _solve_brackets(f: Frame, ch: _Chain, coords, k, prev, polys) -> tuple[list[np.ndarray], np.ndarray]:
+    """Phases of the root in the bracket ``(prev, k)`` of every row (``prev = -1``: the start itself)."""
+    n = k.shape[0]
+    rows = np.arange(n)
+    C = np.stack(coords, axis=1)
+    xk = C[rows, k]
+    xp = np.where(prev >= 0, C[rows, np.maximum(prev, 0)], xk)
+    phase2 = (k >= 7) & (k <= 9)
+    xp = np.where(phase2 & (prev <= 6), ch.w2, xp)  # the phase-1 end a2 = am is the phase-2 start w2
+    Rb = ch.Rb
+    fam = np.where(k >= 10, CRUISE,
+                   np.where(phase2, np.where(xp >= ch.wsat, ACC01, ACC1),
+                            np.where((xk >= Rb) | (xp <= -Rb), ACC0, NONE)))
+    J = f.J
+    # bracket ends in the family's own coordinate
+    to_tau = lambda a2: np.where(a2 > 0.0, f.dc / (np.sqrt(a2 * a2 + J * f.dc) + a2),  # noqa: E731
+                                 (np.sqrt(a2 * a2 + J * f.dc) - a2) / J)
+    to_a1 = lambda w: np.sqrt(J * (w - f.c0))  # noqa: E731
+    one, zero = np.ones(n), np.zeros(n)
+    qc, qd, qe = polys[NONE]
+    b0, c0_, d0, e0 = polys[ACC0]
+    b1, c1_, d1, e1 = polys[ACC1]
+    q2, q1, q0 = polys[ACC01]
+    is_none, is_acc0, is_acc1, is_acc01 = fam == NONE, fam == ACC0, fam == ACC1, fam == ACC01
+    cubic = is_none & (qe == 0.0)  # dc = 0: tau divides out, tau^3 + qc tau + qd = 4 (P - pd) / J
+    c4 = np.where(is_acc01 | cubic, 0.0, one)
+    c3 = np.select([is_acc0, is_acc1, cubic], [b0, b1, one], zero)
+    c2 = np.select([cubic, is_none, is_acc0, is_acc1, is_acc01], [zero, qc, c0_, c1_, q2], zero)
+    c1 = np.select([cubic, is_none, is_acc0, is_acc1, is_acc01], [qc, qd, d0, d1, q1], zero)
+    c0 = np.select([cubic, is_none, is_acc0, is_acc1, is_acc01], [qd, qe, e0, e1, q0], zero)
+    ua = np.select([is_none, is_acc1], [to_tau(xp), to_a1(xp)], xp)  # chain-earlier end
+    ub = np.select([is_none, is_acc1], [to_tau(xk), to_a1(xk)], xk)  # chain-later end
+    # an infinite later end: replace by a bound on the roots (the polynomial is positive beyond it)
+    inf_end = ~np.isfinite(ub) & (fam != CRUISE)
+    if inf_end.any():
+        bound = np.select([is_acc01, cubic],
+                          [2.0 * np.maximum(np.abs(c1 / c2), np.sqrt(np.abs(c0 / c2))),
+                           2.0 * np.maximum(np.sqrt(np.abs(c1)), np.cbrt(np.abs(0.5 * c0)))],
+                          _fujiwara(c3, c2, c1, c0))
+        ub = np.where(inf_end, np.where(is_acc0, -bound, bound), ub)
+    pa = np.where(prev >= 0, (((c4 * ua + c3) * ua + c2) * ua + c1) * ua + c0, 0.0)
+    pb = (((c4 * ub + c3) * ub + c2) * ub + c1) * ub + c0
+    at_start = prev < 0
+    pa = np.where(at_start, 0.0, pa)
+    swap = ua > ub
+    xa, xb = np.where(swap, ub, ua), np.where(swap, ua, ub)
+    fa, fb = np.where(swap, pb, pa), np.where(swap, pa, pb)
+    root = np.where(at_start, ua, 0.0)
+    solve = ~at_start & (fam != CRUISE)
+    if solve.any():
+        i = np.flatnonzero(solve)
+        root[i] = _bracketed_root(c4[i], c3[i], c2[i], c1[i], c0[i], xa[i].copy(), xb[i].copy(), fa[i], fb[i])
+    # the root's phases (and, for the polish, dP/dx in position units)
+    t = durations_cruise(f)
+    t[3] = np.where(fam == CRUISE, np.maximum(t[3], 0.0), 0.0)
+    for fid, fun in ((NONE, durations_none), (ACC0, durations_acc0), (ACC1, durations_acc1), (ACC01, durations_acc01)):
+        sel = fam == fid
+        if sel.any():
+            tf = fun(f, root)
+            t = [np.where(sel, a, b) for a, b in zip(tf, t)]
+    polish = ~at_start & (fam != CRUISE)
+    if polish.any():
+        t = _polish(f, fam, root, t, polish, (c4, c3, c2, c1, c0))
+    return t, fam
+
+
+def _scale(f: Frame, fam: np.ndarray, x: np.ndarray, cubic: np.ndarray) -> np.ndarray:
+    """``(P - pd) / polynomial`` of each family (at the root)."""
+    J = f.J
+    return np.select([cubic, fam == NONE, fam == ACC0, fam == ACC1, fam == ACC01],
+                     [0.25 * J, 0.25 * J / x, 0.5 / (J * J * f.aM), 0.5 / (J * J * np.abs(f.am)),
+                      1.0 / (24.0 * J * J * f.aM * np.abs(f.am))], 1.0)
+
+
+def _polish(f: Frame, fam, x, t, sel, coef) -> list[np.ndarray]:
+    """Two Newton steps on the exactly integrated end position; kept where the phases stay >= 0."""
+    c4, c3, c2, c1, c0 = coef
+    funs = {NONE: durations_none, ACC0: durations_acc0, ACC1: durations_acc1, ACC01: durations_acc01}
+    i = np.flatnonzero(sel)
+    fi = f.take(i)
+    xi, famil = x[i], fam[i]
+    d = ((4.0 * c4[i] * xi + 3.0 * c3[i]) * xi + 2.0 * c2[i]) * xi + c1[i]
+    slope = d * _scale(fi, famil, xi, (famil == NONE) & (c4[i] == 0.0))
+    ti = [tk[i] for tk in t]
+    for _ in range(2):
+        r = endpos(ti, fi.v0, fi.a0, fi.J) - fi.pd
+        xn = xi - r / slope
+        ok = np.isfinite(xn) & (slope != 0.0) & ((famil != NONE) | (xn > 0.0))
+        xn = np.where(ok, xn, xi)
+        tn = list(ti)
+        for fid, fun in funs.items():
+            s = famil == fid
+            if s.any():
+                tf = fun(fi, xn)
+                tn = [np.where(s, a, b) for a, b in zip(tf, tn)]
+        T = sum(tn)
+        keep = ok & (np.minimum.reduce(tn) >= -1e-12 * T)
+        xi = np.where(keep, xn, xi)
+        ti = [np.where(keep, a, b) for a, b in zip(tn, ti)]
+    out = [tk.copy() for tk in t]
+    for k in range(7):
+        out[k][i] = ti[k]
+    return out
+
+
+# ---------------------------------------------------------------------------- driver
+def _polys(f: Frame) -> dict:
+    return {NONE: f.poly_none(), ACC0: f.poly_acc0(), ACC1: f.poly_acc1(), ACC01: f.poly_acc01()}
+
+
+def _search(f: Frame, ch: _Chain, comp: int, rows: np.ndarray, out: tuple, cp=None) -> np.ndarray:
+    """Solve component ``comp`` of the rows of frame ``f`` (global indices ``rows``) into ``out``; returns solved rows."""
+    polys = _polys(f)
+    coords, valid, signs, exists = cp if cp is not None else _checkpoints(f, ch, comp, polys)
+    k, prev, found = _first_crossing(coords, valid, signs)
+    found &= exists
+    if not found.any():
+        return rows[:0]
+    i = np.flatnonzero(found)
+    t, fam = _solve_brackets(f.take(i), ch.take(i), [c[i] for c in coords], k[i], prev[i],
+                             {key: tuple(v[i] for v in vals) for key, vals in polys.items()})
+    d = np.maximum(np.stack(t, axis=1), 0.0)
+    rev = f.rev[i]
+    d[rev] = d[rev, ::-1]
+    T, sign, dur, family = out
+    r = rows[i]
+    dur[r] = d
+    T[r] = d.sum(axis=1)
+    sign[r] = f.s
+    family[r] = fam
+    return r
+
+
+def time_optimal(pd, v0, a0, vf, af, J, vmax, vmin, amax, amin):
+    """Time-optimal profiles of rows whose start needs no brake (1-D float arrays).
+
+    Returns
+    -------
+    T : numpy.ndarray
+        ``(n,)`` minimum times, s; ``inf`` where no profile reaches the target within the bounds.
+    sign : numpy.ndarray
+        ``(n,)`` the sign ``s`` of the jerk pattern.
+    durations : numpy.ndarray
+        ``(n, 7)`` phases ``t1 .. t7`` in time order, s (jerks ``s J UNIT_JERK``).
+    family : numpy.ndarray
+        ``(n,)`` int8 family id of the root (``NONE .. CRUISE``; -1 where none).
+    """
+    n = pd.shape[0]
+    out = (np.full(n, np.inf), np.ones(n), np.zeros((n, 7)), np.full(n, -1, dtype=np.int8))
+    args = (pd, v0, a0, vf, af, J, vmax, vmin, amax, amin)
+    with np.errstate(all="ignore"):
+        fp = Frame.build(1.0, *args)
+        chp = _Chain(fp)
+        todo = np.arange(n)
+        for comp in (1, 2):
+            if todo.size == 0:
+                break
+            fpc, chpc = (fp, chp) if todo.size == n else (fp.take(todo), chp.take(todo))
+            cp = _checkpoints(fpc, chpc, comp, _polys(fpc))
+            coords, valid, signs, exists = cp
+            first = np.argmax(np.stack(valid, axis=1), axis=1)
+            r_start = np.stack(signs, axis=1)[np.arange(first.size), first]
+            plus = exists & (r_start <= 0.0)  # the target is above the start's single reachable position
+            solved = [_search(fpc.take(np.flatnonzero(plus)), chpc.take(np.flatnonzero(plus)), comp, todo[plus], out,
+                              cp=tuple([x[plus] for x in part] if isinstance(part, list) else part[plus]
+                                       for part in cp))]
+            minus = todo[~plus]
+            if minus.size:
+                fm = Frame.build(-1.0, *(a[minus] for a in args))
+                solved.append(_search(fm, _Chain(fm), comp, minus, out))
+            done = np.zeros(n, dtype=bool)
+            done[np.concatenate(solved)] = True
+            todo = todo[~done[todo]]
+    return out

@@ -1,0 +1,414 @@
+"""Time-optimal jerk-limited profiles between arbitrary states, asymmetric bounds (generalises Eq. 5.25-5.37).
+
+From ``(p0, v0, a0)`` to ``(pf, vf, af)`` with ``|j| <= J``, ``v_min <= v <= v_max`` and
+``a_min <= a <= a_max`` (``v_min < 0 < v_max``, ``a_min < 0 < a_max``; velocity and
+acceleration bounds may be infinite).  A start outside the bounds, or one that cannot avoid
+leaving them (an acceleration that will push the velocity past a bound), first gets a *brake*
+pre-phase of at most two arcs that brings it back as fast as the jerk allows; the rest is
+the time-optimal profile of :mod:`~fishocp.methods.jerk_chain`.  Rest-to-rest rows with
+symmetric bounds use the closed form of :mod:`~fishocp.methods.jerk_profiles` (identical
+numbers).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from fishocp.core.errors import ProblemError
+
+from .jerk_arcs import Snap, knots, sample_arcs, sample_rows
+from .jerk_chain import time_optimal
+from .jerk_families import UNIT_JERK
+from .jerk_profiles import STRUCTURES, Structure, _phase_times
+
+__all__ = ["Profile", "GeneralBatch", "solve_general", "solve_general_batch", "FIELDS", "target_reachable"]
+
+FIELDS = ("p0", "v0", "a0", "pf", "vf", "af", "jerk_max", "v_max", "v_min", "a_max", "a_min")
+"""Names of the inputs, as error messages name them (callers may map them to their own names)."""
+
+_BRAKE_OFFSET = 8  # code of "brake, X" = code of X + 8 for the eight seven-phase families
+_PLATEAU_CODE = np.array([0, 6, 4, 2], dtype=np.int8)  # (first plateau, second plateau) -> code without cruise
+
+
+# ---------------------------------------------------------------------------- brake pre-phase
+def _velocity_brake(v0, a0, vM, vm, am, J):
+    """A velocity above ``vM`` (or heading above it): jerk ``-J``, then hold ``am`` if it is reached.
+
+    The arc lasts until the velocity is back at ``vM`` on the way down, or until the
+    acceleration reaches ``am``; the hold ends at ``vM`` or where ramping the acceleration
+    back to 0 would land on ``vm``.  Returns ``(t0, t1)`` (jerks ``-J`` then 0).
+    """
+    t_am = (a0 - am) / J
+    t_vM = a0 / J + np.sqrt(np.maximum(a0 * a0 + 2.0 * J * (v0 - vM), 0.0)) / J
+    t_vm = a0 / J + np.sqrt(np.maximum(0.5 * a0 * a0 + J * (v0 - vm), 0.0)) / J
+    t_v = np.minimum(t_vM, t_vm)
+    hold = t_am < t_v
+    v_am = v0 + t_am * (a0 - 0.5 * J * t_am)
+    t1 = np.maximum(np.minimum((v_am - vM) / (-am), am / (2.0 * J) - (v_am - vm) / am), 0.0)
+    return np.where(hold, np.maximum(t_am, 0.0), np.maximum(t_v, 0.0)), np.where(hold, t1, 0.0)
+
+
+def _acceleration_brake(v0, a0, vM, vm, aM, am, J):
+    """``a0 > aM``: jerk ``-J`` down to ``aM``, then as :func:`_velocity_brake` if the velocity would
+    still pass ``vM``, or hold ``aM`` while the velocity is below ``vm``."""
+    t_aM = (a0 - aM) / J
+    v_aM = v0 + t_aM * (a0 - 0.5 * J * t_aM)
+    vb0, vb1 = _velocity_brake(v0, a0, vM, vm, am, J)
+    hold = np.maximum(np.minimum((vm - v_aM) / aM, (vM - v_aM) / aM - aM / (2.0 * J)), 0.0)
+    over = v0 + a0 * a0 / (2.0 * J) > vM
+    low = ~over & (v_aM < vm)
+    return np.where(over, vb0, t_aM), np.where(over, vb1, np.where(low, hold, 0.0))
+
+
+def brake(v0, a0, J, vmax, vmin, amax, amin):
+    """Brake pre-phase ``(t0, t1, j0, j1)`` of every row (zeros where none is needed).
+
+    Needed when the acceleration is outside its bounds, or the velocity is outside its bounds
+    (and not already heading back fast enough), or the acceleration will carry the velocity
+    past a bound (``v0 + a0^2/2J > v_max`` with ``a0 > 0``, and the mirror image).
+    """
+    z = np.zeros_like(v0)
+    top = v0 + a0 * a0 / (2.0 * J)  # velocity once a decays to 0 under -J (a0 > 0)
+    bot = v0 - a0 * a0 / (2.0 * J)
+    acc_hi = a0 > amax
+    acc_lo = ~acc_hi & (a0 < amin)
+    vel_hi = ~acc_hi & ~acc_lo & (((v0 > vmax) & (bot > vmin)) | ((a0 > 0.0) & (top > vmax)))
+    vel_lo = ~acc_hi & ~acc_lo & ~vel_hi & (((v0 < vmin) & (top < vmax)) | ((a0 < 0.0) & (bot < vmin)))
+    need = acc_hi | acc_lo | vel_hi | vel_lo
+    t0, t1, j0 = z.copy(), z.copy(), z.copy()
+    if not need.any():
+        return t0, t1, j0, z.copy()
+    i = np.flatnonzero(need)
+    v, a, jj, vM, vm, aM, am = (np.broadcast_to(x, v0.shape)[i] for x in (v0, a0, J, vmax, vmin, amax, amin))
+    hi = acc_hi[i] | vel_hi[i]
+    # "too high" rows as they are, "too low" rows mirrored
+    s = np.where(hi, 1.0, -1.0)
+    vv, aa = s * v, s * a
+    vMs, vms = np.where(hi, vM, -vm), np.where(hi, vm, -vM)
+    aMs, ams = np.where(hi, aM, -am), np.where(hi, am, -aM)
+    acc = acc_hi[i] | acc_lo[i]
+    ab0, ab1 = _acceleration_brake(vv, aa, vMs, vms, aMs, ams, jj)
+    vb0, vb1 = _velocity_brake(vv, aa, vMs, vms, ams, jj)
+    t0[i] = np.where(acc, ab0, vb0)
+    t1[i] = np.where(acc, ab1, vb1)
+    j0[i] = -s * jj
+    return t0, t1, j0, z.copy()
+
+
+def _after_brake(v0, a0, t0, t1, j0):
+    """Displacement, velocity and acceleration at the end of the brake."""
+    p = t0 * (v0 + t0 * (0.5 * a0 + j0 * t0 / 6.0))
+    v = v0 + t0 * (a0 + 0.5 * j0 * t0)
+    a = a0 + j0 * t0
+    return p + t1 * (v + 0.5 * a * t1), v + a * t1, a
+
+
+# ---------------------------------------------------------------------------- validation
+def _fail(name: str, rule: str, arr: np.ndarray, bad: np.ndarray, scalar: bool, names: dict) -> None:
+    i = int(np.flatnonzero(bad)[0])
+    where = "" if scalar else f" (index {i})"
+    raise ProblemError(f"`{names.get(name, name)}` must be {rule}{where}: got {float(arr[i])!r}")
+
+
+def prepare(p0, v0, a0, pf, vf, af, jerk_max, v_max, v_min, a_max, a_min, names: dict | None = None):
+    """Broadcast, flatten and validate the inputs; returns ``(shape, [11 flat arrays])``.
+
+    ``v_min``/``a_min`` of None mean ``-v_max``/``-a_max``.  ``names`` maps the field names of
+    :data:`FIELDS` to the caller's for the messages.
+
+    Raises
+    ------
+    ProblemError
+        A value breaks its rule: names the field, the first bad index and the value.
+    """
+    names = names or {}
+    if v_min is None:
+        v_min = -np.asarray(v_max, dtype=float)
+    if a_min is None:
+        a_min = -np.asarray(a_max, dtype=float)
+    raw = (p0, v0, a0, pf, vf, af, jerk_max, v_max, v_min, a_max, a_min)
+    arrays = []
+    for name, x in zip(FIELDS, raw):
+        try:
+            arrays.append(np.asarray(x, dtype=float))
+        except (TypeError, ValueError) as exc:
+            raise ProblemError(f"`{names.get(name, name)}` must be a number or an array of numbers ({exc})") from exc
+    try:
+        shape = np.broadcast_shapes(*(a.shape for a in arrays))
+    except ValueError as exc:
+        raise ProblemError(f"the inputs must broadcast to one shape (got {[a.shape for a in arrays]})") from exc
+    n = math.prod(shape)
+    if n == 0:
+        raise ProblemError("the inputs are empty: give at least one instance")
+    flat = [np.broadcast_to(a, shape).reshape(n) for a in arrays]
+    scalar = shape == ()
+    fin = np.isfinite
+    for name, arr in zip(FIELDS[:6], flat[:6]):
+        bad = ~fin(arr)
+        if bad.any():
+            _fail(name, "finite", arr, bad, scalar, names)
+    J, vmax, vmin, amax, amin = flat[6:]
+    vf, af = flat[4], flat[5]
+    for name, arr, rule, bad in (
+        ("jerk_max", J, "finite and > 0", ~(fin(J) & (J > 0.0))),
+        ("v_max", vmax, "> 0 (inf allowed)", ~(vmax > 0.0)),
+        ("v_min", vmin, "< 0 (-inf allowed)", ~(vmin < 0.0)),
+        ("a_max", amax, "> 0 (inf allowed)", ~(amax > 0.0)),
+        ("a_min", amin, "< 0 (-inf allowed)", ~(amin < 0.0)),
+        ("vf", vf, "within [v_min, v_max]", ~((vf <= vmax) & (vf >= vmin))),
+        ("af", af, "within [a_min, a_max]", ~((af <= amax) & (af >= amin))),
+    ):
+        if bad.any():
+            _fail(name, rule, arr, bad, scalar, names)
+    return shape, flat
+
+
+def target_reachable(vf, af, J, vmax, vmin) -> np.ndarray:
+    """Whether ``(vf, af)`` can be arrived at from inside the velocity bounds.
+
+    Arriving with ``af > 0`` means the velocity was lower just before: at least
+    ``vf - af^2/2J`` had to be passed; with ``af < 0`` at most ``vf + af^2/2J``.
+    """
+    with np.errstate(invalid="ignore"):
+        e = af * af / (2.0 * J)
+        tol = 1e-12 * (np.abs(vf) + e + np.where(np.isfinite(vmax), vmax, 0.0) - np.where(np.isfinite(vmin), vmin, 0.0))
+        return ~(((af > 0.0) & (vf - e < vmin - tol)) | ((af < 0.0) & (vf + e > vmax + tol)))
+
+
+# ---------------------------------------------------------------------------- results
+@dataclass(frozen=True, eq=False)
+class Profile:
+    """A time-optimal profile between arbitrary states: optional brake arcs, then seven phases.
+
+    Attributes
+    ----------
+    start, target : numpy.ndarray
+        ``(3,)`` states ``[p (m), v (m/s), a (m/s^2)]`` at 0 and at ``final_time``.
+    jerk_max, v_max, v_min, a_max, a_min : float
+        Bounds (m/s^3, m/s, m/s^2).
+    structure : Structure
+        Family.
+    durations, jerks : numpy.ndarray
+        ``(7,)`` phases ``t1 .. t7`` (s; zero-length phases kept, so slot ``k`` is phase ``k``)
+        and their jerks (m/s^3).
+    brake_durations, brake_jerks : numpy.ndarray
+        ``(2,)`` brake pre-phase (zeros when there is none).
+    """
+
+    start: np.ndarray
+    target: np.ndarray
+    jerk_max: float
+    v_max: float
+    v_min: float
+    a_max: float
+    a_min: float
+    structure: Structure
+    durations: np.ndarray
+    jerks: np.ndarray
+    brake_durations: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    brake_jerks: np.ndarray = field(default_factory=lambda: np.zeros(2))
+
+    @property
+    def final_time(self) -> float:
+        """Duration, s (brake included)."""
+        return float(np.sum(self.brake_durations) + np.sum(self.durations))
+
+    @property
+    def brake_time(self) -> float:
+        """Duration of the brake pre-phase, s."""
+        return float(np.sum(self.brake_durations))
+
+    def arcs(self) -> tuple[np.ndarray, np.ndarray]:
+        """Non-empty arcs ``(durations (s), jerks (m/s^3))``, brake first, in time order."""
+        d, j, _ = self._arcs_snapped()
+        return d, j
+
+    @property
+    def switch_times(self) -> np.ndarray:
+        """Interior switching instants, s."""
+        return np.cumsum(self.arcs()[0])[:-1]
+
+    def _arcs_snapped(self) -> tuple[np.ndarray, np.ndarray, list[Snap]]:
+        """Non-empty arcs and the exact state each plateau or cruise starts from."""
+        s = 1.0 if self.jerks[0] > 0 or (self.jerks[0] == 0 and self.jerks[2] < 0) else -1.0
+        aM, am = (self.a_max, self.a_min) if s > 0 else (self.a_min, self.a_max)
+        vM = self.v_max if s > 0 else self.v_min
+        snaps: list[Snap] = [None] * 9
+        if self.durations[1] > 0.0:
+            snaps[3] = (aM, None)
+        if self.durations[3] > 0.0:
+            snaps[5] = (0.0, vM)
+        if self.durations[5] > 0.0:
+            snaps[7] = (am, None)
+        d = np.concatenate((self.brake_durations, self.durations))
+        j = np.concatenate((self.brake_jerks, self.jerks))
+        keep = d > 0.0
+        return d[keep], j[keep], [sn for sn, k in zip(snaps, keep) if k]
+
+    def knots(self) -> tuple[np.ndarray, np.ndarray]:
+        """Arc boundary instants (s) and exactly propagated states ``(n_arcs + 1, 3)``."""
+        d, j, snaps = self._arcs_snapped()
+        return knots(d, j, self.start, snaps)
+
+    def evaluate(self, t: ArrayLike) -> np.ndarray:
+        """``(n_t, 4)`` position, velocity, acceleration, jerk (see :func:`~fishocp.methods.jerk_arcs.sample_arcs`)."""
+        d, j, snaps = self._arcs_snapped()
+        return sample_arcs(d, j, self.start, self.target, t, snaps)
+
+    sample = evaluate
+
+
+@dataclass(frozen=True, eq=False)
+class GeneralBatch:
+    """Profiles of many rows (see :func:`solve_general_batch`).
+
+    Attributes
+    ----------
+    final_time : numpy.ndarray
+        ``(n,)`` minimum times, s (NaN where ``ok`` is False).
+    code : numpy.ndarray
+        ``(n,)`` int8 index into ``list(Structure)``.
+    durations, jerks : numpy.ndarray
+        ``(n, 7)`` phases (s) and their jerks (m/s^3).
+    brake_durations, brake_jerks : numpy.ndarray
+        ``(n, 2)`` brake pre-phase.
+    start, target : numpy.ndarray
+        ``(n, 3)`` boundary states.
+    limits : numpy.ndarray
+        ``(n, 5)`` ``[J, v_max, v_min, a_max, a_min]``.
+    ok : numpy.ndarray
+        ``(n,)`` False on rows without a profile (only with ``on_error="mask"``).
+    """
+
+    final_time: np.ndarray
+    code: np.ndarray
+    durations: np.ndarray
+    jerks: np.ndarray
+    brake_durations: np.ndarray
+    brake_jerks: np.ndarray
+    start: np.ndarray
+    target: np.ndarray
+    limits: np.ndarray
+    ok: np.ndarray
+
+    @property
+    def structure(self) -> np.ndarray:
+        """``(n,)`` family names."""
+        return np.array([s.value for s in STRUCTURES])[self.code]
+
+    def __len__(self) -> int:
+        return self.final_time.shape[0]
+
+    def profile(self, i: int) -> Profile:
+        """Row ``i`` as a :class:`Profile`."""
+        if not self.ok[i]:
+            raise ProblemError(f"row {i} has no profile (no profile reaches its target within the bounds)")
+        return Profile(self.start[i].copy(), self.target[i].copy(), *map(float, self.limits[i]),
+                       STRUCTURES[self.code[i]], self.durations[i].copy(), self.jerks[i].copy(),
+                       self.brake_durations[i].copy(), self.brake_jerks[i].copy())
+
+    def sample(self, t: ArrayLike) -> np.ndarray:
+        """``(n, n_t, 4)`` states and jerk of every row at the times ``t`` (vectorised over rows)."""
+        return sample_rows(np.concatenate((self.brake_durations, np.nan_to_num(self.durations)), axis=1),
+                           np.concatenate((self.brake_jerks, self.jerks), axis=1), self.start, self.target, t)
+
+
+def _codes(dur: np.ndarray, braked: np.ndarray) -> np.ndarray:
+    code = _PLATEAU_CODE[2 * (dur[:, 1] > 0.0) + (dur[:, 5] > 0.0)] + (dur[:, 3] > 0.0).astype(np.int8)
+    return (code + _BRAKE_OFFSET * braked.astype(np.int8)).astype(np.int8)
+
+
+def solve_general_batch(p0, v0, a0, pf, vf, af, jerk_max, v_max=math.inf, v_min=None, a_max=math.inf, a_min=None,
+                        *, on_error: str = "raise", names: dict | None = None) -> GeneralBatch:
+    """Time-optimal profiles of many rows from ``(p0, v0, a0)`` to ``(pf, vf, af)`` (inputs broadcast).
+
+    Parameters
+    ----------
+    p0, v0, a0, pf, vf, af : array_like
+        Start and target positions (m), velocities (m/s) and accelerations (m/s^2).
+    jerk_max : array_like
+        Jerk bound ``J``, m/s^3.
+    v_max, v_min, a_max, a_min : array_like, optional
+        Velocity (m/s) and acceleration (m/s^2) bounds; ``v_min``/``a_min`` default to
+        ``-v_max``/``-a_max``; infinite allowed.
+    on_error : {"raise", "mask"}
+        What a row without a profile does: raise, or get ``ok`` False and NaN times.
+    names : dict, optional
+        Field names for the messages (e.g. ``{"vf": "target_velocity"}``).
+
+    Raises
+    ------
+    ProblemError
+        Invalid input (names the field, the index and the value), or a row without a profile.
+    """
+    if on_error not in ("raise", "mask"):
+        raise ProblemError(f"`on_error` must be 'raise' or 'mask' (got {on_error!r})")
+    shape, (P0, V0, A0, PF, VF, AF, J, VMAX, VMIN, AMAX, AMIN) = prepare(
+        p0, v0, a0, pf, vf, af, jerk_max, v_max, v_min, a_max, a_min, names)
+    n = P0.shape[0]
+    durations = np.zeros((n, 7))
+    sign = np.ones(n)
+    T = np.zeros(n)
+    with np.errstate(all="ignore"):
+        tb0, tb1, jb0, jb1 = brake(V0, A0, J, VMAX, VMIN, AMAX, AMIN)
+        braked = (tb0 > 0.0) | (tb1 > 0.0)
+        if braked.any():
+            pb, vs, as_ = _after_brake(V0, A0, tb0, tb1, jb0)
+            pd = (PF - P0) - pb
+        else:
+            pd, vs, as_ = PF - P0, V0, A0
+        rest = (pd == 0.0) & (vs == VF) & (as_ == AF)
+        r2r = ~rest & (vs == 0.0) & (as_ == 0.0) & (VF == 0.0) & (AF == 0.0) & (VMIN == -VMAX) & (AMIN == -AMAX)
+        if r2r.any():  # the closed form of the rest-to-rest move, bit for bit
+            i = np.flatnonzero(r2r)
+            tj, ta, tv = _phase_times(np.abs(pd[i]), J[i], AMAX[i], VMAX[i])
+            durations[i] = np.stack((tj, ta, tj, tv, tj, ta, tj), axis=1)
+            sign[i] = np.sign(pd[i])
+            T[i] = 4.0 * tj + 2.0 * ta + tv
+        gen = np.flatnonzero(~rest & ~r2r)
+        if gen.size:
+            Tg, sg, dg, _ = time_optimal(*(x[gen] for x in (pd, vs, as_, VF, AF, J, VMAX, VMIN, AMAX, AMIN)))
+            T[gen], sign[gen], durations[gen] = Tg, sg, dg
+    ok = np.isfinite(T)
+    jerks = (sign * J)[:, None] * UNIT_JERK + 0.0
+    code = _codes(durations, braked)
+    code[rest] = STRUCTURES.index(Structure.REST)
+    if not ok.all():
+        if on_error == "raise":
+            _no_profile(shape, int(np.flatnonzero(~ok)[0]), (P0, V0, A0, PF, VF, AF, J, VMAX, VMIN, AMAX, AMIN),
+                        braked, names or {})
+        T[~ok] = np.nan
+        durations[~ok] = np.nan
+    final_time = T + tb0 + tb1
+    return GeneralBatch(final_time, code, durations, jerks, np.stack((tb0, tb1), axis=1), np.stack((jb0, jb1), axis=1),
+                        np.stack((P0, V0, A0), axis=1), np.stack((PF, VF, AF), axis=1),
+                        np.stack((J, VMAX, VMIN, AMAX, AMIN), axis=1), ok)
+
+
+def _no_profile(shape, i: int, cols, braked, names: dict) -> None:
+    P0, V0, A0, PF, VF, AF, J, VMAX, VMIN, AMAX, AMIN = (float(c[i]) for c in cols)
+    where = "" if shape == () else f" at index {i}"
+    nm = lambda k: names.get(k, k)  # noqa: E731
+    if not target_reachable(np.array(VF), np.array(AF), J, VMAX, VMIN):
+        bound, sign = (VMIN, "-") if AF > 0 else (VMAX, "+")
+        raise ProblemError(
+            f"`{nm('af')}` = {AF!r} cannot be reached{where}: arriving at `{nm('vf')}` = {VF!r} with that acceleration "
+            f"passes v = vf {sign} af^2/2J = {VF - AF * AF / (2 * J) if AF > 0 else VF + AF * AF / (2 * J)!r}, "
+            f"beyond the velocity bound {bound!r}")
+    raise ProblemError(
+        f"no profile reaches the target within the bounds{where}: start (p0, v0, a0) = ({P0!r}, {V0!r}, {A0!r}), "
+        f"target (pf, vf, af) = ({PF!r}, {VF!r}, {AF!r}), jerk_max={J!r}, v in [{VMIN!r}, {VMAX!r}], "
+        f"a in [{AMIN!r}, {AMAX!r}]" + (" (after the brake pre-phase)" if braked[i] else ""))
+
+
+def solve_general(p0: float, v0: float, a0: float, pf: float, vf: float, af: float, jerk_max: float,
+                  v_max: float = math.inf, v_min: float | None = None, a_max: float = math.inf,
+                  a_min: float | None = None, *, names: dict | None = None) -> Profile:
+    """Time-optimal profile of one row (see :func:`solve_general_batch`)."""
+    res = solve_general_batch(p0, v0, a0, pf, vf, af, jerk_max, v_max, v_min, a_max, a_min, names=names)
+    if res.final_time.shape != (1,):
+        raise ProblemError("solve_general() takes scalars; use solve_general_batch for arrays")
+    return res.profile(0)
