@@ -44,6 +44,7 @@ _EXPORTS: dict[str, str] = {
     # generic problems
     "OCP": "fishocp.problems.ocp",
     "MinTimeJerk": "fishocp.problems.min_time_jerk", "MinTimeBatch": "fishocp.problems.min_time_jerk",
+    "SynchronizedPlan": "fishocp.problems.min_time_jerk",
     "GainSynthesis": "fishocp.problems.gains", "GainAnalysis": "fishocp.problems.gains",
     "GainSet": "fishocp.problems.gains", "analyse_gains": "fishocp.problems.gains", "Poles": "fishocp.problems.gains",
     "ContinuousPoles": "fishocp.problems.gains", "ContinuousSpec": "fishocp.problems.gains",
@@ -132,7 +133,7 @@ if TYPE_CHECKING:  # what static checkers and IDEs see
         TimeVaryingKalman,
         analyse_gains,
     )
-    from fishocp.problems.min_time_jerk import MinTimeBatch, MinTimeJerk
+    from fishocp.problems.min_time_jerk import MinTimeBatch, MinTimeJerk, SynchronizedPlan
     from fishocp.problems.ocp import OCP
     from fishocp.results.compare import Comparison, compare
     from fishocp.results.simulation import SimulationSolution

@@ -22,7 +22,7 @@ from fishocp.core.errors import ProblemError
 from .jerk_arcs import Snap, knots, sample_arcs, sample_rows
 from .jerk_chain import time_optimal
 from .jerk_families import UNIT_JERK
-from .jerk_profiles import STRUCTURES, Structure, _phase_times
+from .jerk_rest import STRUCTURES, Structure, _phase_times
 
 __all__ = ["Profile", "GeneralBatch", "solve_general", "solve_general_batch", "FIELDS", "target_reachable"]
 

@@ -46,7 +46,7 @@ from .jerk_families import (
     endpos,
 )
 from .jerk_general import Profile, _after_brake, brake, solve_general
-from .jerk_profiles import Structure
+from .jerk_rest import Structure
 
 __all__ = ["ArcProfile", "Synchronized", "minimum_duration", "synchronize", "feasible_duration", "candidate_durations"]
 

@@ -1,43 +1,42 @@
-"""Rest-to-rest minimum-time motion of the jerk-limited triple integrator (Eq. 5.25, 5.28-5.37).
+"""Minimum-time motion of the jerk-limited triple integrator (Eq. 5.25, 5.28-5.37), between any states.
 
 Solved by the ``analytic`` backend (the closed form of :mod:`fishocp.methods.jerk_profiles`,
 for this exact problem class only) or numerically (``ipopt``, ``fatrop``: any problem that
-describes itself by ``ocp()``).
+describes itself by ``ocp()``, solved through :class:`fishocp.OCP`).  Several axes that
+finish together: :meth:`MinTimeJerk.synchronized`; a prescribed duration:
+:meth:`MinTimeJerk.minimum_duration`; many problems at once: :meth:`MinTimeJerk.batch`.
 """
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from fishocp.core.errors import ProblemError
 from fishocp.core.problem import Problem
-from fishocp.core.registry import kinds, register_backend
-from fishocp.core.solution import SolveStats
-from fishocp.core.status import Status
-from fishocp.core.validation import require_finite, require_positive
-from fishocp.methods.jerk_profiles import Structure, solve_batch, solve_profile
+from fishocp.core.validation import require_finite, require_positive, require_real
+from fishocp.methods.jerk_general import solve_general, target_reachable
+from fishocp.methods.jerk_profiles import solve_profile
 from fishocp.methods.min_time_ocp import MinTimeOCP
 from fishocp.models.triple_integrator import TripleIntegrator
-from fishocp.results.trajectory import Arc, ArcKind, ColumnFlow, TrajectorySolution
 
 from . import ocp_backend  # noqa: F401  (registers the numerical backends)
+from .min_time_jerk_batch import FIELD_NAMES, MinTimeBatch, RestGuess, batch, quintic_guess
 from .ocp import OCP
 
-__all__ = ["MinTimeJerk", "MinTimeBatch", "AnalyticOptions", "solve_analytic"]
+__all__ = ["MinTimeJerk", "MinTimeBatch", "SynchronizedPlan", "AnalyticOptions", "solve_analytic"]
 
 
 @dataclass(frozen=True)
 class MinTimeJerk(Problem):
-    """Minimum-time rest-to-rest move of ``p''' = j`` with ``|j| <= J``, ``|p'| <= V``, ``|p''| <= A``.
+    """Minimum-time move of ``p''' = j`` with ``|j| <= J`` and velocity and acceleration bounds.
 
-    The virtual model of the BCD (Eq. 5.25); the seed's bang-bang (Eq. 5.34)
-    and bang-off-bang-bang (Eq. 5.37) profiles are its solutions when the
-    acceleration bound is inactive.
+    The virtual model of the BCD (Eq. 5.25); the seed's bang-bang (Eq. 5.34) and
+    bang-off-bang-bang (Eq. 5.37) profiles are its rest-to-rest solutions when the
+    acceleration bound is inactive.  Start and target may move (velocity and acceleration),
+    and the bounds may be asymmetric.
 
     Parameters
     ----------
@@ -46,15 +45,28 @@ class MinTimeJerk(Problem):
     jerk_max
         Jerk bound ``J``, m/s^3 (the ``û_max K_s`` of Eq. 5.27).
     velocity_max
-        Velocity bound ``V``, m/s (the ``x2max K_s`` of Eq. 5.36); ``inf`` for none.
+        Upper velocity bound, m/s (the ``x2max K_s`` of Eq. 5.36); ``inf`` for none.  Alone it
+        is the symmetric bound ``|v| <= velocity_max``.
     acceleration_max
-        Acceleration bound ``A``, m/s^2; ``inf`` for none.
+        Upper acceleration bound, m/s^2; ``inf`` for none (symmetric when alone).
+    start_velocity, start_acceleration
+        The state at ``t = 0``, m/s and m/s^2 (default rest).  A start outside the bounds (or one
+        that cannot avoid leaving them) is first braked back; see :meth:`solve`'s status.
+    target_velocity, target_acceleration
+        The state to arrive in, m/s and m/s^2 (default rest); within the bounds.
+    velocity_min, acceleration_min
+        Lower bounds, m/s and m/s^2 (< 0; ``-inf`` for none); ``None``: ``-velocity_max``,
+        ``-acceleration_max``.
 
     Examples
     --------
     >>> sol = MinTimeJerk(5.0, 5.05, jerk_max=3.955e-3, velocity_max=0.0208).solve()
     >>> sol.structure, round(sol.final_time, 3)
-    ('bang-bang', 7.393)
+    ('bang-bang', 7.396)
+    >>> moving = MinTimeJerk(5.2, 6.0, jerk_max=3.955e-3, velocity_max=0.0208, start_velocity=0.01)
+    >>> sol = moving.solve()
+    >>> sol.structure, round(sol.final_time, 2)
+    ('bang-off-bang', 41.61)
     """
 
     kind: ClassVar[str] = "min_time_jerk"
@@ -64,15 +76,85 @@ class MinTimeJerk(Problem):
     jerk_max: float
     velocity_max: float = math.inf
     acceleration_max: float = math.inf
+    start_velocity: float = 0.0
+    start_acceleration: float = 0.0
+    target_velocity: float = 0.0
+    target_acceleration: float = 0.0
+    velocity_min: float | None = None
+    acceleration_min: float | None = None
 
     def __post_init__(self) -> None:
-        require_finite("start", self.start)
-        require_finite("target", self.target)
+        for name in ("start", "target", "start_velocity", "start_acceleration", "target_velocity",
+                     "target_acceleration"):
+            require_finite(name, getattr(self, name))
         require_positive("jerk_max", self.jerk_max)
         require_positive("velocity_max", self.velocity_max, allow_inf=True)
         require_positive("acceleration_max", self.acceleration_max, allow_inf=True)
-        if self.start == self.target:
-            raise ProblemError(f"`target` must differ from `start` (both {self.start!r}): there is no move to plan")
+        for name in ("velocity_min", "acceleration_min"):
+            value = getattr(self, name)
+            if value is not None and not require_real(name, value) < 0:
+                raise ProblemError(f"`{name}` must be < 0 (-inf allowed), or omitted for the symmetric bound "
+                                   f"(got {value!r})")
+        vmin, vmax = self.velocity_bounds
+        amin, amax = self.acceleration_bounds
+        for name, value, lo, hi, unit in (("target_velocity", self.target_velocity, vmin, vmax, "m/s"),
+                                          ("target_acceleration", self.target_acceleration, amin, amax, "m/s^2")):
+            if not lo <= value <= hi:
+                raise ProblemError(f"`{name}` = {value!r} {unit} lies outside the bounds [{lo!r}, {hi!r}]: "
+                                   "the target must be a state the move may end in")
+        if self.start_state.tolist() == self.target_state.tolist():
+            raise ProblemError(f"`target` must differ from `start` (both {self.start!r} with the same velocity and "
+                               "acceleration): there is no move to plan")
+        if not bool(target_reachable(np.array(self.target_velocity), np.array(self.target_acceleration),
+                                     self.jerk_max, vmax, vmin)) or self.needs_brake:
+            self.profile()  # a ProblemError naming the field when no profile exists
+
+    def to_dict(self) -> dict:
+        """JSON/TOML-safe description; lower bounds left at their symmetric default are omitted."""
+        return {k: v for k, v in super().to_dict().items() if v is not None}
+
+    # ------------------------------------------------------------------ derived data
+    @property
+    def velocity_bounds(self) -> tuple[float, float]:
+        """``(v_min, v_max)``, m/s."""
+        return (-self.velocity_max if self.velocity_min is None else float(self.velocity_min)), float(self.velocity_max)
+
+    @property
+    def acceleration_bounds(self) -> tuple[float, float]:
+        """``(a_min, a_max)``, m/s^2."""
+        lo = -self.acceleration_max if self.acceleration_min is None else float(self.acceleration_min)
+        return lo, float(self.acceleration_max)
+
+    @property
+    def start_state(self) -> np.ndarray:
+        """``[position, velocity, acceleration]`` at ``t = 0``."""
+        return np.array([self.start, self.start_velocity, self.start_acceleration], dtype=float)
+
+    @property
+    def target_state(self) -> np.ndarray:
+        """``[position, velocity, acceleration]`` to arrive in."""
+        return np.array([self.target, self.target_velocity, self.target_acceleration], dtype=float)
+
+    @property
+    def rest_to_rest(self) -> bool:
+        """Start and target at rest with symmetric bounds: the seed's problem (Eq. 5.33-5.37)."""
+        return (self.start_velocity == self.start_acceleration == self.target_velocity == self.target_acceleration
+                == 0.0 and self.velocity_bounds[0] == -self.velocity_max
+                and self.acceleration_bounds[0] == -self.acceleration_max)
+
+    @property
+    def needs_brake(self) -> bool:
+        """Whether the start violates a bound, or cannot avoid violating one (the velocity overshoots)."""
+        (vmin, vmax), (amin, amax) = self.velocity_bounds, self.acceleration_bounds
+        v, a, J = self.start_velocity, self.start_acceleration, self.jerk_max
+        return not (vmin <= v <= vmax and amin <= a <= amax and (a <= 0 or v + a * a / (2 * J) <= vmax)
+                    and (a >= 0 or v - a * a / (2 * J) >= vmin))
+
+    @property
+    def limits(self) -> tuple[float, float, float, float, float]:
+        """``(jerk_max, v_max, v_min, a_max, a_min)`` as the profile functions take them."""
+        (vmin, vmax), (amin, amax) = self.velocity_bounds, self.acceleration_bounds
+        return self.jerk_max, vmax, vmin, amax, amin
 
     @property
     def model(self) -> TripleIntegrator:
@@ -84,27 +166,35 @@ class MinTimeJerk(Problem):
         """``|target - start|``, m."""
         return abs(self.target - self.start)
 
+    def profile(self):
+        """The closed-form profile: :class:`~fishocp.methods.jerk_profiles.JerkProfile` rest to rest,
+        else :class:`~fishocp.methods.jerk_general.Profile`.
+
+        Raises
+        ------
+        ProblemError
+            No profile reaches the target within the bounds (names the field).
+        """
+        if self.rest_to_rest:
+            return solve_profile(self.start, self.target, self.jerk_max, self.acceleration_max, self.velocity_max)
+        return solve_general(*self.start_state, *self.target_state, *self.limits, names=FIELD_NAMES)
+
+    # ------------------------------------------------------------------ numerical description
     def ocp(self) -> MinTimeOCP:
         """The problem as a generic minimum-time OCP, for numerical backends.
 
-        The initial guess is a quintic rest-to-rest blend over 1.5 times a
-        lower bound of the final time; it does not use the closed form.
+        The initial guess does not use the closed form: rest to rest it is a quintic blend
+        over 1.5 times a lower bound of the final time; otherwise the quintic that matches
+        position, velocity and acceleration at both ends over 1.5 times a lower bound.
         """
+        if not self.rest_to_rest:
+            return self._moving_ocp()
         d = self.target - self.start
         v_peak = min(self.velocity_max, (self.distance * math.sqrt(self.jerk_max) / 2) ** (2 / 3))
         a_peak = min(self.acceleration_max, math.sqrt(v_peak * self.jerk_max))
         t_lower = 4 * (self.distance / (2 * self.jerk_max)) ** (1 / 3)
         t_guess = 1.5 * max(t_lower, self.distance / v_peak)
         big = np.inf
-
-        def guess(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            s = np.clip(t / t_guess, 0.0, 1.0)
-            p = self.start + d * (10 * s**3 - 15 * s**4 + 6 * s**5)
-            v = d / t_guess * (30 * s**2 - 60 * s**3 + 30 * s**4)
-            a = d / t_guess**2 * (60 * s - 180 * s**2 + 120 * s**3)
-            j = np.clip(d / t_guess**3 * (60 - 360 * s + 360 * s**2), -self.jerk_max, self.jerk_max)
-            return np.column_stack([p, v, a]), j[:, None]
-
         return MinTimeOCP(
             model=self.model,
             x0=np.array([self.start, 0.0, 0.0]),
@@ -117,11 +207,45 @@ class MinTimeJerk(Problem):
             x_offset=np.array([self.start, 0.0, 0.0]),  # positions relative to the start: a small move far out stays exact
             u_scale=np.array([self.jerk_max]),
             time_guess=t_guess,
-            guess=guess,
+            guess=RestGuess(self.start, d, t_guess, self.jerk_max),
         )
 
+    def _moving_ocp(self) -> MinTimeOCP:
+        (vmin, vmax), (amin, amax) = self.velocity_bounds, self.acceleration_bounds
+        J = self.jerk_max
+        x0, xf = self.start_state, self.target_state
+        d = self.target - self.start
+        v_bound = max(vmax, -vmin)
+        v_free = (abs(d) * math.sqrt(J) / 2) ** (2 / 3)  # peak of the unconstrained rest-to-rest move
+        v_peak = max(min(v_free, v_bound), abs(x0[1]), abs(xf[1]), 1e-300)
+        a_peak = max(min(max(amax, -amin), math.sqrt(v_peak * J)), abs(x0[2]), abs(xf[2]), 1e-300)
+        # lower bounds of T: the distance at the largest speed, the velocity and acceleration changes
+        t_lower = max(abs(d) / v_bound if math.isfinite(v_bound) else 0.0, abs(xf[2] - x0[2]) / J,
+                      2 * math.sqrt(abs(xf[1] - x0[1]) / J), 4 * (abs(d) / (2 * J)) ** (1 / 3) / 4)
+        t_guess = 1.5 * max(t_lower, 1e-300)
+        scale = max(abs(d), v_peak * t_guess, 1e-300)
+        return MinTimeOCP(
+            model=self.model, x0=x0, xf=xf,
+            u_lb=np.array([-J]), u_ub=np.array([J]),
+            x_lb=np.array([-np.inf, vmin, amin]), x_ub=np.array([np.inf, vmax, amax]),
+            x_scale=np.array([scale, v_peak, a_peak]),
+            x_offset=np.array([self.start, 0.0, 0.0]),
+            u_scale=np.array([J]), time_guess=t_guess, guess=quintic_guess(x0, xf, t_guess, J))
+
     def to_ocp(self, intervals: int = 100) -> OCP:
-        """The same move as a general :class:`fishocp.OCP` (what the numerical backends solve)."""
+        """The same move as a general :class:`fishocp.OCP` (what the numerical backends solve).
+
+        Raises
+        ------
+        ProblemError
+            The start violates a bound: a transcription cannot start outside its box (the
+            analytic backend brakes such a start back).
+        """
+        if self.needs_brake:
+            raise ProblemError(f"the start (velocity {self.start_velocity!r} m/s, acceleration "
+                               f"{self.start_acceleration!r} m/s^2) violates a bound or cannot avoid violating one: "
+                               "the numerical backends need a start inside the bounds (the analytic backend brakes "
+                               "it back first)")
         return OCP.from_min_time(self.ocp(), intervals=intervals)
 
     def kinematics(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -132,80 +256,22 @@ class MinTimeJerk(Problem):
         """Nothing beyond states and jerk."""
         return {}
 
+    # ------------------------------------------------------------------ several problems
+    batch = classmethod(batch)
+
+    def minimum_duration(self, duration: float):
+        """The move taking exactly ``duration`` s (at least the minimum time): see
+        :func:`~fishocp.problems.min_time_jerk_analytic.solve_duration`."""
+        from .min_time_jerk_analytic import solve_duration
+
+        return solve_duration(self, duration)
+
     @classmethod
-    def batch(cls, start: ArrayLike, target: ArrayLike, jerk_max: ArrayLike,
-              velocity_max: ArrayLike = math.inf, acceleration_max: ArrayLike = math.inf) -> MinTimeBatch:
-        """Closed-form final times and structures of many problems at once (vectorised, no loop).
+    def synchronized(cls, axes, mode: str = "time"):
+        """Several axes that finish together: see :func:`~fishocp.problems.min_time_jerk_analytic.synchronize_axes`."""
+        from .min_time_jerk_analytic import synchronize_axes
 
-        Inputs broadcast against each other; validation is vectorised too and
-        names the first offending index.
-
-        Returns
-        -------
-        MinTimeBatch
-            ``final_time`` (n,), ``structure`` (n,) strings, ``durations`` (n, 7).
-        """
-        arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (start, target, jerk_max, velocity_max, acceleration_max)))
-        s, g, j, v, a = (np.atleast_1d(x) for x in arrays)
-        for name, arr, rule, bad in (
-            ("start", s, "finite", ~np.isfinite(s)),
-            ("target", g, "finite", ~np.isfinite(g)),
-            ("jerk_max", j, "finite and > 0", ~(np.isfinite(j) & (j > 0))),
-            ("velocity_max", v, "> 0 (inf allowed)", ~(v > 0)),
-            ("acceleration_max", a, "> 0 (inf allowed)", ~(a > 0)),
-            ("target", g, "different from start", g == s),
-        ):
-            if bad.any():
-                i = int(np.flatnonzero(bad.ravel())[0])
-                raise ProblemError(f"`{name}` must be {rule} (index {i}: got {arr.ravel()[i]!r})")
-        final_time, code, durations = solve_batch(s, g, j, a, v)
-        names = np.array([m.value for m in Structure])
-        return MinTimeBatch(final_time=final_time, structure=names[code], durations=durations)
+        return synchronize_axes(axes, mode)
 
 
-@dataclass(frozen=True)
-class MinTimeBatch:
-    """Result of :meth:`MinTimeJerk.batch`.
-
-    Attributes
-    ----------
-    final_time
-        Minimum times, s, shape (n,).
-    structure
-        Profile names (``"bang-bang"``, ``"bang-off-bang"``, ...), shape (n,).
-    durations
-        Phase durations ``[Tj, Ta, Tj, Tv, Tj, Ta, Tj]``, s, shape (n, 7).
-    """
-
-    final_time: np.ndarray
-    structure: np.ndarray
-    durations: np.ndarray
-
-
-@dataclass(frozen=True)
-class AnalyticOptions:
-    """The analytic backend has no options (a closed form does not iterate)."""
-
-
-@register_backend("analytic", supports=kinds("min_time_jerk"), options=AnalyticOptions, priority=100)
-def solve_analytic(problem: MinTimeJerk, options: AnalyticOptions) -> TrajectorySolution:
-    """Closed-form solution: arcs of constant jerk, exact piecewise-polynomial sampling."""
-    start = time.perf_counter()
-    profile = solve_profile(problem.start, problem.target, problem.jerk_max,
-                            problem.acceleration_max, problem.velocity_max)
-    t, states = profile.knots()
-    jerks = np.append(profile.jerks, profile.jerks[-1])[:, None]
-    arcs, t0 = [], 0.0
-    for duration, jerk in zip(profile.durations, profile.jerks):
-        kind = ArcKind.BOUNDARY if jerk == 0 else (ArcKind.UPPER if jerk > 0 else ArcKind.LOWER)
-        arcs.append(Arc(kind, t0, float(duration)))
-        t0 += float(duration)
-
-    flow = ColumnFlow(profile.evaluate, 3)  # a class, not a closure: the solution pickles and saves
-    model = problem.model
-    return TrajectorySolution(
-        problem=problem, status=Status.OPTIMAL, solver="analytic",
-        message=f"closed form ({profile.structure.value})",
-        stats=SolveStats(wall_time=time.perf_counter() - start, iterations=0, backend_status="closed_form"),
-        t=t, x=states, u=jerks, state_names=model.state_names, input_names=model.input_names,
-        structure=profile.structure.value, switch_times=np.asarray(profile.switch_times), arcs=tuple(arcs), flow=flow)
+from .min_time_jerk_analytic import AnalyticOptions, SynchronizedPlan, solve_analytic  # noqa: E402  (registers the backend)

@@ -1,0 +1,147 @@
+"""Many minimum-time jerk problems at once: :meth:`MinTimeJerk.batch <fishocp.MinTimeJerk.batch>` (vectorised, no loop)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from fishocp.core.errors import ProblemError
+from fishocp.methods.jerk_families import UNIT_JERK
+from fishocp.methods.jerk_general import prepare, solve_general_batch
+from fishocp.methods.jerk_profiles import STRUCTURES, solve_batch
+
+from .min_time_jerk_guess import QuinticGuess, RestGuess
+
+__all__ = ["MinTimeBatch", "batch", "FIELD_NAMES", "RestGuess", "quintic_guess"]
+
+FIELD_NAMES = {"p0": "start", "v0": "start_velocity", "a0": "start_acceleration", "pf": "target",
+               "vf": "target_velocity", "af": "target_acceleration", "v_max": "velocity_max", "v_min": "velocity_min",
+               "a_max": "acceleration_max", "a_min": "acceleration_min", "duration": "duration"}
+"""The profile functions' field names -> :class:`~fishocp.MinTimeJerk`'s."""
+
+_NAMES = np.array([s.value for s in STRUCTURES])
+
+
+def quintic_guess(x0: np.ndarray, xf: np.ndarray, t_guess: float, jerk_max: float) -> QuinticGuess:
+    """The guess of a move between moving states (see :class:`~fishocp.problems.min_time_jerk_guess.QuinticGuess`)."""
+    return QuinticGuess(x0, xf, t_guess, jerk_max)
+
+
+@dataclass(frozen=True)
+class MinTimeBatch:
+    """Result of :meth:`MinTimeJerk.batch`.
+
+    Attributes
+    ----------
+    final_time
+        Minimum times, s, shape (n,) (NaN where ``ok`` is False).
+    structure
+        Profile names (``"bang-bang"``, ``"bang-off-bang"``, ``"brake, bang-bang-acc-end"``, ...), shape (n,).
+    durations
+        Phase durations ``[t1 .. t7]``, s, shape (n, 7); rest to rest ``[Tj, Ta, Tj, Tv, Tj, Ta, Tj]``.
+    jerks
+        Jerk of each phase, m/s^3, shape (n, 7).
+    brake_durations
+        The brake pre-phase before ``durations`` (jerk ``-+J``, then 0), s, shape (n, 2); zeros rest to rest.
+    ok
+        Whether the row has a profile, shape (n,) (all True unless ``on_error="mask"``).
+    """
+
+    final_time: np.ndarray
+    structure: np.ndarray
+    durations: np.ndarray
+    jerks: np.ndarray | None = None
+    brake_durations: np.ndarray | None = None
+    ok: np.ndarray | None = None
+
+
+def _broadcast(named: dict[str, Any]) -> list[np.ndarray]:
+    arrays = []
+    for name, value in named.items():
+        try:
+            arrays.append(np.asarray(value, dtype=float))
+        except (TypeError, ValueError) as exc:
+            raise ProblemError(f"`{name}` must be a number or an array of numbers ({exc})") from exc
+    try:
+        out = np.broadcast_arrays(*arrays)
+    except ValueError:
+        shapes = ", ".join(f"{k} {a.shape}" for k, a in zip(named, arrays))
+        raise ProblemError(f"the inputs must broadcast to one shape (got {shapes})") from None
+    if out[0].size == 0:
+        raise ProblemError("the inputs are empty: give at least one problem")
+    return [np.atleast_1d(x).ravel() for x in out]
+
+
+def batch(cls: type, start: ArrayLike, target: ArrayLike, jerk_max: ArrayLike, velocity_max: ArrayLike = math.inf,
+          acceleration_max: ArrayLike = math.inf, *, start_velocity: ArrayLike = 0.0,
+          start_acceleration: ArrayLike = 0.0, target_velocity: ArrayLike = 0.0, target_acceleration: ArrayLike = 0.0,
+          velocity_min: ArrayLike | None = None, acceleration_min: ArrayLike | None = None,
+          on_error: str = "raise") -> MinTimeBatch:
+    """Closed-form final times and structures of many problems at once (vectorised, no loop per problem).
+
+    The arguments are the fields of :class:`~fishocp.MinTimeJerk`, as arrays that broadcast
+    against each other.  Validation is vectorised too and names the field and the first
+    offending index.  Rest to rest with symmetric bounds (the defaults) this is the closed form
+    of Eq. 5.33-5.37; otherwise the general solver of :mod:`fishocp.methods.jerk_general`.
+
+    Parameters
+    ----------
+    on_error
+        ``"raise"``: a problem without a profile raises; ``"mask"``: its row gets ``ok`` False.
+
+    Returns
+    -------
+    MinTimeBatch
+        ``final_time`` (n,), ``structure`` (n,) strings, ``durations`` (n, 7), ...
+
+    Raises
+    ------
+    ProblemError
+        Empty or mismatched inputs, a value breaking its rule (field and index named), a row
+        whose start state equals its target state, a row without a profile.
+    """
+    moving = {"start_velocity": start_velocity, "start_acceleration": start_acceleration,
+              "target_velocity": target_velocity, "target_acceleration": target_acceleration}
+    simple = (velocity_min is None and acceleration_min is None
+              and all(isinstance(v, (int, float)) and v == 0 for v in moving.values()))
+    if simple:
+        s, g, j, v, a = _broadcast({"start": start, "target": target, "jerk_max": jerk_max,
+                                    "velocity_max": velocity_max, "acceleration_max": acceleration_max})
+        for name, arr, rule, bad in (
+            ("start", s, "finite", ~np.isfinite(s)),
+            ("target", g, "finite", ~np.isfinite(g)),
+            ("jerk_max", j, "finite and > 0", ~(np.isfinite(j) & (j > 0))),
+            ("velocity_max", v, "> 0 (inf allowed)", ~(v > 0)),
+            ("acceleration_max", a, "> 0 (inf allowed)", ~(a > 0)),
+            ("target", g, "different from start", g == s),
+        ):
+            if bad.any():
+                i = int(np.flatnonzero(bad)[0])
+                raise ProblemError(f"`{name}` must be {rule} (index {i}: got {arr[i]!r})")
+        final_time, code, durations = solve_batch(s, g, j, a, v)
+        jerks = (np.sign(g - s) * j)[:, None] * UNIT_JERK + 0.0
+        return MinTimeBatch(final_time=final_time, structure=_NAMES[code], durations=durations, jerks=jerks,
+                            brake_durations=np.zeros((s.size, 2)), ok=np.ones(s.size, dtype=bool))
+    named = {"start": start, "start_velocity": start_velocity, "start_acceleration": start_acceleration,
+             "target": target, "target_velocity": target_velocity, "target_acceleration": target_acceleration,
+             "jerk_max": jerk_max, "velocity_max": velocity_max,
+             "velocity_min": -np.asarray(velocity_max, dtype=float) if velocity_min is None else velocity_min,
+             "acceleration_max": acceleration_max,
+             "acceleration_min": -np.asarray(acceleration_max, dtype=float) if acceleration_min is None
+             else acceleration_min}
+    if velocity_min is None:
+        _broadcast({"velocity_max": velocity_max})  # a malformed bound is named as itself, not as its mirror
+    if acceleration_min is None:
+        _broadcast({"acceleration_max": acceleration_max})
+    _, flat = prepare(*_broadcast(named), names=FIELD_NAMES)
+    same = (flat[0] == flat[3]) & (flat[1] == flat[4]) & (flat[2] == flat[5])
+    if same.any():
+        i = int(np.flatnonzero(same)[0])
+        raise ProblemError(f"`target` must differ from `start` in position, velocity or acceleration (index {i}: "
+                           f"both {flat[0][i]!r}, {flat[1][i]!r}, {flat[2][i]!r})")
+    res = solve_general_batch(*flat, on_error=on_error, names=FIELD_NAMES)
+    return MinTimeBatch(final_time=res.final_time, structure=res.structure, durations=res.durations, jerks=res.jerks,
+                        brake_durations=res.brake_durations, ok=res.ok)
