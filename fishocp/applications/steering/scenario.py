@@ -169,7 +169,12 @@ class ControllerSpec:
                                  trigger=make_trigger(self.trigger, self.sigma, self.cost_threshold, self.cost_floor))
 
     def factory(self) -> Callable[[], Any]:
-        """A function returning a fresh loop controller (an MPC compiles once, here)."""
+        """A function returning a fresh loop controller.
+
+        An MPC compiles once, here; every controller it returns has its own OSQP workspace
+        (:meth:`~fishocp.control.mpc.controller.MPCController.fresh`), so runs do not inherit each
+        other's warm start.
+        """
         k = self.kind
         if k is ControllerKind.PETC:
             return lambda: PETC(self.gains(), self.sigma)
@@ -180,7 +185,7 @@ class ControllerSpec:
         if k is ControllerKind.AHC:
             return lambda: AHC(AHCGains(self.ahc_kp, self.ahc_ki))
         compiled = self.mpc().compile()
-        return lambda: EventTriggeredMPCLoop(compiled, self.gains())
+        return lambda: EventTriggeredMPCLoop(compiled.fresh(), self.gains())
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -293,7 +298,8 @@ class SteeringScenario(Scenario):
         rng = np.random.default_rng([self.seed, channel, run])
         return run_loop(ctl, settings, self.windows(), self.channels[channel], rng, on_step=on_step)
 
-    def simulate(self, *, runs: int | None = None, progress: Callable[[int, int], None] | None = None) -> SimulationSolution:
+    def simulate(self, *, runs: int | None = None, progress: Callable[[int, int], None] | None = None,
+                 engine: str = "batch") -> SimulationSolution:
         """Monte Carlo over seeds for every (controller, channel) entry.
 
         Parameters
@@ -301,7 +307,12 @@ class SteeringScenario(Scenario):
         runs
             Overrides :attr:`runs` (>= 1).
         progress
-            ``progress(done, total)`` after each run.
+            ``progress(done, total)`` after each run (``"loop"``) or batch of runs (``"batch"``).
+        engine
+            ``"batch"`` (default): all runs of an entry at once as arrays
+            (:mod:`~fishocp.applications.steering.batch_loop`); ``"loop"``: one
+            :func:`~fishocp.applications.steering.loop.run_loop` per run, the reference.  Both give
+            the same numbers, bit for bit.
 
         Returns
         -------
@@ -313,6 +324,8 @@ class SteeringScenario(Scenario):
         """
         runs = self.runs if runs is None else runs
         require_int('runs', runs, minimum=1)
+        if engine not in ("batch", "loop"):
+            raise ProblemError(f"`engine` must be 'batch' or 'loop' (got {engine!r})")
         t0 = time.perf_counter()
         settings = self.settings()
         windows = self.windows()
@@ -322,7 +335,11 @@ class SteeringScenario(Scenario):
             make = cspec.factory()
             for hi, chan in enumerate(self.channels):
                 ms, failures = [], 0
-                for r in range(runs):
+                if engine == "batch":
+                    ms, failures, traces[(cspec.name, chan.name)] = _batched_runs(self, ci, hi, runs, make, settings,
+                                                                                 windows, done, total, progress)
+                    done += runs
+                for r in range(runs if engine == "loop" else 0):
                     tr = run_loop(make(), settings, windows, chan, np.random.default_rng([self.seed, hi, r]))
                     ms.append(run_metrics(tr, len(windows), self.sample_time, self.bias_max, self.steady_after,
                                           self.settle_band))
@@ -353,6 +370,26 @@ class SteeringScenario(Scenario):
             stats=SolveStats(wall_time=time.perf_counter() - t0), results=tuple(results), runs=runs,
             traces={"runs": traces, "windows": windows, "sigma": {c.name: c.sigma for c in self.controllers},
                     "bias_max": self.bias_max}, plotter=plot_traces)
+
+
+def _batched_runs(problem: SteeringScenario, ci: int, hi: int, runs: int, make: Callable[[], Any],
+                  settings: LoopSettings, windows: list[SubTaskWindow], done: int, total: int,
+                  progress: Callable[[int, int], None] | None) -> tuple[list[Any], int, RunTrace]:
+    """Runs ``0..runs-1`` of entry (``ci``, ``hi``) batched: per-run metrics, solver failures, run 0's trace."""
+    from .batch_metrics import metrics_of_run
+    from .batch_runs import simulate_entry
+
+    count = [done]
+
+    def step(n: int) -> None:
+        count[0] += n
+        if progress is not None:
+            progress(count[0], total)
+
+    out = simulate_entry(problem, ci, hi, range(runs), make=make, settings=settings, windows=windows, keep_first=True,
+                         progress=step)
+    ms = [metrics_of_run(out.metrics, r) for r in range(runs)]
+    return ms, int(np.sum(out.metrics["solver_failures"])), out.first
 
 
 def _nanmean(rows: list[tuple[float, ...]]) -> list[float | None]:

@@ -4,6 +4,7 @@ See :mod:`fishocp.control.mpc.problem` for the QP and the two costs.
 """
 from __future__ import annotations
 
+import copy
 import time
 from dataclasses import dataclass
 
@@ -59,6 +60,18 @@ class MPCController:
         # per-step data, precomputed so that a step is one bound update + one warm-started solve
         self._E, self._F, self._l0, self._u0 = self.m["E"], self.m["F"], self.m["l"], self.m["u"]
         self._petc = problem.cost is MPCCost.PETC
+
+    def fresh(self) -> MPCController:
+        """A copy with its own, newly set-up OSQP workspace: behaves exactly as a new ``problem.compile()``.
+
+        The QP matrices and the LQR are shared (read-only); only the workspace -- and with it the
+        warm start and OSQP's adapted step size -- is new.  Independent closed-loop runs each need
+        one, else a run starts from the previous run's last solve.
+        """
+        clone = copy.copy(self)
+        clone.qp = QPSolver(self.m["P"], np.zeros(self.m["A"].shape[1]), self.m["A"], self.m["l"], self.m["u"],
+                            eps_abs=self.problem.eps, eps_rel=self.problem.eps)
+        return clone
 
     def solve(self, x: np.ndarray, u_prev: float = 0.0) -> tuple[Status, MPCPlan | None]:
         """Solve the QP at augmented state ``x`` (4,) with previous input ``u_prev`` rad.
