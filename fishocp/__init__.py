@@ -8,6 +8,7 @@ table numbers in the docs refer to the dissertation the toolbox implements
 The package is layered (each layer imports only the ones below it)::
 
     cli           the command line
+    sweep         parameter sweeps and Monte Carlo studies on Dask, Parquet output
     io            problem files, exports
     applications  the seed's robots: bcd, steering, fish3d, tomography
     control       controllers: PETC, OSFC, PID, triggers, event-triggered MPC
@@ -61,6 +62,8 @@ _EXPORTS: dict[str, str] = {
     "Tomography": "fishocp.applications.tomography", "TomographySolution": "fishocp.applications.tomography",
     # files
     "load": "fishocp.io.problem_files",
+    # sweeps: the package fishocp.sweep is callable, fishocp.sweep(problem, over=...)
+    "sweep": "fishocp.sweep", "read_sweep": "fishocp.sweep.store",
 }
 _SUBPACKAGES = ("core", "plot", "models", "results", "sim", "methods", "problems", "control", "applications", "io",
                 "cli")
@@ -122,3 +125,5 @@ if TYPE_CHECKING:  # what static checkers and IDEs see
     from fishocp.results.compare import Comparison, compare
     from fishocp.results.simulation import SimulationSolution
     from fishocp.results.trajectory import Arc, ArcKind, Samples, TrajectoryResiduals, TrajectorySolution
+    from fishocp.sweep import sweep
+    from fishocp.sweep.store import read_rows as read_sweep

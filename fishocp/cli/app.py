@@ -39,7 +39,7 @@ def fail(exc: Exception, as_json: bool, code: int) -> None:
 
 def main() -> None:
     """Console-script entry point."""
-    from . import gains, simulate, solve  # noqa: F401  (register the commands)
+    from . import gains, simulate, solve, sweep  # noqa: F401  (register the commands)
 
     try:
         app()

@@ -1,0 +1,131 @@
+"""Running a sweep's tasks on Dask: an embedded LocalCluster, or any existing cluster by its scheduler address.
+
+The workers only compute: each task returns its rows (a pyarrow table, a few kB per hundred
+runs) and the calling process writes the part files, so the workers need neither the output
+directory nor a shared file system -- only fishocp installed.  Tasks are submitted at once;
+the scheduler hands them to free workers, and results are written in the order they finish.
+"""
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Callable, Sequence
+from contextlib import contextmanager
+from typing import Any
+
+from fishocp.core.errors import ConfigError
+
+from .tasks import Job, Task, run_task
+
+__all__ = ["cluster_client", "run_all", "default_workers", "probe_scheduler", "SCHEDULER_TIMEOUT"]
+
+SCHEDULER_TIMEOUT = 5.0
+"""Seconds to wait for an existing scheduler before giving up (an unreachable one is an error)."""
+
+
+def probe_scheduler(address: str, timeout: float = SCHEDULER_TIMEOUT) -> None:
+    """Refuse an address nothing listens on, at once (a refused TCP connection), or within ``timeout`` s.
+
+    Raises
+    ------
+    ConfigError
+        Not a ``tcp://HOST:PORT`` address, or no connection within ``timeout`` s.
+    """
+    import socket
+    from urllib.parse import urlsplit
+
+    if not isinstance(address, str) or "://" not in address:
+        raise ConfigError(f"--scheduler must be an address such as tcp://HOST:PORT (got {address!r})")
+    parts = urlsplit(address)
+    if parts.scheme not in ("tcp", "tls"):
+        return  # other transports (inproc, ucx): left to Dask
+    try:
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        host, port = None, None
+    if not host or port is None:
+        raise ConfigError(f"--scheduler must be an address such as tcp://HOST:PORT (got {address!r})")
+    try:
+        with socket.create_connection((host, port), timeout=timeout):
+            pass
+    except OSError as exc:
+        raise ConfigError(f"cannot reach the Dask scheduler at {address!r} ({type(exc).__name__}: {exc}); start one "
+                          "with `dask scheduler` or drop --scheduler to use a local cluster") from None
+
+
+def default_workers() -> int:
+    """Cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+@contextmanager
+def cluster_client(workers: int | None = None, scheduler: str | None = None, client: Any = None):
+    """A :class:`distributed.Client` for the sweep; closed afterwards if made here.
+
+    Parameters
+    ----------
+    workers
+        Workers of the embedded LocalCluster (default: the cores this process may use); one
+        worker runs as a thread of this process, more as separate processes of one thread each.
+    scheduler
+        Address of an existing scheduler (``tcp://HOST:PORT``); ``workers`` is then ignored.
+    client
+        An existing client to use as it is.
+
+    Raises
+    ------
+    ConfigError
+        The scheduler cannot be reached within :data:`SCHEDULER_TIMEOUT` seconds, or ``workers < 1``.
+    """
+    if client is not None:
+        yield client
+        return
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        probe_scheduler(scheduler)
+        try:
+            c = Client(scheduler, timeout=SCHEDULER_TIMEOUT)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise ConfigError(f"cannot reach the Dask scheduler at {scheduler!r} within {SCHEDULER_TIMEOUT:g} s "
+                              f"({type(exc).__name__}: {exc})") from None
+        try:
+            yield c
+        finally:
+            c.close()
+        return
+    n = default_workers() if workers is None else workers
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ConfigError(f"`workers` must be an integer >= 1 (got {workers!r})")
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=n > 1, dashboard_address=":0",
+                           silence_logs=logging.ERROR)
+    c = Client(cluster)
+    try:
+        yield c
+    finally:
+        c.close()
+        cluster.close()
+
+
+def run_all(client: Any, job: Job, tasks: Sequence[Task], on_done: Callable[[Task, Any], None],
+            on_error: Callable[[Task, BaseException], None]) -> None:
+    """Run ``tasks`` on ``client``; ``on_done(task, table)`` as each finishes, ``on_error(task, exc)`` if one could not run."""
+    if not tasks:
+        return
+    from dask.distributed import as_completed
+
+    shared = client.scatter(job, broadcast=True)
+    futures = {client.submit(run_task, shared, t, pure=False): t for t in tasks}
+    for future in as_completed(futures):
+        task = futures[future]
+        try:
+            table = future.result()
+        except Exception as exc:  # the task could not run (worker lost, unpicklable problem, ...)
+            on_error(task, exc)
+            continue
+        finally:
+            future.release()
+        on_done(task, table)
