@@ -78,7 +78,7 @@ def test_installed_console_script_smoke():
         pytest.skip("the fishocp console script is not installed in this environment")
     out = subprocess.run([exe, "--help"], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0
-    for command in ("solve", "gains", "simulate"):
+    for command in ("solve", "gains", "simulate", "sweep"):
         assert command in out.stdout
 
 

@@ -1,0 +1,105 @@
+"""``fishocp.sweep`` of 10,000 steering runs over a sigma x loss grid: Dask overhead and parallel efficiency.
+
+The PETC step of Fig. 4.4 (problems/steering_petc_step.toml, 25 s), swept over
+``controllers.0.sigma`` x ``channels.0.loss`` (5 x 4 points) with ``--runs`` runs per point
+(default 500: 10,000 runs).  In one run, interleaved, medians of ``--repeats``:
+
+* direct: the same batches (one per point, the sweep's chunks) through
+  ``batch_runs.simulate_entry`` in a plain loop, no Dask, no Parquet;
+* sweep, 1 worker: ``fishocp.sweep(..., client=c1)`` on an embedded one-worker cluster started
+  beforehand (rows built and written to Parquet included);
+* sweep, 2 workers: the same on a LocalCluster of two worker processes started beforehand;
+* the cluster start-up times, and one complete ``fishocp.sweep(..., workers=1)`` call including it.
+
+Overhead = sweep(1 worker) / direct - 1; parallel efficiency = T(1 worker) / (2 T(2 workers)).
+
+    python benchmarks/bench_sweep.py
+"""
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import fishocp
+from fishocp.applications.steering.batch_runs import simulate_entry
+from fishocp.sweep.spec import apply_overrides
+
+ROOT = Path(__file__).resolve().parents[1]
+SIGMAS = [0.05, 0.1, 0.2, 0.3, 0.5]
+LOSSES = [0.0, 0.1, 0.2, 0.3]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--runs", type=int, default=500, help="runs per point (20 points)")
+    ap.add_argument("--repeats", type=int, default=5)
+    args = ap.parse_args()
+    from dask.distributed import Client, LocalCluster
+
+    logging.getLogger("distributed").setLevel(logging.ERROR)
+    p = fishocp.load(ROOT / "problems" / "steering_petc_step.toml")
+    over = {"controllers.0.sigma": SIGMAS, "channels.0.loss": LOSSES}
+    total = len(SIGMAS) * len(LOSSES) * args.runs
+    print(f"fishocp {fishocp.__version__}; {len(SIGMAS)} x {len(LOSSES)} points x {args.runs} runs = {total} runs; "
+          f"cores {len(os.sched_getaffinity(0))}; load average {os.getloadavg()[0]:.2f}")
+    tmp = Path(tempfile.mkdtemp(prefix="bench-sweep-"))
+
+    def direct() -> np.ndarray:
+        parts = []
+        for s in SIGMAS:
+            for loss in LOSSES:
+                q = apply_overrides(p, {"controllers.0.sigma": s, "channels.0.loss": loss})
+                parts.append(simulate_entry(q, 0, 0, range(args.runs)).metrics["mse_total"])
+        return np.concatenate(parts)
+
+    t0 = time.perf_counter()
+    c1 = Client(LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0"))
+    start1 = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    c2 = Client(LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"))
+    c2.wait_for_workers(2)
+    start2 = time.perf_counter() - t0
+    print(f"start-up: 1-worker cluster (thread) {start1:.2f} s; 2-worker cluster (processes) {start2:.2f} s")
+
+    def swept(client, tag: str, rep: int) -> np.ndarray:
+        frame = fishocp.sweep(p, over=over, runs=args.runs, client=client, out=tmp / f"{tag}-{rep}")
+        return frame["mse_total"].to_numpy()                      # sorted by point, then run: direct()'s order
+
+    direct()                                                     # warm-up (kernel, imports)
+    swept(c1, "warm1", 0)
+    swept(c2, "warm2", 0)
+    times = {"direct": [], "sweep1": [], "sweep2": []}
+    means = {}
+    for rep in range(args.repeats):
+        for name, fn in (("direct", direct), ("sweep1", lambda: swept(c1, "s1", rep)),
+                         ("sweep2", lambda: swept(c2, "s2", rep))):
+            t0 = time.perf_counter()
+            means[name] = fn()
+            times[name].append(time.perf_counter() - t0)
+    med = {k: float(np.median(v)) for k, v in times.items()}
+    for k, v in times.items():
+        print(f"{k:8s} median {med[k]:7.2f} s  -> {total / med[k]:8.1f} runs/s   reps {[round(t, 2) for t in v]}")
+    same = np.array_equal(means["direct"], means["sweep1"]) and np.array_equal(means["direct"], means["sweep2"])
+    print(f"per-run mse_total of all {total} runs identical (direct, 1 worker, 2 workers): {same}; "
+          f"mean {means['direct'].mean():.6g} rad^2")
+    print(f"Dask + Parquet overhead (1 worker vs direct): {100 * (med['sweep1'] / med['direct'] - 1):+.1f} %")
+    print(f"parallel efficiency (2 workers): {med['sweep1'] / (2 * med['sweep2']):.2f} "
+          f"(speed-up {med['sweep1'] / med['sweep2']:.2f}x)")
+    c1.close()
+    c2.close()
+    t0 = time.perf_counter()
+    fishocp.sweep(p, over=over, runs=args.runs, workers=1, out=tmp / "whole")
+    print(f"complete fishocp.sweep(workers=1) incl. cluster start-up and shut-down: {time.perf_counter() - t0:.2f} s")
+    print(f"load average at the end {os.getloadavg()[0]:.2f}")
+    shutil.rmtree(tmp, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
