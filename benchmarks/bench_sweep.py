@@ -11,7 +11,12 @@ The PETC step of Fig. 4.4 (problems/steering_petc_step.toml, 25 s), swept over
 * sweep, 2 workers: the same on a LocalCluster of two worker processes started beforehand;
 * the cluster start-up times, and one complete ``fishocp.sweep(..., workers=1)`` call including it.
 
-Overhead = sweep(1 worker) / direct - 1; parallel efficiency = T(1 worker) / (2 T(2 workers)).
+Overhead = sweep(1 worker) / direct - 1, in wall time and in CPU time of this process (the
+one-worker cluster is a thread of it, so its CPU time counts the sweep's work and its
+bookkeeping, less disturbed by other load than wall time); parallel efficiency =
+T(1 worker) / (2 T(2 workers)).  Because the machine is shared, the script also measures what two
+cores give right now: the direct batches of half the grid in one plain process, then both halves
+in two processes at once (no Dask) -- the speed-up a perfect scheduler could reach.
 
     python benchmarks/bench_sweep.py
 """
@@ -34,6 +39,29 @@ from fishocp.sweep.spec import apply_overrides
 ROOT = Path(__file__).resolve().parents[1]
 SIGMAS = [0.05, 0.1, 0.2, 0.3, 0.5]
 LOSSES = [0.0, 0.1, 0.2, 0.3]
+
+
+def _half(runs: int, half: int) -> None:
+    p = fishocp.load(ROOT / "problems" / "steering_petc_step.toml")
+    for i, s in enumerate(SIGMAS):
+        for j, loss in enumerate(LOSSES):
+            if (i * len(LOSSES) + j) % 2 == half:
+                q = apply_overrides(p, {"controllers.0.sigma": s, "channels.0.loss": loss})
+                simulate_entry(q, 0, 0, range(runs))
+
+
+def _plain(runs: int, processes: int) -> float:
+    """Wall time of half the grid in one process (``processes=1``) or of both halves in two at once."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork")
+    procs = [ctx.Process(target=_half, args=(runs, h)) for h in range(processes)]
+    t0 = time.perf_counter()
+    for pr in procs:
+        pr.start()
+    for pr in procs:
+        pr.join()
+    return time.perf_counter() - t0
 
 
 def main() -> None:
@@ -75,23 +103,34 @@ def main() -> None:
     direct()                                                     # warm-up (kernel, imports)
     swept(c1, "warm1", 0)
     swept(c2, "warm2", 0)
-    times = {"direct": [], "sweep1": [], "sweep2": []}
+    times: dict[str, list[float]] = {"direct": [], "sweep1": [], "sweep2": [], "plain1": [], "plain2": []}
+    cpu: dict[str, list[float]] = {"direct": [], "sweep1": []}
     means = {}
     for rep in range(args.repeats):
         for name, fn in (("direct", direct), ("sweep1", lambda: swept(c1, "s1", rep)),
                          ("sweep2", lambda: swept(c2, "s2", rep))):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             means[name] = fn()
             times[name].append(time.perf_counter() - t0)
+            if name in cpu:
+                cpu[name].append(time.process_time() - c0)
+        times["plain1"].append(_plain(args.runs, 1))
+        times["plain2"].append(_plain(args.runs, 2))
     med = {k: float(np.median(v)) for k, v in times.items()}
-    for k, v in times.items():
-        print(f"{k:8s} median {med[k]:7.2f} s  -> {total / med[k]:8.1f} runs/s   reps {[round(t, 2) for t in v]}")
+    cmed = {k: float(np.median(v)) for k, v in cpu.items()}
+    for k in ("direct", "sweep1", "sweep2"):
+        extra = f"  CPU median {cmed[k]:6.2f} s" if k in cmed else ""
+        print(f"{k:8s} median {med[k]:7.2f} s  -> {total / med[k]:8.1f} runs/s{extra}   reps {[round(t, 2) for t in times[k]]}")
     same = np.array_equal(means["direct"], means["sweep1"]) and np.array_equal(means["direct"], means["sweep2"])
     print(f"per-run mse_total of all {total} runs identical (direct, 1 worker, 2 workers): {same}; "
           f"mean {means['direct'].mean():.6g} rad^2")
-    print(f"Dask + Parquet overhead (1 worker vs direct): {100 * (med['sweep1'] / med['direct'] - 1):+.1f} %")
+    print(f"Dask + Parquet overhead (1 worker vs direct): wall {100 * (med['sweep1'] / med['direct'] - 1):+.1f} %, "
+          f"CPU {100 * (cmed['sweep1'] / cmed['direct'] - 1):+.1f} %")
     print(f"parallel efficiency (2 workers): {med['sweep1'] / (2 * med['sweep2']):.2f} "
           f"(speed-up {med['sweep1'] / med['sweep2']:.2f}x)")
+    print(f"what two cores gave (plain processes, half the grid each, no Dask): speed-up "
+          f"{2 * med['plain1'] / med['plain2']:.2f}x (one half alone {med['plain1']:.2f} s, both at once "
+          f"{med['plain2']:.2f} s; reps {[round(t, 2) for t in times['plain2']]})")
     c1.close()
     c2.close()
     t0 = time.perf_counter()

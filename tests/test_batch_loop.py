@@ -92,7 +92,7 @@ def test_mpc_lqr_cost_falls_back_to_per_run_step():
 def test_mpc_runs_of_simulate_are_independent():
     """Each run of simulate() gets a fresh OSQP workspace: run r equals SteeringScenario.run(r) alone."""
     p = SteeringScenario(controllers=(ControllerSpec(kind="mpc", horizon=10, rate_max=0.1),), straight=2.0,
-                         schedule=(SubTask(math.pi / 4, 6.0),))        # the rate bound is active: OSQP iterates
+                         schedule=(SubTask(math.pi / 4, 4.0),))        # the rate bound is active: OSQP iterates
     spec = p.controllers[0]
     make = spec.factory()
     settings, windows = p.settings(), p.windows()

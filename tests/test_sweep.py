@@ -273,3 +273,15 @@ def test_import_fishocp_stays_free_of_dask_pyarrow_pandas():
             "if m.split('.')[0] in ('dask', 'distributed', 'pyarrow', 'pandas')})))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
     assert json.loads(out.stdout) == []
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "problems" / "sweeps").glob("*.toml")), ids=lambda p: p.name)
+def test_sweep_files_plan(path):
+    """Every sweep file reads, and every point of its grid is a valid problem (nothing is run)."""
+    from fishocp.sweep.files import read_sweep_file
+    from fishocp.sweep.runner import plan
+
+    f = read_sweep_file(path)
+    spec = SweepSpec(f.sweep["over"], mode=f.sweep.get("mode", "product"), runs=f.sweep.get("runs", 1))
+    p = plan(f.problem, spec, chunk=f.sweep.get("chunk"))
+    assert p.tasks and len(p.points) == len(spec.combinations())
