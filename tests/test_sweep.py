@@ -285,3 +285,13 @@ def test_sweep_files_plan(path):
     spec = SweepSpec(f.sweep["over"], mode=f.sweep.get("mode", "product"), runs=f.sweep.get("runs", 1))
     p = plan(f.problem, spec, chunk=f.sweep.get("chunk"))
     assert p.tasks and len(p.points) == len(spec.combinations())
+
+
+def test_warm_start_only_where_the_option_takes_a_solution():
+    """IPOPT's warm_start takes a previous solution; the tomography QP's warm_start is an OSQP flag."""
+    from fishocp.sweep.tasks import _takes_warm_start
+
+    bcd = fishocp.load(ROOT / "problems" / "bcd_dive_5m_to_6m.toml")
+    tomography = fishocp.load(ROOT / "problems" / "tomography_particles_36cells.toml")
+    assert _takes_warm_start(bcd, "ipopt") and _takes_warm_start(_Toy(), None)
+    assert not _takes_warm_start(tomography, None)

@@ -190,9 +190,9 @@ def _set(obj: Any, parts: list[str], value: Any, key: str) -> Any:
     if name not in fields:
         raise ConfigError(f"unknown sweep key `{key}`: {type(obj).__name__} has no field {name!r}; "
                           f"fields: {sorted(fields)}")
+    where = f"sweep key `{key}` = {value!r}"
     if not rest:
-        new = from_mapping(type(obj), {name: value}, where=f"sweep key `{key}` = {value!r}", base=obj)
-        return _relabel(obj, new, name)
+        return _relabel(obj, _replace(obj, name, _convert(obj, name, value, where), where), name)
     current = getattr(obj, name)
     tp = _unwrap_optional(_field_types(obj)[name])
     if isinstance(current, tuple):
@@ -207,21 +207,32 @@ def _set(obj: Any, parts: list[str], value: Any, key: str) -> Any:
         items = list(current)
         if rest[1:]:
             items[i] = _set(items[i], rest[1:], value, key)
-            new = tuple(items)
-            try:
-                return dataclasses.replace(obj, **{name: new})
-            except ProblemError as exc:
-                raise ProblemError(f"sweep key `{key}` = {value!r}: {exc}") from exc
+            return _replace(obj, name, tuple(items), where)
         items[i] = value
-        return from_mapping(type(obj), {name: [_jsonish(v) for v in items]}, where=f"sweep key `{key}` = {value!r}",
-                            base=obj)
+        return _replace(obj, name, _convert(obj, name, [_jsonish(v) for v in items], where), where)
     if current is None and isinstance(tp, type) and dataclasses.is_dataclass(tp):
         current = tp.seed() if callable(getattr(tp, "seed", None)) else tp()
-    new = _set(current, rest, value, key)
+    return _replace(obj, name, _set(current, rest, value, key), where)
+
+
+def _convert(obj: Any, name: str, value: Any, where: str) -> Any:
+    """``value`` converted by the type of field ``name`` of ``obj``, as a problem file's value would be.
+
+    The conversion runs on a one-field dataclass of that type, so that only the value's own
+    rules apply here; the owner's rules apply when it is rebuilt (:func:`_replace`).
+    """
+    holder = dataclasses.make_dataclass("SweepValue", [(name, _field_types(obj)[name])])
+    return getattr(from_mapping(holder, {name: value}, where=where), name)
+
+
+def _replace(obj: Any, name: str, value: Any, where: str) -> Any:
+    """``obj`` with field ``name`` set, validated; through the class's own ``replace`` when it has one
+    (a problem that derives fields, such as a tomography problem's trajectories, says there how)."""
+    own = getattr(type(obj), "replace", None)
     try:
-        return dataclasses.replace(obj, **{name: new})
+        return own(obj, **{name: value}) if callable(own) else dataclasses.replace(obj, **{name: value})
     except ProblemError as exc:
-        raise ProblemError(f"sweep key `{key}` = {value!r}: {exc}") from exc
+        raise ProblemError(f"{where}: {exc}") from exc
 
 
 def _relabel(old: Any, new: Any, changed: str) -> Any:

@@ -34,7 +34,7 @@ def _group_columns(frame: Any, keys: Sequence[str]) -> list[str]:
     for extra in ("controller", "channel"):
         if extra in frame.columns and frame[extra].notna().any():
             cols.append(extra)
-    if "entry" in frame.columns and frame["entry"].nunique() > 1 and "controller" not in cols:
+    if "entry" in frame.columns and frame["entry"].nunique() > 1:
         cols.append("entry")
     return cols
 

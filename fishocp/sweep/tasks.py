@@ -289,7 +289,7 @@ def _scenario_rows(job: Job, point: SweepPoint, cols: _Columns) -> None:
         row.update({"entry": i, "run": -1, "status": str(solution.status.value), "message": solution.message})
         flat: dict[str, Any] = {}
         _flatten(result, "", flat)
-        row.update({k: v for k, v in flat.items() if k not in RESERVED})
+        row.update({k: v for k, v in flat.items() if k not in RESERVED or k in ("controller", "channel")})
         row.update({"wall_time": share, "fishocp_version": job.version})
         cols.add(row)
 
@@ -299,13 +299,21 @@ def _scenario_rows(job: Job, point: SweepPoint, cols: _Columns) -> None:
 
 
 def _takes_warm_start(problem: Any, solver: str | None) -> bool:
+    """Whether the backend has a ``warm_start`` option that takes a previous solution (not a flag)."""
+    import typing
+
     from fishocp.core.registry import resolve
+    from fishocp.core.solution import Solution
 
     try:
         backend, _ = resolve(problem, solver)
+        if "warm_start" not in {f.name for f in dataclasses.fields(backend.options)}:
+            return False
+        tp = typing.get_type_hints(backend.options)["warm_start"]
     except Exception:
         return False
-    return "warm_start" in {f.name for f in dataclasses.fields(backend.options)}
+    candidates = typing.get_args(tp) or (tp,)
+    return any(isinstance(c, type) and issubclass(c, Solution) for c in candidates)
 
 
 def _solve_rows(job: Job, points: Sequence[SweepPoint], cols: _Columns) -> None:
