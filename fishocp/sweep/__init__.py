@@ -26,7 +26,7 @@ __all__ = ["sweep", "plan", "execute", "read_rows", "SweepSpec", "SweepPoint", "
 
 
 class _CallableModule(types.ModuleType):
-    """``fishocp.sweep(...)`` is :func:`fishocp.sweep.sweep` (the package and the function share the name)."""
+    """``fishocp.sweep(...)`` calls :func:`fishocp.sweep.runner.sweep` (the package and the function share the name)."""
 
     def __call__(self, *args: Any, **kwargs: Any) -> Any:
         return _runner.sweep(*args, **kwargs)
