@@ -8,6 +8,7 @@ See :mod:`fishocp.control.mpc.problem` for the QP and the two costs.
 """
 from __future__ import annotations
 
+import copy
 import time
 from dataclasses import dataclass
 
@@ -81,6 +82,17 @@ class MPCController:
         if self._m is None:
             self._m = self.problem.qp_matrices()
         return self._m
+
+    def fresh(self) -> MPCController:
+        """A copy with its own, newly set-up OSQP workspace: behaves exactly as a new ``problem.compile()``.
+
+        The QP matrices and the LQR are shared (read-only); only the workspace -- and with it the
+        warm start and OSQP's adapted step size -- is new.  Independent closed-loop runs each need
+        one, else a run starts from the previous run's last solve.
+        """
+        clone = copy.copy(self)
+        clone.linear = linear_mpc(self.problem)
+        return clone
 
     def solve(self, x: np.ndarray, u_prev: float = 0.0) -> tuple[Status, MPCPlan | None]:
         """Solve the QP at augmented state ``x`` (4,) with previous input ``u_prev`` rad.
