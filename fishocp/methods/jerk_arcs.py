@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["propagate", "knots", "sample_arcs", "sample_rows"]
+__all__ = ["propagate", "knots", "sample_arcs", "sample_rows", "position_range"]
 
 Snap = tuple[float, float | None] | None
 """Exact ``(acceleration, velocity or None)`` an arc starts from, or None."""
@@ -103,3 +103,32 @@ def sample_rows(durations: np.ndarray, jerks: np.ndarray, x0: np.ndarray, x_end:
     out[..., :3] = np.where(after[..., None], x_end[:, None, :], out[..., :3])
     out[..., 3] = np.where(before | after, 0.0, out[..., 3])
     return out
+
+
+def position_range(times: np.ndarray, states: np.ndarray, jerks: np.ndarray) -> tuple[float, float]:
+    """Smallest and largest position (m) of arcs given by their knots: at the knots and where the
+    velocity ``v + a t + j t^2 / 2`` of an arc crosses zero inside it (exact, no sampling).
+
+    Parameters
+    ----------
+    times
+        Knot instants, s, shape (m + 1,).
+    states
+        ``[p, v, a]`` at the knots, shape (m + 1, 3).
+    jerks
+        Jerk of each arc, m/s^3, shape (m,).
+    """
+    lo, hi = float(np.min(states[:, 0])), float(np.max(states[:, 0]))
+    for k, j in enumerate(np.asarray(jerks, dtype=float)[: len(times) - 1]):
+        dt = float(times[k + 1] - times[k])
+        p, v, a = (float(x) for x in states[k])
+        if j == 0.0:
+            roots = [-v / a] if a != 0.0 else []
+        else:
+            disc = a * a - 2.0 * j * v
+            roots = [] if disc < 0.0 else [(-a + sgn * disc**0.5) / j for sgn in (1.0, -1.0)]
+        for r in roots:
+            if 0.0 < r < dt:
+                pr = float(propagate(states[k], j, r)[0])
+                lo, hi = min(lo, pr), max(hi, pr)
+    return lo, hi

@@ -368,7 +368,7 @@ def minimum_duration(p0: float, v0: float, a0: float, pf: float, vf: float, af: 
 
 
 # ---------------------------------------------------------------------------- synchronisation
-def synchronize(axes: Sequence[Sequence[float | None]], mode: str = "time") -> Synchronized:
+def synchronize(axes: Sequence[Sequence[float | None]], mode: str = "time", min_duration: float = 0.0) -> Synchronized:
     """Profiles of several axes that all finish at the same time.
 
     Parameters
@@ -381,6 +381,10 @@ def synchronize(axes: Sequence[Sequence[float | None]], mode: str = "time") -> S
         that no axis has blocked; each axis gets :func:`minimum_duration` of it.  ``"phase"``:
         when the boundary data of all axes are collinear, one scaled profile (straight-line
         motion); otherwise, or when that is slower, time synchronisation, and ``message`` says why.
+    min_duration
+        Lower bound of the common duration, s (Ruckig's ``minimum_duration``): the result is
+        the smallest duration ``>= min_duration`` that every axis can realise.  A single axis
+        with it is the shortest move of at least that duration.
 
     Raises
     ------
@@ -404,7 +408,7 @@ def synchronize(axes: Sequence[Sequence[float | None]], mode: str = "time") -> S
             tmins.append(solve_general(*ax).final_time)
         except ProblemError as exc:
             raise ProblemError(f"axis {i}: {exc}") from exc
-    t_lo = max(tmins)
+    t_lo = max(max(tmins), float(min_duration))
     cands = sorted({t_lo} | {float(t) for ax in norm for t in candidate_durations(ax) if t >= t_lo})
     common = next((t for t in cands if all(abs(t - tm) <= 1e-12 * t or feasible_duration(ax, t)
                                            for ax, tm in zip(norm, tmins))), None)
@@ -413,9 +417,11 @@ def synchronize(axes: Sequence[Sequence[float | None]], mode: str = "time") -> S
     message = ""
     if mode == "phase":
         ph = _phase_sync(norm)
-        if ph is not None and ph.duration <= common * (1.0 + 1e-12):
+        if ph is not None and ph.duration <= common * (1.0 + 1e-12) and ph.duration >= min_duration:
             return ph
         message = ("boundary states are not collinear: time synchronisation used" if ph is None else
+                   f"phase synchronisation would take {ph.duration!r} s, shorter than the minimum duration "
+                   f"{float(min_duration)!r} s: time synchronisation used" if ph.duration < min_duration else
                    f"phase synchronisation would take {ph.duration!r} s > {common!r} s: time synchronisation used")
     profiles = tuple(minimum_duration(*ax, duration=common) for ax in norm)
     return Synchronized(common, "time", profiles, message)

@@ -45,6 +45,8 @@ class MinTimeOCP:
     xf_lb, xf_ub
         Box of the final state when some entries are free (default: ``xf`` itself);
         ``xf`` holds NaN at free entries.
+    time_min
+        Lower bound on the final time, s (a prescribed minimum duration; default 0).
     """
 
     model: Model
@@ -62,6 +64,7 @@ class MinTimeOCP:
     x_offset: np.ndarray | None = None
     xf_lb: np.ndarray | None = None
     xf_ub: np.ndarray | None = None
+    time_min: float = 0.0
 
     def __post_init__(self) -> None:
         if self.x_offset is None:

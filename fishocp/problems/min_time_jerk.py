@@ -3,8 +3,10 @@
 Solved by the ``analytic`` backend (the closed form of :mod:`fishocp.methods.jerk_profiles`,
 for this exact problem class only) or numerically (``ipopt``, ``fatrop``: any problem that
 describes itself by ``ocp()``, solved through :class:`fishocp.OCP`).  Several axes that
-finish together: :meth:`MinTimeJerk.synchronized`; a prescribed duration:
-:meth:`MinTimeJerk.minimum_duration`; many problems at once: :meth:`MinTimeJerk.batch`.
+finish together: :meth:`MinTimeJerk.synchronized`; a lower bound of the duration: the field
+``minimum_duration``; an exact duration: :meth:`MinTimeJerk.solve_duration`; many problems at
+once: :meth:`MinTimeJerk.batch`.  Position limits are checked against the profile (as Ruckig
+does), not planned around by the closed form; the numerical backends impose them as bounds.
 """
 from __future__ import annotations
 
@@ -16,7 +18,7 @@ import numpy as np
 
 from fishocp.core.errors import ProblemError
 from fishocp.core.problem import Problem
-from fishocp.core.validation import require_finite, require_positive, require_real
+from fishocp.core.validation import require_finite, require_nonnegative, require_positive, require_real
 from fishocp.methods.jerk_general import solve_general, target_reachable
 from fishocp.methods.jerk_profiles import solve_profile
 from fishocp.methods.min_time_ocp import MinTimeOCP
@@ -57,6 +59,13 @@ class MinTimeJerk(Problem):
     velocity_min, acceleration_min
         Lower bounds, m/s and m/s^2 (< 0; ``-inf`` for none); ``None``: ``-velocity_max``,
         ``-acceleration_max``.
+    position_min, position_max
+        Position limits, m (default none).  Start and target must lie within them; the analytic
+        backend checks its profile against them (a profile leaving them is an error naming the
+        limit, like Ruckig's ``ErrorPositionalLimits``), the numerical backends impose them.
+    minimum_duration
+        Lower bound of the duration, s (default 0; Ruckig's ``minimum_duration``): the move is the
+        shortest one of at least this duration that reaches the target within the bounds.
 
     Examples
     --------
@@ -82,6 +91,9 @@ class MinTimeJerk(Problem):
     target_acceleration: float = 0.0
     velocity_min: float | None = None
     acceleration_min: float | None = None
+    position_min: float = -math.inf
+    position_max: float = math.inf
+    minimum_duration: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("start", "target", "start_velocity", "start_acceleration", "target_velocity",
@@ -95,6 +107,19 @@ class MinTimeJerk(Problem):
             if value is not None and not require_real(name, value) < 0:
                 raise ProblemError(f"`{name}` must be < 0 (-inf allowed), or omitted for the symmetric bound "
                                    f"(got {value!r})")
+        for name in ("position_min", "position_max"):
+            if math.isnan(require_real(name, getattr(self, name))):
+                raise ProblemError(f"`{name}` must be a number (+-inf for none), got nan")
+        if not self.position_min < self.position_max:
+            raise ProblemError(f"`position_min` must be < `position_max` (got {self.position_min!r} and "
+                               f"{self.position_max!r})")
+        for name in ("start", "target"):
+            value = getattr(self, name)
+            if not self.position_min <= value <= self.position_max:
+                raise ProblemError(f"`{name}` = {value!r} m lies outside the position limits "
+                                   f"[{self.position_min!r}, {self.position_max!r}]")
+        require_nonnegative("minimum_duration", self.minimum_duration)
+        require_finite("minimum_duration", self.minimum_duration)
         vmin, vmax = self.velocity_bounds
         amin, amax = self.acceleration_bounds
         for name, value, lo, hi, unit in (("target_velocity", self.target_velocity, vmin, vmax, "m/s"),
@@ -110,8 +135,10 @@ class MinTimeJerk(Problem):
             self.profile()  # a ProblemError naming the field when no profile exists
 
     def to_dict(self) -> dict:
-        """JSON/TOML-safe description; lower bounds left at their symmetric default are omitted."""
-        return {k: v for k, v in super().to_dict().items() if v is not None}
+        """JSON/TOML-safe description; fields left at "none" (symmetric lower bounds, no position
+        limits, no minimum duration) are omitted."""
+        unset = {"position_min": -math.inf, "position_max": math.inf, "minimum_duration": 0.0}
+        return {k: v for k, v in super().to_dict().items() if v is not None and not (k in unset and v in (unset[k], str(unset[k])))}
 
     # ------------------------------------------------------------------ derived data
     @property
@@ -134,6 +161,11 @@ class MinTimeJerk(Problem):
     def target_state(self) -> np.ndarray:
         """``[position, velocity, acceleration]`` to arrive in."""
         return np.array([self.target, self.target_velocity, self.target_acceleration], dtype=float)
+
+    @property
+    def position_bounds(self) -> tuple[float, float]:
+        """``(p_min, p_max)``, m."""
+        return float(self.position_min), float(self.position_max)
 
     @property
     def rest_to_rest(self) -> bool:
@@ -193,21 +225,20 @@ class MinTimeJerk(Problem):
         v_peak = min(self.velocity_max, (self.distance * math.sqrt(self.jerk_max) / 2) ** (2 / 3))
         a_peak = min(self.acceleration_max, math.sqrt(v_peak * self.jerk_max))
         t_lower = 4 * (self.distance / (2 * self.jerk_max)) ** (1 / 3)
-        t_guess = 1.5 * max(t_lower, self.distance / v_peak)
-        big = np.inf
+        t_guess = 1.5 * max(t_lower, self.distance / v_peak, self.minimum_duration)
         return MinTimeOCP(
             model=self.model,
             x0=np.array([self.start, 0.0, 0.0]),
             xf=np.array([self.target, 0.0, 0.0]),
             u_lb=np.array([-self.jerk_max]),
             u_ub=np.array([self.jerk_max]),
-            x_lb=np.array([-big, -self.velocity_max, -self.acceleration_max]),
-            x_ub=np.array([big, self.velocity_max, self.acceleration_max]),
+            x_lb=np.array([self.position_min, -self.velocity_max, -self.acceleration_max]),
+            x_ub=np.array([self.position_max, self.velocity_max, self.acceleration_max]),
             x_scale=np.array([self.distance, v_peak, a_peak]),
             x_offset=np.array([self.start, 0.0, 0.0]),  # positions relative to the start: a small move far out stays exact
             u_scale=np.array([self.jerk_max]),
             time_guess=t_guess,
-            guess=RestGuess(self.start, d, t_guess, self.jerk_max),
+            guess=RestGuess(self.start, d, t_guess, self.jerk_max), time_min=float(self.minimum_duration),
         )
 
     def _moving_ocp(self) -> MinTimeOCP:
@@ -222,15 +253,16 @@ class MinTimeJerk(Problem):
         # lower bounds of T: the distance at the largest speed, the velocity and acceleration changes
         t_lower = max(abs(d) / v_bound if math.isfinite(v_bound) else 0.0, abs(xf[2] - x0[2]) / J,
                       2 * math.sqrt(abs(xf[1] - x0[1]) / J), 4 * (abs(d) / (2 * J)) ** (1 / 3) / 4)
-        t_guess = 1.5 * max(t_lower, 1e-300)
+        t_guess = 1.5 * max(t_lower, self.minimum_duration, 1e-300)
         scale = max(abs(d), v_peak * t_guess, 1e-300)
         return MinTimeOCP(
             model=self.model, x0=x0, xf=xf,
             u_lb=np.array([-J]), u_ub=np.array([J]),
-            x_lb=np.array([-np.inf, vmin, amin]), x_ub=np.array([np.inf, vmax, amax]),
+            x_lb=np.array([self.position_min, vmin, amin]), x_ub=np.array([self.position_max, vmax, amax]),
             x_scale=np.array([scale, v_peak, a_peak]),
             x_offset=np.array([self.start, 0.0, 0.0]),
-            u_scale=np.array([J]), time_guess=t_guess, guess=quintic_guess(x0, xf, t_guess, J))
+            u_scale=np.array([J]), time_guess=t_guess, guess=quintic_guess(x0, xf, t_guess, J),
+            time_min=float(self.minimum_duration))
 
     def to_ocp(self, intervals: int = 100) -> OCP:
         """The same move as a general :class:`fishocp.OCP` (what the numerical backends solve).
@@ -259,7 +291,7 @@ class MinTimeJerk(Problem):
     # ------------------------------------------------------------------ several problems
     batch = classmethod(batch)
 
-    def minimum_duration(self, duration: float):
+    def solve_duration(self, duration: float):
         """The move taking exactly ``duration`` s (at least the minimum time): see
         :func:`~fishocp.problems.min_time_jerk_analytic.solve_duration`."""
         from .min_time_jerk_analytic import solve_duration
@@ -268,7 +300,8 @@ class MinTimeJerk(Problem):
 
     @classmethod
     def synchronized(cls, axes, mode: str = "time"):
-        """Several axes that finish together: see :func:`~fishocp.problems.min_time_jerk_analytic.synchronize_axes`."""
+        """Several axes that finish together (``mode`` ``"time"`` or ``"phase"``): see
+        :func:`~fishocp.problems.min_time_jerk_analytic.synchronize_axes`."""
         from .min_time_jerk_analytic import synchronize_axes
 
         return synchronize_axes(axes, mode)

@@ -5,6 +5,10 @@ start inside the bounds; ``not_certified`` (a usable trajectory, not ok) when th
 violates a bound or cannot avoid violating one, so that a brake pre-phase brings it back
 first (the rest is time-optimal from the braked state, but no bound-respecting profile of
 the move exists at all); ``feasible`` for a prescribed duration longer than the minimum.
+A ``minimum_duration`` longer than the minimum time gives the shortest move of at least that
+duration (``optimal``: no shorter duration that long exists).  Position limits are checked,
+not planned around: a profile leaving them raises :class:`~fishocp.ProblemError` naming the
+limit (the numerical backends impose them as bounds instead).
 """
 from __future__ import annotations
 
@@ -20,6 +24,7 @@ from fishocp.core.errors import ProblemError
 from fishocp.core.registry import kinds, register_backend
 from fishocp.core.solution import SolveStats
 from fishocp.core.status import Status
+from fishocp.methods.jerk_arcs import position_range
 from fishocp.methods.jerk_profiles import JerkProfile, minimum_duration, synchronize
 from fishocp.results.trajectory import Arc, ArcKind, ColumnFlow, TrajectorySolution
 
@@ -91,15 +96,50 @@ def _brake_note(profile: Any) -> str:
             "bounds throughout, so the minimum time is not certified")
 
 
+def check_position_limits(problem: MinTimeJerk, sol: TrajectorySolution) -> TrajectorySolution:
+    """``sol`` itself when its positions stay within ``problem``'s position limits (exact extrema).
+
+    Raises
+    ------
+    ProblemError
+        The profile leaves a position limit (names ``position_min`` or ``position_max``).
+    """
+    pmin, pmax = problem.position_bounds
+    if math.isinf(pmin) and math.isinf(pmax):
+        return sol
+    lo, hi = position_range(sol.t, sol.x, sol.u[:-1, 0])
+    for name, bad, value, limit in (("position_max", hi > pmax, hi, pmax), ("position_min", lo < pmin, lo, pmin)):
+        if bad:
+            raise ProblemError(f"`{name}` = {limit!r} m is exceeded: the closed-form profile reaches {value!r} m "
+                               "(position limits are checked, not planned around, by the analytic backend; "
+                               "solve with solver='ipopt' to impose them)")
+    return sol
+
+
 @register_backend("analytic", supports=_closed_form_applies, options=AnalyticOptions, priority=100)
 def solve_analytic(problem: MinTimeJerk, options: AnalyticOptions) -> TrajectorySolution:
     """Closed-form solution: arcs of constant jerk, exact piecewise-polynomial sampling."""
     started = time.perf_counter()
     profile = problem.profile()
+    if problem.minimum_duration > profile.final_time:
+        return check_position_limits(problem, _at_least(problem, profile, started))
     braked = float(np.sum(getattr(profile, "brake_durations", 0.0))) > 0.0
     message = f"closed form ({profile.structure.value})" + (_brake_note(profile) if braked else "")
-    return solution_from_profile(problem, profile, Status.NOT_CERTIFIED if braked else Status.OPTIMAL, message,
-                                 started)
+    return check_position_limits(problem, solution_from_profile(
+        problem, profile, Status.NOT_CERTIFIED if braked else Status.OPTIMAL, message, started))
+
+
+def _at_least(problem: MinTimeJerk, fastest: Any, started: float) -> TrajectorySolution:
+    """The shortest move of at least ``problem.minimum_duration``: that duration unless it is blocked,
+    else the end of the blocked interval (the smallest feasible duration after it)."""
+    sync = synchronize([(*problem.start_state, *problem.target_state, *problem.limits)],
+                       min_duration=problem.minimum_duration)
+    prof = sync.profiles[0]
+    braked = prof.structure.value.startswith("brake")
+    message = (f"closed form, minimum duration {problem.minimum_duration:.6g} s -> {sync.duration:.6g} s "
+               f"({prof.structure.value}; minimum time {fastest.final_time:.6g} s)")
+    return solution_from_profile(problem, prof, Status.NOT_CERTIFIED if braked else Status.OPTIMAL,
+                                 message + (_brake_note(fastest) if braked else ""), started)
 
 
 def solve_duration(problem: MinTimeJerk, duration: float) -> TrajectorySolution:
@@ -125,7 +165,7 @@ def solve_duration(problem: MinTimeJerk, duration: float) -> TrajectorySolution:
     status = Status.NOT_CERTIFIED if braked else (Status.OPTIMAL if exact else Status.FEASIBLE)
     message = (f"closed form, prescribed duration {float(duration):.6g} s ({prof.structure.value}; minimum time "
                f"{tmin:.6g} s)") + (_brake_note(problem.profile()) if braked else "")
-    return solution_from_profile(problem, prof, status, message, started)
+    return check_position_limits(problem, solution_from_profile(problem, prof, status, message, started))
 
 
 @dataclass(frozen=True)
@@ -157,15 +197,17 @@ class SynchronizedPlan:
 def synchronize_axes(axes: Sequence[MinTimeJerk], mode: str = "time") -> SynchronizedPlan:
     """Time- or phase-synchronised profiles of several :class:`MinTimeJerk` axes.
 
-    ``"time"``: every axis ends at the smallest common duration that none has blocked, on the
-    profile of that duration (:func:`solve_duration`).  ``"phase"``: when the boundary data of
+    ``"time"``: every axis ends at the smallest common duration (at least every axis's
+    ``minimum_duration``) that none has blocked, on the profile of that duration
+    (:func:`solve_duration`).  ``"phase"``: when the boundary data of
     all axes are collinear, one profile scaled per axis (straight-line motion in the axes'
     space); otherwise time synchronisation, with the reason in ``message``.
 
     Raises
     ------
     ProblemError
-        An axis is not a :class:`MinTimeJerk`, ``mode`` is unknown, or no axis is given.
+        An axis is not a :class:`MinTimeJerk`, ``mode`` is unknown, no axis is given, or an
+        axis's profile leaves its position limits.
     """
     started = time.perf_counter()
     axes = list(axes)
@@ -174,11 +216,12 @@ def synchronize_axes(axes: Sequence[MinTimeJerk], mode: str = "time") -> Synchro
     for i, ax in enumerate(axes):
         if not isinstance(ax, MinTimeJerk):
             raise ProblemError(f"axis {i} must be a MinTimeJerk (got {type(ax).__name__})")
-    sync = synchronize([(*ax.start_state, *ax.target_state, *ax.limits) for ax in axes], mode=mode)
+    sync = synchronize([(*ax.start_state, *ax.target_state, *ax.limits) for ax in axes], mode=mode,
+                       min_duration=max(ax.minimum_duration for ax in axes))
     solutions = []
     for ax, prof in zip(axes, sync.profiles):
         braked = prof.structure.value.startswith("brake")
         status = Status.NOT_CERTIFIED if braked else Status.FEASIBLE
         msg = f"closed form, {sync.mode}-synchronised to {sync.duration:.6g} s ({prof.structure.value})"
-        solutions.append(solution_from_profile(ax, prof, status, msg, started))
+        solutions.append(check_position_limits(ax, solution_from_profile(ax, prof, status, msg, started)))
     return SynchronizedPlan(sync.duration, sync.mode, sync.message, tuple(solutions))

@@ -417,14 +417,14 @@ class OCP(Problem):
         """The minimum-time OCP described by ``ocp`` (what ``MinTimeJerk`` and the BCD depth change give).
 
         ``min T`` on the model, from ``x0`` to ``xf`` (NaN entries free within ``xf_lb``,
-        ``xf_ub``), with the boxes, scales, guess and ``T <= time_max`` of ``ocp``.
+        ``xf_ub``), with the boxes, scales, guess and ``time_min <= T <= time_max`` of ``ocp``.
         """
         tg = float(ocp.time_guess)
         xf = [None if np.isnan(v) else float(v) for v in np.asarray(ocp.xf, float)]
         xf_box = None if not any(v is None for v in xf) else (ocp.xf_lb, ocp.xf_ub)
         return cls(dynamics=ocp.model, x0=np.asarray(ocp.x0, float), xf=xf, xf_bounds=xf_box,
                    x_bounds=(ocp.x_lb, ocp.x_ub), u_bounds=(ocp.u_lb, ocp.u_ub), objective="min_time",
-                   time_bounds=(1e-6 * tg, float(ocp.time_max)), time_guess=tg, intervals=intervals, steps=steps,
+                   time_bounds=(max(1e-6 * tg, float(ocp.time_min)), float(ocp.time_max)), time_guess=tg, intervals=intervals, steps=steps,
                    x_scale=ocp.x_scale, u_scale=ocp.u_scale, x_offset=ocp.x_offset, guess=ocp.guess)
 
 
