@@ -112,7 +112,9 @@ def refinable(spec: OCPSpec) -> str:
                (spec.terminal is not None, "the problem has terminal constraints beyond boxes"),
                (not spec.x0_fixed, "the initial state is not fixed"),
                (spec.discrete, "the dynamics are discrete"),
-               (not spec.p_fixed, "the parameters are decision variables")]
+               (not spec.p_fixed, "the parameters are decision variables"),
+               # the arc transcription has no lower bound on T: a prescribed minimum duration stays on the grid
+               (spec.T_lb > 1e-6 * spec.time_guess * (1 + 1e-12), "the final time has a lower bound")]
     return next((why for bad, why in reasons if bad), "")
 
 
