@@ -30,7 +30,7 @@ def quintic_guess(x0: np.ndarray, xf: np.ndarray, t_guess: float, jerk_max: floa
     return QuinticGuess(x0, xf, t_guess, jerk_max)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class MinTimeBatch:
     """Result of :meth:`MinTimeJerk.batch`.
 
@@ -38,24 +38,42 @@ class MinTimeBatch:
     ----------
     final_time
         Minimum times, s, shape (n,) (NaN where ``ok`` is False).
-    structure
-        Profile names (``"bang-bang"``, ``"bang-off-bang"``, ``"brake, bang-bang-acc-end"``, ...), shape (n,).
+    code
+        Family index into :data:`~fishocp.methods.jerk_profiles.STRUCTURES`, shape (n,) int8;
+        :attr:`structure` gives the names (built on access: an (n,) string array costs more to
+        write than the profiles themselves).
     durations
         Phase durations ``[t1 .. t7]``, s, shape (n, 7); rest to rest ``[Tj, Ta, Tj, Tv, Tj, Ta, Tj]``.
-    jerks
-        Jerk of each phase, m/s^3, shape (n, 7).
     brake_durations
         The brake pre-phase before ``durations`` (jerk ``-+J``, then 0), s, shape (n, 2); zeros rest to rest.
     ok
         Whether the row has a profile, shape (n,) (all True unless ``on_error="mask"``).
+    phase_jerks
+        Jerk of each phase, m/s^3, shape (n, 7), or rest to rest the signed jerk bound, shape (n,)
+        (see :attr:`jerks`).
     """
 
     final_time: np.ndarray
-    structure: np.ndarray
+    code: np.ndarray
     durations: np.ndarray
-    jerks: np.ndarray | None = None
-    brake_durations: np.ndarray | None = None
-    ok: np.ndarray | None = None
+    brake_durations: np.ndarray
+    ok: np.ndarray
+    phase_jerks: np.ndarray
+
+    @property
+    def structure(self) -> np.ndarray:
+        """Profile names (``"bang-bang"``, ``"bang-off-bang"``, ``"brake, bang-bang-acc-end"``, ...), shape (n,)."""
+        return _NAMES[self.code]
+
+    @property
+    def jerks(self) -> np.ndarray:
+        """Jerk of each phase, m/s^3, shape (n, 7)."""
+        if self.phase_jerks.ndim == 2:
+            return self.phase_jerks
+        return self.phase_jerks[:, None] * UNIT_JERK + 0.0
+
+    def __len__(self) -> int:
+        return int(self.final_time.size)
 
 
 def _broadcast(named: dict[str, Any]) -> list[np.ndarray]:
@@ -95,7 +113,7 @@ def batch(cls: type, start: ArrayLike, target: ArrayLike, jerk_max: ArrayLike, v
     Returns
     -------
     MinTimeBatch
-        ``final_time`` (n,), ``structure`` (n,) strings, ``durations`` (n, 7), ...
+        ``final_time`` (n,), ``code`` (n,) and ``structure`` (n,) strings, ``durations`` (n, 7), ...
 
     Raises
     ------
@@ -122,9 +140,9 @@ def batch(cls: type, start: ArrayLike, target: ArrayLike, jerk_max: ArrayLike, v
                 i = int(np.flatnonzero(bad)[0])
                 raise ProblemError(f"`{name}` must be {rule} (index {i}: got {arr[i]!r})")
         final_time, code, durations = solve_batch(s, g, j, a, v)
-        jerks = (np.sign(g - s) * j)[:, None] * UNIT_JERK + 0.0
-        return MinTimeBatch(final_time=final_time, structure=_NAMES[code], durations=durations, jerks=jerks,
-                            brake_durations=np.zeros((s.size, 2)), ok=np.ones(s.size, dtype=bool))
+        return MinTimeBatch(final_time=final_time, code=code, durations=durations,
+                            brake_durations=np.zeros((s.size, 2)), ok=np.ones(s.size, dtype=bool),
+                            phase_jerks=np.copysign(j, g - s))
     named = {"start": start, "start_velocity": start_velocity, "start_acceleration": start_acceleration,
              "target": target, "target_velocity": target_velocity, "target_acceleration": target_acceleration,
              "jerk_max": jerk_max, "velocity_max": velocity_max,
@@ -143,5 +161,5 @@ def batch(cls: type, start: ArrayLike, target: ArrayLike, jerk_max: ArrayLike, v
         raise ProblemError(f"`target` must differ from `start` in position, velocity or acceleration (index {i}: "
                            f"both {flat[0][i]!r}, {flat[1][i]!r}, {flat[2][i]!r})")
     res = solve_general_batch(*flat, on_error=on_error, names=FIELD_NAMES)
-    return MinTimeBatch(final_time=res.final_time, structure=res.structure, durations=res.durations, jerks=res.jerks,
-                        brake_durations=res.brake_durations, ok=res.ok)
+    return MinTimeBatch(final_time=res.final_time, code=res.code, durations=res.durations,
+                        brake_durations=res.brake_durations, ok=res.ok, phase_jerks=res.jerks)
