@@ -215,10 +215,18 @@ class MinTimeJerk(Problem):
     def ocp(self) -> MinTimeOCP:
         """The problem as a generic minimum-time OCP, for numerical backends.
 
+        Raises :class:`~fishocp.ProblemError` when the start violates a bound (a transcription
+        cannot start outside its box; the analytic backend brakes such a start back).
+
         The initial guess does not use the closed form: rest to rest it is a quintic blend
         over 1.5 times a lower bound of the final time; otherwise the quintic that matches
         position, velocity and acceleration at both ends over 1.5 times a lower bound.
         """
+        if self.needs_brake:
+            raise ProblemError(f"the start (velocity {self.start_velocity!r} m/s, acceleration "
+                               f"{self.start_acceleration!r} m/s^2) violates a bound or cannot avoid violating one: "
+                               "the numerical backends need a start inside the bounds (the analytic backend brakes "
+                               "it back first)")
         if not self.rest_to_rest:
             return self._moving_ocp()
         d = self.target - self.start
@@ -273,11 +281,6 @@ class MinTimeJerk(Problem):
             The start violates a bound: a transcription cannot start outside its box (the
             analytic backend brakes such a start back).
         """
-        if self.needs_brake:
-            raise ProblemError(f"the start (velocity {self.start_velocity!r} m/s, acceleration "
-                               f"{self.start_acceleration!r} m/s^2) violates a bound or cannot avoid violating one: "
-                               "the numerical backends need a start inside the bounds (the analytic backend brakes "
-                               "it back first)")
         return OCP.from_min_time(self.ocp(), intervals=intervals)
 
     def kinematics(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:

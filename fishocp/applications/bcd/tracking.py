@@ -6,7 +6,9 @@ RK4 with fine sub-steps from the model's own CasADi Function; the actuator
 saturates at ``|u| <= u_max``.  Depth is measured with Gaussian noise once per
 control interval; depth and velocity are estimated by a steady-state Kalman
 filter whose prediction is the model's own step (gain from the double
-integrator's Riccati equation).
+integrator's Riccati equation).  With ``retarget_time``/``retarget_depth`` the target changes
+mid-dive and the plan is re-planned from the estimated moving state
+(:mod:`fishocp.applications.bcd.replan`).
 """
 from __future__ import annotations
 
@@ -38,6 +40,7 @@ from fishocp.results.simulation import EntryOutcome, SimulationSolution, all_fin
 from .depth_change import BCDMinTimeDepthChange
 from .nmpc import DepthNMPC
 from .pda import PDAGains, PDATracker
+from .replan import acceleration_of, reference_input, replan, splice
 
 __all__ = ["TrackingController", "BCDTracking", "MAX_NMPC_STEPS"]
 
@@ -49,7 +52,7 @@ VELOCITY_TOL = 1e-3
 
 _FINITE_METRICS = ("tracking_rmse", "peak_input_ratio", "peak_velocity_ratio", "final_error")
 
-RESULT_UNITS = {"plan_time": "s", "tracking_rmse": "m", "final_error": "m", "peak_input_ratio": "u_max",
+RESULT_UNITS = {"plan_time": "s", "replan_time": "s", "tracking_rmse": "m", "final_error": "m", "peak_input_ratio": "u_max",
                 "peak_velocity_ratio": "x2max", "median_step_time": "s", "lost": "runs", "failed_steps": "steps"}
 
 
@@ -102,6 +105,11 @@ class BCDTracking(Scenario):
         Seed of the noise.
     pda
         Gains of the PDA baseline.
+    retarget_time, retarget_depth
+        The target changes to ``retarget_depth`` (m) at ``retarget_time`` (s, > 0, rounded to the
+        control interval): the plan is then re-planned from the estimated depth, velocity and
+        acceleration (a :class:`~fishocp.MinTimeJerk` with a moving start) and the run continues on
+        the new plan.  Both or neither.
     """
 
     kind: ClassVar[str] = "bcd_tracking"
@@ -120,6 +128,8 @@ class BCDTracking(Scenario):
     runs: int = 1
     seed: int = 0
     pda: PDAGains = field(default_factory=PDAGains)
+    retarget_time: float | None = None
+    retarget_depth: float | None = None
 
     def __post_init__(self) -> None:
         # the move itself is validated by the planning problem
@@ -143,6 +153,20 @@ class BCDTracking(Scenario):
         require_int('seed', self.seed, minimum=0)
         require_size("`settle_time` / `dt`", self.settle_time / self.dt, MAX_SAMPLES, "control steps per run")
         require_size("`horizon`", self.horizon, 10_000, "NMPC intervals")
+        if (self.retarget_time is None) != (self.retarget_depth is None):
+            raise ProblemError("`retarget_time` and `retarget_depth` go together: give both or neither "
+                               f"(got {self.retarget_time!r} and {self.retarget_depth!r})")
+        if self.retarget_time is not None:
+            require_positive("retarget_time", self.retarget_time)
+            require_size("`retarget_time` / `dt`", self.retarget_time / self.dt, MAX_SAMPLES, "control steps")
+            require_finite("retarget_depth", self.retarget_depth)
+            if self.retarget_depth < 0:
+                raise ProblemError(f"`retarget_depth` must be >= 0 m (got {self.retarget_depth!r})")
+
+    @property
+    def final_target(self) -> float:
+        """The depth the run ends at, m: ``retarget_depth`` when the target changes, else ``target``."""
+        return self.target if self.retarget_depth is None else float(self.retarget_depth)
 
     @property
     def planning_problem(self) -> BCDMinTimeDepthChange:
@@ -183,7 +207,11 @@ class BCDTracking(Scenario):
             ref = plan.sample(t)
             _, u_ref = (np.asarray(v).ravel() for v in model.inverse_dynamics(ref.position, ref.velocity,
                                                                             ref.acceleration, ref.jerk))
-            limits = (min(self.start, self.target) - 2.0, max(self.start, self.target) + 2.0, 3 * x2max)
+            ends = (self.start, self.target, self.final_target)
+            limits = (min(ends) - 2.0, max(ends) + 2.0, 3 * x2max)
+            retarget = None if self.retarget_time is None else _Retarget(
+                int(round(self.retarget_time / self.dt)), planning, getattr(planning, plan_kind.value)(),
+                self.final_target, self.settle_time, acceleration_of(model))
             for controller in self.controllers:
                 make = self._controller(controller, model, x2max)
                 metrics = []
@@ -193,16 +221,18 @@ class BCDTracking(Scenario):
                     rng = np.random.default_rng([self.seed, plan_index, r])
                     noise = rng.normal(0.0, self.depth_noise, n_steps + 1)
                     run = _run(make(), controller, model, plant, ref, u_ref, noise, n_steps, self.horizon, self.dt,
-                               limits, self.depth_noise)
-                    metrics.append(_metrics(run, ref, model, x2max, self.target))
+                               limits, self.depth_noise, retarget, rng)
+                    metrics.append(_metrics(run, run["reference"], model, x2max, self.final_target))
                     lost_runs += run["lost"]
                     if r == 0:
-                        traces[f"{plan_kind.value}/{controller.value}"] = dict(run, t=t[: len(run["x"])],
-                                                                              reference=ref)
+                        traces[f"{plan_kind.value}/{controller.value}"] = dict(
+                            run, t=np.arange(len(run["x"])) * self.dt)
                     done += 1
                     if progress is not None:
                         progress(done, total)
                 results.append(_summary(plan_kind, plan, controller, metrics))
+                if retarget is not None:
+                    results[-1]["replan_time"] = float(np.median([m["replan_time"] for m in metrics]))
                 outcome = EntryOutcome(
                     runs=runs, lost=sum(int(m["lost"]) for m in metrics),
                     nonfinite=sum(not all_finite([m[k] for k in _FINITE_METRICS]) for m in metrics),
@@ -258,15 +288,43 @@ def _kalman_gain(model: BCD, depth: float, dt: float, noise: float) -> np.ndarra
     return (p @ c.T @ np.linalg.inv(c @ p @ c.T + r)).ravel()
 
 
-def _run(ctrl, kind, model, plant, ref, u_ref, noise, n_steps, horizon, dt, limits, depth_noise) -> dict[str, Any]:
+@dataclass(frozen=True)
+class _Retarget:
+    """When and how a run re-plans: at step ``step`` to ``depth`` with ``plan``'s bounds."""
+
+    step: int
+    planning: BCDMinTimeDepthChange
+    plan: Any
+    depth: float
+    settle_time: float
+    acceleration: Any
+
+
+def _run(ctrl, kind, model, plant, ref, u_ref, noise, n_steps, horizon, dt, limits, depth_noise, retarget=None,
+         rng=None) -> dict[str, Any]:
     x = model.equilibrium(ref.position[0])[0]
     est = x[:2].copy()
     gain = _kalman_gain(model, ref.position[0], dt, depth_noise)
     xs, us, ests, step_times, failed, lost = [x.copy()], [], [], [], 0, False
-    for k in range(n_steps):
+    replan_time = float("nan")
+    k = -1
+    while k + 1 < n_steps:
+        k += 1
+        if k >= noise.size:  # a re-planned run is longer: more of the same noise stream
+            noise = np.concatenate((noise, rng.normal(0.0, depth_noise, noise.size)))
         z_meas = x[0] + noise[k]
         est = est + gain * (z_meas - est[0])
         ests.append(est.copy())
+        if retarget is not None and k == retarget.step:
+            # the target changes: re-plan from the estimated moving state after this step's measurement
+            # (depth, velocity; the acceleration of Eq. 5.16 at the estimate and the known gas volume)
+            acc = float(retarget.acceleration(np.array([est[0], est[1], x[2]])))
+            new = replan(retarget.planning, retarget.plan, est, acc, retarget.depth)
+            replan_time = new.final_time
+            steps = int(np.ceil((new.final_time + retarget.settle_time) / dt))
+            ref = splice(ref, k, new, steps + horizon + 1, dt)
+            u_ref = reference_input(model, ref)
+            n_steps = k + steps
         if kind is TrackingController.NMPC:
             res = ctrl.step(np.array([est[0], est[1], x[2]]), ref.position[k:k + horizon + 1],
                             ref.velocity[k:k + horizon + 1], u_ref[k:k + horizon])
@@ -287,7 +345,7 @@ def _run(ctrl, kind, model, plant, ref, u_ref, noise, n_steps, horizon, dt, limi
             lost = True
             break
     return {"x": np.asarray(xs), "u": np.asarray(us), "estimate": np.asarray(ests), "step_times": np.asarray(step_times), "failed_steps": failed,
-            "lost": lost}
+            "lost": lost, "reference": ref, "replan_time": replan_time}
 
 
 def _metrics(run, ref, model, x2max, target) -> dict[str, float]:
@@ -297,7 +355,7 @@ def _metrics(run, ref, model, x2max, target) -> dict[str, float]:
             "peak_input_ratio": float(np.max(np.abs(run["u"])) / model.params.u_max),
             "peak_velocity_ratio": float(np.max(np.abs(run["x"][:, 1])) / x2max),
             "final_error": float(abs(z[-1] - target)),
-            "failed_steps": float(run["failed_steps"]), "lost": float(run["lost"]),
+            "failed_steps": float(run["failed_steps"]), "lost": float(run["lost"]), "replan_time": run["replan_time"],
             "median_step_time": float(np.median(run["step_times"])) if run["step_times"].size else float("nan")}
 
 
