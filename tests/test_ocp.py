@@ -15,6 +15,7 @@ import pytest
 
 import fishocp
 from fishocp import OCP, ProblemError, Status
+from fishocp.results.trajectory import ArcKind
 
 
 def race_car_dynamics() -> ca.Function:
@@ -75,11 +76,61 @@ def _opti_race_car(N: int = 100) -> float:
 
 
 def test_race_car_matches_casadi_example():
+    """Unrefined, the grid NLP is CasADi's own transcription: the same optimum."""
     ocp = OCP(dynamics=race_car_dynamics(), x0=[0, 0], xf=[1, None], u_bounds=([0], [1]), objective="min_time",
               intervals=100, steps=1, path=lambda x, u: x[1] - (1 - ca.sin(2 * ca.pi * x[0]) / 2))
-    sol = ocp.solve("ipopt", tol=1e-10)
+    sol = ocp.solve("ipopt", tol=1e-10, refine=False)
     assert sol.ok
     assert sol.final_time == pytest.approx(_opti_race_car(), rel=1e-6)
+
+
+def _race_car_exact() -> tuple[float, float, float]:
+    """Switching times and final time of the race car, from its arcs in closed form.
+
+    Full throttle from rest (``v = 1 - e^-t``, ``p = t - v``) until the speed limit
+    ``v = 1 - sin(2 pi p) / 2`` is reached; on the limit the throttle that holds it is
+    ``u_b = v (1 - pi cos(2 pi p))``, admissible until it reaches 1; then full throttle
+    to ``p = 1`` (``v = 1 - (1 - v_b) e^-s``).  Root finding and quadrature only.
+    """
+    from scipy.integrate import quad
+    from scipy.optimize import brentq
+    limit = lambda p: 1 - np.sin(2 * np.pi * p) / 2  # noqa: E731
+    t1 = brentq(lambda t: (1 - np.exp(-t)) - limit(t - 1 + np.exp(-t)), 0.1, 0.75, xtol=1e-15)
+    p_in = t1 - 1 + np.exp(-t1)
+    p_out = brentq(lambda p: limit(p) * (1 - np.pi * np.cos(2 * np.pi * p)) - 1, 0.25, 0.6, xtol=1e-15)
+    t2 = t1 + quad(lambda p: 1 / limit(p), p_in, p_out, epsabs=1e-14, epsrel=1e-14)[0]
+    v_out = limit(p_out)
+    s3 = brentq(lambda s: p_out + s - (1 - v_out) * (1 - np.exp(-s)) - 1, 0.01, 3.0, xtol=1e-15)
+    return t1, t2, t2 + s3
+
+
+def test_race_car_refined_on_its_speed_limit_matches_closed_form():
+    """The speed limit is a boundary arc of a path constraint: switching times exact, not grid-bound."""
+    ocp = OCP(dynamics=race_car_dynamics(), x0=[0, 0], xf=[1, None], u_bounds=([0], [1]), objective="min_time",
+              intervals=100, path=lambda x, u: x[1] - (1 - ca.sin(2 * ca.pi * x[0]) / 2))
+    sol = ocp.solve("ipopt")
+    t1, t2, T = _race_car_exact()
+    assert sol.status is Status.OPTIMAL and sol.stats.extras["refined"]
+    assert [a.kind for a in sol.arcs] == [ArcKind.UPPER, ArcKind.BOUNDARY, ArcKind.UPPER]
+    assert sol.switch_times == pytest.approx([t1, t2], abs=1e-6)
+    assert sol.final_time == pytest.approx(T, abs=1e-6)
+    grid = ocp.solve("ipopt", refine=False)
+    assert abs(grid.final_time - T) > 1e-5      # the grid solve cuts the limit between nodes
+    t = np.linspace(0, sol.final_time, 2001)
+    s = sol.sample(t)
+    assert np.max(s.states[:, 1] - (1 - np.sin(2 * np.pi * s.states[:, 0]) / 2)) <= 1e-9
+    assert np.all((s.inputs >= -1e-12) & (s.inputs <= 1 + 1e-9))
+
+
+def test_refinement_reports_unsupported_boundary_control():
+    """A path constraint whose boundary control is not affine in the input: grid solution, status says so."""
+    f = race_car_dynamics()
+    ocp = OCP(dynamics=f, x0=[0, 0], xf=[1, None], u_bounds=([0], [1]), objective="min_time", intervals=60,
+              path=lambda x, u: x[1] + 0.2 * u ** 2 - (1 - ca.sin(2 * ca.pi * x[0]) / 2))
+    sol = ocp.solve("ipopt")
+    if sol.stats.extras["refined"]:
+        pytest.fail("a boundary control that is not affine in the input cannot be refined")
+    assert sol.status is Status.FEASIBLE and "not affine in the input" in sol.message
 
 
 def vdp() -> ca.Function:

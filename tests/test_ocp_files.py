@@ -38,7 +38,9 @@ def test_path_constraint_by_import_path():
     code, out, _ = run_in_process("solve", str(OWN / "cart_min_time.toml"), "--json")
     assert code == 0
     report = json.loads(out)
-    assert report["status"] == "optimal" and report["residuals"]["path_violation"] <= 1e-9
+    # the speed limit is a refined boundary arc, held by the RK4-integrated boundary control
+    assert report["status"] == "optimal" and report["residuals"]["path_violation"] <= 1e-7
+    assert report["stats"]["extras"]["refined"] is True and len(report["switch_times"]) == 2
     problem = load(OWN / "cart_min_time.toml")
     assert isinstance(problem, fishocp.OCP) and problem.spec.state_names == ("position", "speed")
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -45,6 +46,10 @@ class MinTimeOCP:
     xf_lb, xf_ub
         Box of the final state when some entries are free (default: ``xf`` itself);
         ``xf`` holds NaN at free entries.
+    path, path_lb, path_ub
+        Optional path constraints ``path_lb <= path(x, u) <= path_ub`` (a CasADi
+        ``Function`` of state and input, time-invariant), enforced at every node;
+        the refinement treats an active one as a boundary arc.
     """
 
     model: Model
@@ -62,6 +67,9 @@ class MinTimeOCP:
     x_offset: np.ndarray | None = None
     xf_lb: np.ndarray | None = None
     xf_ub: np.ndarray | None = None
+    path: Any = field(default=None, repr=False)
+    path_lb: np.ndarray | None = None
+    path_ub: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if self.x_offset is None:

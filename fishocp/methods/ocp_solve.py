@@ -34,7 +34,7 @@ from .min_time_ocp import MinTimeOCP
 from .nlp import DEFAULT_TIME_LIMIT, NLPResult, solve_nlp
 from .ocp_spec import OCPSpec
 from .ocp_transcription import Transcription, transcribe
-from .refinement import ArcPlan, UnsupportedArcs, detect_arcs, refined_guess, transcribe_arcs
+from .refinement import ArcPlan, UnsupportedArcs, dense_violation, detect_arcs, refined_guess, transcribe_arcs
 
 __all__ = ["SolveSettings", "OCPResult", "solve_spec", "refinable", "min_time_description", "residual_check",
            "auto_steps"]
@@ -108,7 +108,8 @@ def refinable(spec: OCPSpec) -> str:
         return "not a minimum-time problem"
     reasons = [(spec.lagrange is not None or spec.mayer is not None or spec.input_rate_weight > 0,
                 "the objective has terms besides the final time"),
-               (spec.path is not None, "the problem has path constraints beyond boxes"),
+               (spec.path is not None and spec.nu != 1, "path constraints are refined for single-input models only"),
+               (spec.path is not None and _path_time_varying(spec), "the path constraints depend on time"),
                (spec.terminal is not None, "the problem has terminal constraints beyond boxes"),
                (not spec.x0_fixed, "the initial state is not fixed"),
                (spec.discrete, "the dynamics are discrete"),
@@ -116,14 +117,26 @@ def refinable(spec: OCPSpec) -> str:
     return next((why for bad, why in reasons if bad), "")
 
 
+def _path_time_varying(spec: OCPSpec) -> bool:
+    x, u = ca.SX.sym("x", spec.nx), ca.SX.sym("u", spec.nu)
+    p, t = ca.SX.sym("p", spec.np), ca.SX.sym("t")
+    return bool(ca.depends_on(spec.path(x, u, p, t), t))
+
+
 def min_time_description(spec: OCPSpec, p: np.ndarray | None = None) -> MinTimeOCP:
-    """The box-constrained minimum-time description the refinement works on."""
-    model = spec.with_parameters(spec.p_lb if p is None else p)
+    """The minimum-time description the refinement works on (boxes and time-invariant path constraints)."""
+    p_value = spec.p_lb if p is None else p
+    model = spec.with_parameters(p_value)
     xf = np.where(spec.xf_fixed, spec.xf_lb, np.nan)
+    path = None
+    if spec.path is not None:
+        x, u = ca.SX.sym("x", spec.nx), ca.SX.sym("u", spec.nu)
+        path = ca.Function("path", [x, u], [spec.path(x, u, ca.DM(np.asarray(p_value, float)), 0.0)])
     return MinTimeOCP(model=model, x0=spec.x0_lb.copy(), xf=xf, u_lb=spec.u_lb, u_ub=spec.u_ub, x_lb=spec.x_lb,
                       x_ub=spec.x_ub, x_scale=spec.x_scale, u_scale=spec.u_scale, time_guess=spec.time_guess,
                       guess=spec.guess, time_max=spec.T_ub, x_offset=spec.x_offset, xf_lb=spec.xf_lb,
-                      xf_ub=spec.xf_ub)
+                      xf_ub=spec.xf_ub, path=path, path_lb=None if path is None else np.asarray(spec.lbg, float),
+                      path_ub=None if path is None else np.asarray(spec.ubg, float))
 
 
 @dataclass(frozen=True, eq=False)
@@ -367,6 +380,9 @@ def _refine_min_time(spec: OCPSpec, st: SolveSettings, plugin: str, g: _Grid, st
                                          _interval_laws(refined["transcription"])):
         status = Status.FEASIBLE
         message += "; the refined trajectory does not re-integrate within 1e-4 (scaled): not certified"
+    elif verdict == "ok" and (cut := dense_violation(mt, flow, t_nodes)) > 1e-6:
+        status = Status.FEASIBLE
+        message += f"; the refined trajectory violates a constraint between nodes by {cut:.2g} (scaled): not certified"
     return OCPResult(status, message, native, iterations, extras, t=t_nodes, x=x_nodes, u=u_nodes, p=g.p,
                      objective=spec.time_weight * T, flow=flow, arcs=tuple(arcs),
                      structure=structure_name(arcs, direction), switch_times=switch,
@@ -386,7 +402,7 @@ def _refine(mt: MinTimeOCP, plans: list[ArcPlan], g: _Grid, steps: int, st: Solv
     """Refine; ``("ok", info)`` or ``(reason, info)``.  A collapsed arc triggers one retry without it."""
     info: dict[str, Any] = {"stages": {}}
     linear = _is_linear(mt)
-    attempt, note = plans, ""
+    attempt, notes = plans, []
     for round_ in range(2):
         try:
             rt = transcribe_arcs(mt, attempt, g.tr.t_scale, steps, min_subintervals=1 if linear else 4)
@@ -403,29 +419,34 @@ def _refine(mt: MinTimeOCP, plans: list[ArcPlan], g: _Grid, steps: int, st: Solv
         T_ref = float(np.sum(durations))
         collapsed = [a for a, d in enumerate(durations) if d <= 1e-9 * T_ref]
         if T_ref > g.T * (1 + 1e-8):
-            return f"found a slower trajectory than the grid's ({T_ref:.9g} s > {g.T:.9g} s): wrong structure", info
+            # the grid's time bounds the optimum only if its trajectory is admissible between the nodes too
+            cut = dense_violation(mt, _GridFlowAdapter(g, steps, mt), g.t)
+            if cut <= 1e-9:
+                return f"found a slower trajectory than the grid's ({T_ref:.9g} s > {g.T:.9g} s): wrong structure", info
+            notes.append(f"the grid solution cuts a constraint between nodes by {cut:.2g} (scaled), so its "
+                         f"{g.T:.9g} s is no bound on the refined {T_ref:.9g} s")
         if not collapsed:
-            info.update(result=rres, transcription=rt, note=note)
+            info.update(result=rres, transcription=rt, note="; ".join(notes))
             return "ok", info
         if round_ == 1:
             return "found a different structure than the one detected (arcs collapsed twice)", info
         keep = [p for a, p in enumerate(attempt) if a not in collapsed]
         attempt = _merge_plans(keep)
-        note = f"{len(collapsed)} detected arc(s) collapsed; re-solved without them"
+        notes.append(f"{len(collapsed)} detected arc(s) collapsed; re-solved without them")
     return "failed", info  # pragma: no cover - the loop returns
 
 
 def _merge_plans(plans: list[ArcPlan]) -> list[ArcPlan]:
     out: list[ArcPlan] = []
     for p in plans:
-        if out and (out[-1].kind, out[-1].state, out[-1].side) == (p.kind, p.state, p.side):
-            out[-1] = ArcPlan(p.kind, out[-1].first, p.last, p.state, p.side)
+        if out and out[-1].key == p.key:
+            out[-1] = dataclasses.replace(out[-1], last=p.last)
         elif out and p.first > out[-1].last + 1:
-            out.append(ArcPlan(p.kind, out[-1].last + 1, p.last, p.state, p.side))
+            out.append(dataclasses.replace(p, first=out[-1].last + 1))
         else:
             out.append(p)
     if out:
-        out[0] = ArcPlan(out[0].kind, 0, out[0].last, out[0].state, out[0].side)
+        out[0] = dataclasses.replace(out[0], first=0)
     return out
 
 

@@ -10,10 +10,11 @@ box, ``x(T)`` fixed, in a box or free, box bounds on ``x``, ``u``, ``p`` and ``T
 constraints ``g(x, u, p, t) <= 0`` and terminal constraints ``h(x(T), p, T) <= 0``.
 
 Reference tracking is ``Q``, ``R`` and ``reference``: the Lagrange term gains
-``||x - r(t)||^2_Q + ||u - u_r(t)||^2_R``.  Minimum-time problems with only box
-constraints are refined after the grid solve: the arc structure (bang, boundary,
-free) is read off the grid solution and re-solved with the arc durations as
-variables, so the switching times are not grid-bound (:mod:`fishocp.methods.refinement`).
+``||x - r(t)||^2_Q + ||u - u_r(t)||^2_R``.  Minimum-time problems with box constraints
+(and, for a single input, time-invariant path constraints) are refined after the grid
+solve: the arc structure (bang, boundary arc of a state bound or of a path constraint,
+free) is read off the grid solution and re-solved with the arc durations as variables,
+so the switching times are not grid-bound (:mod:`fishocp.methods.refinement`).
 
 Example (CasADi's race-car example)::
 
