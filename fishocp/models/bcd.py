@@ -184,6 +184,18 @@ class BCD(Model):
         return ca.Function("inverse_dynamics", [z, v, a, j], [gas_needed, rate],
                            ["depth", "velocity", "acceleration", "jerk"], ["gas_volume", "gas_rate"])
 
+    def inverse_dynamics_many(self, depth: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray,
+                              jerk: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:attr:`inverse_dynamics` on many samples at once: gas volume (m^3) and rate (m^3/s), shape (n,).
+
+        One explicit ``map`` of the scalar Function (CasADi's implicit map on vector
+        arguments is rebuilt at every call and costs about 20x more).
+        """
+        cols = [np.atleast_1d(np.asarray(a, float)).ravel() for a in (depth, velocity, acceleration, jerk)]
+        mapped = self.inverse_dynamics.map(cols[0].size, "serial")
+        gas, rate = mapped(*(c[None, :] for c in cols))
+        return np.asarray(gas).ravel(), np.asarray(rate).ravel()
+
     # --- analysis ---------------------------------------------------------------------------
 
     def neutral_surface_volume(self, depth: float) -> float:

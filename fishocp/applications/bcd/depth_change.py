@@ -105,8 +105,9 @@ class BCDMinTimeDepthChange(Problem):
         at ``0.9`` of the speed the allowed input can hold (Eq. 5.24 with
         ``input_safety * u_max``) and the jerk bound is bisected until
         :meth:`check_feasibility` passes with 0.5 % to spare (the check samples
-        the plan; the margin covers peaks between samples).  Used as the initial guess of the
-        nonlinear OCP; useful on its own as a conservative analytic plan.
+        the plan; the margin covers peaks between samples), to 1e-6 of the bound
+        (a plan at most that much slower than the tightest safe one).  Used as the
+        initial guess of the nonlinear OCP; useful on its own as a conservative analytic plan.
         """
         base = self.virtual()
         v_hold = self.model.max_descent_velocity(self.input_bound)
@@ -121,7 +122,7 @@ class BCDMinTimeDepthChange(Problem):
         hi, lo = base.jerk_max, 0.0
         if fits(hi):
             return MinTimeJerk(self.start, self.target, jerk_max=hi, velocity_max=velocity)
-        for _ in range(40):
+        while hi - lo > 1e-6 * hi:
             mid = 0.5 * (lo + hi)
             lo, hi = (mid, hi) if fits(mid) else (lo, mid)
         if lo == 0.0:
@@ -146,9 +147,8 @@ class BCDMinTimeDepthChange(Problem):
 
         def guess(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             k = plan.sample(t)
-            gas, rate = model.inverse_dynamics(k.position, k.velocity, k.acceleration, k.jerk)
-            return (np.column_stack([k.position, k.velocity, np.asarray(gas).ravel()]),
-                    np.asarray(rate).reshape(-1, 1))
+            gas, rate = model.inverse_dynamics_many(k.position, k.velocity, k.acceleration, k.jerk)
+            return np.column_stack([k.position, k.velocity, gas]), rate.reshape(-1, 1)
 
         u_b, v_b = self.input_bound, self.velocity_bound
         gas_scale = max(abs(xf[2]), u_b * t_plan / 4)
@@ -207,7 +207,7 @@ class BCDMinTimeDepthChange(Problem):
         t = np.linspace(0.0, solution.final_time, samples)
         s = solution.sample(t)
         if isinstance(solution.problem, MinTimeJerk):
-            gas, rate = (np.asarray(v).ravel() for v in model.inverse_dynamics(s.position, s.velocity, s.acceleration, s.jerk))
+            gas, rate = model.inverse_dynamics_many(s.position, s.velocity, s.acceleration, s.jerk)
             velocity = s.velocity
         else:
             gas, rate, velocity = s.gas_volume, s.gas_rate, s.velocity
