@@ -235,6 +235,12 @@ def test_sizes_that_would_overflow_memory_are_refused_before_running(tmp_path, f
     assert "at most" in one_error_object(out)["message"]
 
 
+def test_a_move_too_slow_to_discretise_is_refused_before_transcribing(tmp_path):
+    """u_max = 1e-15 makes the 1-m dive take ~1.8e11 s: billions of RK4 sub-steps, refused, exit 2."""
+    text = 'kind = "bcd_min_time_depth_change"\nstart = 5.0\ntarget = 6.0\n[params]\nu_max = 1e-15\n'
+    assert_bad_input(tmp_path, ["solve", write(tmp_path, text)], "RK4 sub-steps")
+
+
 def test_absurd_heading_is_refused(tmp_path):
     text = (PROBLEMS / "steering_petc_step.toml").read_text()
     import re

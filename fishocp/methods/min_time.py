@@ -11,14 +11,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-import casadi as ca
-import numpy as np
-
 from fishocp.core.errors import ProblemError
 from fishocp.core.validation import require_bool, require_in, require_int, require_positive
 from fishocp.results.trajectory import TrajectorySolution
 
-from .min_time_ocp import MinTimeOCP
 from .nlp import DEFAULT_TIME_LIMIT
 
 __all__ = ["CasadiOptions", "check_common_options"]
@@ -107,14 +103,3 @@ class CasadiOptions:
 
     def __post_init__(self) -> None:
         check_common_options(self)
-
-
-def _auto_steps(ocp: MinTimeOCP, intervals: int) -> int:
-    """RK4 sub-steps so that ``h |lambda|max <= 0.25`` on the guessed grid (the BCD is unstable)."""
-    x = ca.SX.sym("x", ocp.model.nx)
-    u = ca.SX.sym("u", ocp.model.nu)
-    jac = ca.Function("state_jacobian", [x, u], [ca.jacobian(ocp.model.f(x, u), x)])
-    rate = max(float(np.max(np.abs(np.linalg.eigvals(np.asarray(jac(xe, np.zeros(ocp.model.nu)))))))
-               for xe in (ocp.x0, ocp.xf) if np.all(np.isfinite(xe)))
-    h = ocp.time_guess / intervals
-    return max(1, int(np.ceil(h * rate / 0.25)))

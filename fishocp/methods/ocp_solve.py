@@ -25,6 +25,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from fishocp.core.errors import ProblemError
 from fishocp.core.status import Status
 from fishocp.models.base import Model
 from fishocp.results.trajectory import Arc, ArcKind, TrajectorySolution, structure_name
@@ -194,8 +195,18 @@ def auto_steps(spec: OCPSpec, intervals: int, T: float | None = None) -> int:
             continue
     if not np.isfinite(rate):
         return 1
-    h = (spec.time_guess if T is None else T) / intervals
-    return max(1, int(np.ceil(h * rate / 0.25)))
+    T_guess = spec.time_guess if T is None else T
+    steps = max(1, int(np.ceil(T_guess / intervals * rate / 0.25)))
+    if steps > MAX_AUTO_STEPS:
+        raise ProblemError(
+            f"the time guess {T_guess:.3g} s over {intervals} intervals needs {steps} RK4 sub-steps per interval "
+            f"for the model's fastest rate {rate:.3g} 1/s (more than {MAX_AUTO_STEPS}): give `steps` or more "
+            f"`intervals`, or check the bounds (a tiny input bound makes a move this slow)")
+    return steps
+
+
+MAX_AUTO_STEPS = 1000
+"""Most RK4 sub-steps per interval :func:`auto_steps` chooses; beyond, the problem is refused."""
 
 
 def _stage(res: NLPResult) -> dict[str, Any]:
