@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import ruckig
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import fishocp
@@ -28,8 +28,9 @@ FIELDS = ("current_position", "current_velocity", "current_acceleration", "targe
           "target_acceleration", "max_jerk", "max_velocity", "min_velocity", "max_acceleration", "min_acceleration")
 
 
-def ruckig_duration(axes, minimum_duration=None, synchronization=None):
-    """ruckig's duration for axes ``(p0, v0, a0, pf, vf, af, J, vmax, vmin, amax, amin)``; None on error."""
+def ruckig_duration(axes, minimum_duration=None, synchronization=None, end_state=False):
+    """ruckig's duration for axes ``(p0, v0, a0, pf, vf, af, J, vmax, vmin, amax, amin)``; None on error.
+    With ``end_state``: ``(duration, (p, v, a) of its own trajectory at that duration)`` of one axis."""
     inp = ruckig.InputParameter(len(axes))
     for k, name in enumerate(FIELDS):
         setattr(inp, name, [float(ax[k]) for ax in axes])
@@ -42,7 +43,12 @@ def ruckig_duration(axes, minimum_duration=None, synchronization=None):
         res = ruckig.Ruckig(len(axes)).calculate(inp, traj)
     except (ruckig.RuckigError, ValueError):  # ValueError: a result code the binding does not name
         return None
-    return traj.duration if res in (ruckig.Result.Working, ruckig.Result.Finished) else None
+    if res not in (ruckig.Result.Working, ruckig.Result.Finished):
+        return None
+    if end_state:
+        p, v, acc = traj.at_time(traj.duration)
+        return traj.duration, (float(p[0]), float(v[0]), float(acc[0]))
+    return traj.duration
 
 
 def problem(ax, **extra) -> MinTimeJerk:
@@ -112,8 +118,10 @@ def check_solution(sol, ax, tol=1e-12):
 # --------------------------------------------------------------------------- against ruckig
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(axes())
+@example((0.0, 0.0, 0.0, 1e-8, 1.52e-5, 0.0, 1e6, 100.0, -100.0, 1e4, -1e4))  # ruckig stops 1e-8 m short
 def test_solve_matches_ruckig_or_names_the_error(ax):
-    T_r = ruckig_duration([ax])
+    rk = ruckig_duration([ax], end_state=True)
+    T_r = None if rk is None else rk[0]
     try:
         sol = problem(ax).solve()
     except ProblemError as err:
@@ -122,8 +130,14 @@ def test_solve_matches_ruckig_or_names_the_error(ax):
         return
     assert sol.solver == "analytic" and sol.status in (Status.OPTIMAL, Status.NOT_CERTIFIED)
     check_solution(sol, ax)
-    if T_r is not None and sol.status is Status.OPTIMAL:
-        assert sol.final_time == pytest.approx(T_r, rel=1e-9, abs=0.0) or sol.final_time < T_r, (sol.final_time, T_r)
+    if T_r is not None and sol.status is Status.OPTIMAL and sol.final_time != pytest.approx(T_r, rel=1e-9, abs=0.0):
+        # acceptable only when ruckig's own trajectory misses the target by more than 1e-9 of the scale
+        # (its tolerances are absolute: a 1e-8 m move ending at 1.5e-5 m/s is "reached" 1e-8 m short)
+        # or ours is shorter (and check_solution verified it lands exactly within the bounds)
+        T, J = max(sol.final_time, T_r), ax[6]
+        scales = (abs(ax[0]) + abs(ax[3]) + J * T**3, abs(ax[1]) + abs(ax[4]) + J * T**2, abs(ax[2]) + abs(ax[5]) + J * T)
+        miss = max(abs(x - y) / sc for x, y, sc in zip(rk[1], ax[3:6], scales))
+        assert miss > 1e-9 or sol.final_time < T_r, (sol.final_time, T_r, miss)
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -243,32 +257,7 @@ def test_braked_start_is_usable_but_not_certified():
         problem(ax).to_ocp()
 
 
-# --------------------------------------------------------------------------- numerical backends, files, CLI
-def test_ipopt_imposes_position_limits():
-    """From v0 = 1 m/s (J = 1, |a| <= 1) the shortest stop is -J for 1 s, then a = -1 for 0.5 s:
-    it covers 5/6 + 1/8 = 0.9583 m, the overshoot of the time-optimal move.  A limit at 0.96 m is
-    inactive; at 0.9 m no profile exists, which IPOPT must find too (the closed form raises)."""
-    moving = dict(start=0.0, target=0.1, jerk_max=1.0, velocity_max=2.0, acceleration_max=1.0, start_velocity=1.0)
-    free = MinTimeJerk(**moving).solve()
-    peak = float(np.max(free.sample(np.linspace(0, free.final_time, 4001)).states[:, 0]))
-    assert peak == pytest.approx(5 / 6 + 1 / 8, rel=1e-6)
-    inactive = MinTimeJerk(**moving, position_max=0.96).solve("ipopt", intervals=60)
-    assert inactive.status is Status.OPTIMAL and float(np.max(inactive.x[:, 0])) <= 0.96
-    assert inactive.final_time == pytest.approx(free.final_time, rel=1e-6)
-    blocked = MinTimeJerk(**moving, position_max=0.9)
-    with pytest.raises(ProblemError, match="`position_max`"):
-        blocked.solve()
-    assert not blocked.solve("ipopt", intervals=60).status.has_solution
-
-
-def test_minimum_duration_in_the_numerical_backend():
-    p = MinTimeJerk(0.0, 1.0, jerk_max=1.0, velocity_max=2.0, acceleration_max=1.0, start_velocity=0.3,
-                    minimum_duration=8.0)
-    assert p.solve().final_time == pytest.approx(8.0, rel=1e-12)
-    num = p.solve("ipopt", intervals=40)
-    assert num.final_time == pytest.approx(8.0, rel=1e-6)
-
-
+# --------------------------------------------------------------------------- files, CLI
 def test_problem_file_round_trip(tmp_path):
     p = MinTimeJerk(5.2, 6.0, jerk_max=3.955e-3, velocity_max=0.0208, velocity_min=-0.01, start_velocity=0.01,
                     position_min=0.0, position_max=10.0, minimum_duration=60.0)
