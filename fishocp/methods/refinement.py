@@ -82,10 +82,12 @@ class ArcPlan:
 def detect_arcs(ocp: MinTimeOCP, x: np.ndarray, u: np.ndarray, tol: float = 1e-3) -> list[ArcPlan]:
     """Classify grid intervals and merge them into arcs.
 
-    An interval is on a boundary arc when both its end nodes are within
-    ``tol`` (scaled) of the same finite state bound, or of the same finite bound
-    of a path constraint (scaled by that constraint's range over the grid); else
-    it is a bang when the input is within ``tol`` of a bound; else free.  Single
+    An interval is a bang when the input is within ``tol`` of a bound (a state
+    that only creeps away from its bound, such as a depth leaving the surface
+    under full input, is not on a boundary arc); else it is on a boundary arc
+    when both its end nodes are within ``tol`` (scaled) of the same finite state
+    bound, or of the same finite bound of a path constraint (scaled by that
+    constraint's range over the grid); else free.  Single
     free intervals between two other arcs are switching artefacts of the grid and
     are dropped (their time goes to the neighbours, which the refinement re-balances).
     """
@@ -96,20 +98,18 @@ def detect_arcs(ocp: MinTimeOCP, x: np.ndarray, u: np.ndarray, tol: float = 1e-3
     span = ocp.u_ub - ocp.u_lb
     for k in range(n):
         label: tuple[ArcKind, int, int, int] | None = None
-        for i in range(ocp.model.nx):
-            for side, bound in ((1, ocp.x_ub[i]), (-1, ocp.x_lb[i])):
-                if np.isfinite(bound) and all(abs(x[j, i] - bound) <= tol * xs[i] for j in (k, k + 1)):
-                    label = (ArcKind.BOUNDARY, i, side, -1)
+        if np.all(u[k] >= ocp.u_ub - tol * span):
+            label = (ArcKind.UPPER, -1, 0, -1)
+        elif np.all(u[k] <= ocp.u_lb + tol * span):
+            label = (ArcKind.LOWER, -1, 0, -1)
+        if label is None:
+            for i in range(ocp.model.nx):
+                for side, bound in ((1, ocp.x_ub[i]), (-1, ocp.x_lb[i])):
+                    if np.isfinite(bound) and all(abs(x[j, i] - bound) <= tol * xs[i] for j in (k, k + 1)):
+                        label = (ArcKind.BOUNDARY, i, side, -1)
         if label is None:
             label = next(((ArcKind.BOUNDARY, -1, side, j) for j, side in near_path(k)), None)
-        if label is None:
-            if np.all(u[k] >= ocp.u_ub - tol * span):
-                label = (ArcKind.UPPER, -1, 0, -1)
-            elif np.all(u[k] <= ocp.u_lb + tol * span):
-                label = (ArcKind.LOWER, -1, 0, -1)
-            else:
-                label = (ArcKind.FREE, -1, 0, -1)
-        labels.append(label)
+        labels.append(label or (ArcKind.FREE, -1, 0, -1))
     arcs: list[ArcPlan] = []
     for k, (kind, i, side, j) in enumerate(labels):
         if arcs and arcs[-1].key == (kind, i, side, j):
@@ -323,8 +323,14 @@ def transcribe_arcs(ocp: MinTimeOCP, arcs: list[ArcPlan], t_scale: float, steps:
             shoot_cl = ca.Function("shoot_closed_loop", [xs_sym, h_sym],
                                    [rk4_step(f_cl, xs_sym, ca.DM.zeros(nu), h_sym, steps)])
             law_scaled = ca.Function("u_boundary_scaled", [xs_sym], [law(x_phys) / us])
-            if order:
-                entry_scale = 1.0 if plan.constraint >= 0 else np.maximum(xs[plan.state], 1e-300)
+            entry_scale = 1.0 if plan.constraint >= 0 else np.maximum(xs[plan.state], 1e-300)
+            if order and node == 0:
+                # entering at the fixed initial state: the conditions hold there or the arc cannot start there
+                miss = float(np.max(np.abs(np.asarray(entry(ocp.x0), float)) / entry_scale))
+                if miss > 1e-9:
+                    raise UnsupportedArcs(f"the first arc is a boundary arc, but the initial state is {miss:.3g} "
+                                          "(scaled) off its entry conditions")
+            elif order:
                 g.append(entry(off + w_x[node] * xs) / entry_scale)
                 lbg.append(np.zeros(order))
                 ubg.append(np.zeros(order))
@@ -370,14 +376,20 @@ def transcribe_arcs(ocp: MinTimeOCP, arcs: list[ArcPlan], t_scale: float, steps:
                 leaving = (rate, w_x[node])
             if last and ocp.path is not None and not _depends_on_input(ocp):
                 _append_path(g, lbg, ubg, ocp, off + w_x[node] * xs, ca.DM.zeros(nu), plan.constraint)
+    lbw_all, ubw_all = np.concatenate([np.ravel(v) for v in lbw]), np.concatenate([np.ravel(v) for v in ubw])
+    lbg_all, ubg_all = np.concatenate([np.ravel(v) for v in lbg]), np.concatenate([np.ravel(v) for v in ubg])
+    n_eq, n_free = int(np.sum(lbg_all == ubg_all)), int(np.sum(lbw_all < ubw_all))
+    if n_eq > n_free:
+        raise UnsupportedArcs(f"the detected arcs over-constrain the refined NLP ({n_eq} equality constraints, "
+                              f"{n_free} free variables)")
     nlp = NLP(
         w=ca.vertcat(*w),
         f=ca.sum1(tau),  # scaled total time
         g=ca.vertcat(*g),
-        lbw=np.concatenate([np.ravel(v) for v in lbw]),
-        ubw=np.concatenate([np.ravel(v) for v in ubw]),
-        lbg=np.concatenate([np.ravel(v) for v in lbg]),
-        ubg=np.concatenate([np.ravel(v) for v in ubg]),
+        lbw=lbw_all,
+        ubw=ubw_all,
+        lbg=lbg_all,
+        ubg=ubg_all,
     )
     return RefinedTranscription(ocp, tuple(arcs), subs, steps, nlp, t_scale, laws, index)
 
