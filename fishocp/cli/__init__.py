@@ -1,8 +1,8 @@
-"""The ``fishocp`` command line: ``solve``, ``gains``, ``simulate``, ``sweep`` and ``codegen``, one module per command.
+"""The ``fishocp`` command line: ``solve``, ``gains``, ``simulate``, ``sweep``, ``codegen`` and ``reproduce``, one module per command.
 
 Importing this package registers every command on :data:`app`.
 """
-from . import codegen, gains, simulate, solve, sweep  # noqa: F401  (register the commands)
+from . import codegen, gains, reproduce, simulate, solve, sweep  # noqa: F401  (register the commands)
 from .app import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, app, main
 from .solve import solve_file
 

@@ -115,7 +115,7 @@ class _Message(Exception):
 
 def main() -> None:
     """Console-script entry point."""
-    from . import codegen, gains, simulate, solve, sweep  # noqa: F401  (register the commands)
+    from . import codegen, gains, reproduce, simulate, solve, sweep  # noqa: F401  (register the commands)
 
     try:
         app()

@@ -1,0 +1,1 @@
+"""The computations of the reproduction items that are model calls or example code, one module per chapter."""
