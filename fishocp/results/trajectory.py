@@ -57,8 +57,13 @@ class ArcKind(enum.StrEnum):
 
     @property
     def symbol(self) -> str:
-        """Short symbol used in structure names: ``+``, ``-``, ``0``, ``~``."""
+        """Short symbol of the arc kind: ``+``, ``-``, ``0``, ``~``."""
         return {"upper": "+", "lower": "-", "boundary": "0", "free": "~"}[self.value]
+
+    @property
+    def word(self) -> str:
+        """The arc kind in a structure name: ``max`` (upper bound), ``min`` (lower bound), ``off``, ``free``."""
+        return {"upper": "max", "lower": "min", "boundary": "off", "free": "free"}[self.value]
 
 
 @dataclass(frozen=True)
@@ -96,16 +101,21 @@ _NAMED = {
 
 
 def structure_name(arcs: Sequence[Arc], direction: float = 1.0) -> str:
-    """Name an arc sequence: ``bang-bang`` (+,-,+), ``bang-off-bang`` (+,-,0,-,+, Eq. 5.37), ...
+    """Name an arc sequence in words: ``bang-bang`` (+,-,+), ``bang-off-bang`` (+,-,0,-,+, Eq. 5.37), ...
 
-    ``direction < 0`` (a rise) mirrors the signs first.  A sequence without a
-    name is spelled out by its symbols, e.g. ``"-,+,~,+"``.
+    The four sequences of the jerk-limited plans have their names (``bang-bang``,
+    ``bang-off-bang``, ``bang-bang-acc``, ``bang-off-bang-acc``); any other sequence is
+    spelled arc by arc with :attr:`ArcKind.word`: ``max`` (input at its upper bound),
+    ``min`` (at its lower bound), ``off`` (a state constraint active), ``free`` (interior),
+    e.g. ``"free-min-free"``.  ``direction < 0`` (a rise) mirrors the signs first.
+    An empty sequence is ``""``.
     """
-    flip = {"+": "-", "-": "+"}
-    symbols = [a.kind.symbol for a in arcs]
+    flip = {ArcKind.UPPER: ArcKind.LOWER, ArcKind.LOWER: ArcKind.UPPER}
+    kinds = [a.kind for a in arcs]
     if direction < 0:
-        symbols = [flip.get(s, s) for s in symbols]
-    return _NAMED.get("".join(symbols), ",".join(symbols))
+        kinds = [flip.get(k, k) for k in kinds]
+    symbols = "".join(k.symbol for k in kinds)
+    return _NAMED.get(symbols, "-".join(k.word for k in kinds))
 
 
 @dataclass(frozen=True)
