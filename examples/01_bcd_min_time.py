@@ -1,12 +1,13 @@
-"""Fig. 5.11 and 5.12 of the seed: minimum-time dives of the BCD, virtual plan vs nonlinear optimum.
+"""Fig. 5.11 and 5.12 of the seed: minimum-time dives of the BCD, virtual plan vs nonlinear optimum
+================================================================================================
 
-For each move (5 -> 5.05 m, bang-bang; 5 -> 6 m, bang-off-bang-bang) the figure
+For each move (5 -> 5.05 m, bang-bang; 5 -> 6 m, bang-off-bang) the figure
 overlays jerk, acceleration, velocity (with the bound x2max, dashed red) and
 depth of
 
 * the closed-form plan of the virtual triple integrator (Eq. 5.25-5.37),
 * the same plan solved numerically (IPOPT + switching-time refinement),
-* the minimum-time trajectory of the nonlinear BCD (Eq. 5.16) with |u| <= K_s u_max,
+* the minimum-time trajectory of the nonlinear BCD (Eq. 5.16) with ``|u| <= K_s u_max``,
 * the fastest virtual plan the nonlinear BCD can follow within that input bound.
 
 A second figure shows the gas rate each one asks of the device (inverse

@@ -1,4 +1,5 @@
-"""Sec. 4.1-4.2.1 of the seed: steering gains of the robotic fish, designed and certified.
+"""Sec. 4.1-4.2.1 of the seed: steering gains of the robotic fish, designed and certified
+======================================================================================
 
 Designs the OSFC of Sec. 4.1 (``problems/gains_osfc_seed.toml``: state feedback from
 continuous-time poles, observer, reference gain of Eq. 4.3) and the PETC gains of Eq. 4.20
@@ -18,6 +19,7 @@ Run: ``python examples/02_gain_synthesis.py``
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -29,8 +31,10 @@ import numpy as np  # noqa: E402
 
 from fishocp.io.problem_files import load
 
-ROOT = Path(__file__).resolve().parents[1]
-OUT = Path(__file__).resolve().parent / "out"
+# sphinx-gallery (the docs) runs the script without ``__file__``, with ``sys.argv[0]`` set to it
+HERE = Path(globals().get("__file__", sys.argv[0])).resolve().parent
+ROOT = HERE.parent
+OUT = HERE / "out"
 
 
 def step(solution, reference: float, duration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -1,4 +1,5 @@
-"""Motion tomography of a flow field from vehicle trajectories (Chapter 6, Fig. 6.3, 6.5, 6.7b, 6.9).
+"""Motion tomography of a flow field from vehicle trajectories (Chapter 6, Fig. 6.3, 6.5, 6.7b, 6.9)
+=================================================================================================
 
 Writes into examples/out/:
 

@@ -1,10 +1,12 @@
-"""Planar fish: forward speed (Fig. 3.5), turning vs bias (Fig. 2.10 / 3.6), DSC joint angles (Fig. 2.4).
+"""Planar fish: forward speed (Fig. 3.5), turning vs bias (Fig. 2.10 / 3.6), DSC joint angles (Fig. 2.4)
+=====================================================================================================
 
 Writes examples/out/04_fish2d_speed.png, 04_fish2d_turning.png, 04_dsc_angles.png.
 Model: Fish2DParams.seed_calibrated() (Table 3.1 fitted to Sec. 2.5's measurements).
 """
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -17,7 +19,9 @@ from fishocp.models.dsc import design_dsc
 from fishocp.models.fish2d import Fish2D, Fish2DParams
 from fishocp.sim import Method, simulate
 
-OUT = Path(__file__).resolve().parent / "out"
+# sphinx-gallery (the docs) runs the script without ``__file__``, with ``sys.argv[0]`` set to it
+HERE = Path(globals().get("__file__", sys.argv[0])).resolve().parent
+OUT = HERE / "out"
 
 
 def speed_figure(fish: Fish2D, path: Path) -> None:

@@ -1,4 +1,5 @@
-"""Identified steering model vs the simulator: step responses in bias (Fig. 3.8 style).
+"""Identified steering model vs the simulator: step responses in bias (Fig. 3.8 style)
+===================================================================================
 
 Runs the seed's bank (Sec. 3.4: 20 models, 50 validations each), then drives the
 planar-fish simulator and the chosen model (and the seed's Eq. 4.1) with bias steps

@@ -1,4 +1,5 @@
-"""Heading control under unreliable communication: Fig. 4.4, 4.5, 4.6 and Table 4.1 (Sec. 4.2.3-4.2.4).
+"""Heading control under unreliable communication: Fig. 4.4, 4.5, 4.6 and Table 4.1 (Sec. 4.2.3-4.2.4)
+===================================================================================================
 
 Loads the steering problem files and simulates them on the nonlinear fish
 (:class:`~fishocp.applications.steering.scenario.SteeringScenario`):

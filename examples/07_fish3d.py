@@ -1,4 +1,5 @@
-"""3-D robotic fish: swimming and turning (Fig. 5.4), spiral ascent (Fig. 5.5), vertical manoeuvres (Fig. 5.6).
+"""3-D robotic fish: swimming and turning (Fig. 5.4), spiral ascent (Fig. 5.5), vertical manoeuvres (Fig. 5.6)
+===========================================================================================================
 
 Writes examples/out/07_fish3d_swimming.png, 07_fish3d_spiral.png and 07_fish3d_vertical.png, and prints
 the key numbers against the seed's (Sec. 5.1.4: 44 s to the surface with a 900 deg turn at 3 V, 1 Hz).

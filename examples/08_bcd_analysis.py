@@ -1,4 +1,5 @@
-"""Fig. 5.9-5.10 and the tracking study of Sec. 5.2: BCD instability, velocity boundary, plan tracking.
+"""Fig. 5.9-5.10 and the tracking study of Sec. 5.2: BCD instability, velocity boundary, plan tracking
+===================================================================================================
 
 * Fig. 5.9c: phase portrait of Eq. 5.18 at 5 m, with the sign of Vdot for V = x1' x2 (Eq. 5.19);
 * Fig. 5.10: dives started at x2max and x2max +- 5 mm/s under full gas generation;

@@ -1,4 +1,5 @@
-"""Your own vehicle: a planar AUV with quadratic drag, not from the dissertation, through fishocp's generic tools.
+"""Your own vehicle: a planar AUV with quadratic drag, not from the dissertation, through fishocp's generic tools
+==============================================================================================================
 
 The vehicle: position ``(x, y)`` m, heading ``psi`` rad, surge speed ``v`` m/s; inputs thrust
 ``T`` N (``|T| <= 20``) and yaw rate ``r`` rad/s (``|r| <= 0.8``)::

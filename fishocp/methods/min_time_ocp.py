@@ -19,7 +19,7 @@ __all__ = ["MinTimeOCP", "describes_min_time_ocp"]
 
 @dataclass(frozen=True, eq=False)
 class MinTimeOCP:
-    """``min T  s.t.  x' = f(x, u),  x(0) = x0,  x(T) = xf,  u_lb <= u <= u_ub,  x_lb <= x <= x_ub``.
+    """A minimum-time OCP, ``min T  subject to  x' = f(x, u),  x(0) = x0,  x(T) = xf,  u_lb <= u <= u_ub,  x_lb <= x <= x_ub``.
 
     Attributes
     ----------
