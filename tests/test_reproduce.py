@@ -83,6 +83,7 @@ def test_open_items_are_exactly_the_ones_pending_the_seed_plant():
         if it.id in open_ids:
             assert "pending the seed-plant reproduction" in it.explanation.lower()
             assert all(q.compared for q in it.quantities if q.seed is not None)
+            assert not any(q.pinned for q in it.quantities), it.id  # the seed-plant work decides their numbers
 
 
 @pytest.mark.parametrize("kind, value, ref, ok", [
@@ -124,6 +125,9 @@ def test_quick_verdict_matches_the_registry(quick_run, item_id):
     item = json.loads(result.stdout)["items"][SUBSET.index(item_id)]
     registered = rep.by_id(item_id)
     assert item["status"] == "ran", item["error"]
+    if registered.expected is Verdict.OPEN:  # pending the seed plant: it runs and reports, nothing is judged
+        assert item["verdict"] == Verdict.OPEN.value and all(q["holds_pin"] is None for q in item["quantities"])
+        return
     assert item["verdict"] == registered.expected.value and item["confirmed"]
     for q, spec in zip(item["quantities"], registered.quantities):
         if spec.compared and registered.expected is Verdict.REPRODUCED:

@@ -106,9 +106,15 @@ def discrepancy_rst() -> str:
     """The registry's items that differ from the seed, with their reasons."""
     from fishocp.reproduce import ITEMS, Verdict
 
-    rows = [[f":ref:`{it.id} <repro-{it.id}>`", _esc(it.seed_ref), it.expected.value, _esc(it.explanation)]
+    def numbers(it: Any) -> str:
+        pairs = [f"{_esc(q.label)}: {_cell(q.seed)} against {_cell(q.expect)}{' ' + _esc(q.unit) if q.unit else ''}"
+                 for q in it.quantities if q.seed is not None and q.expect is not None]
+        return "; ".join(pairs) or "-"
+
+    rows = [[f":ref:`{it.id} <repro-{it.id}>`", _esc(it.seed_ref), it.expected.value, numbers(it), _esc(it.explanation)]
             for it in ITEMS if it.expected is not Verdict.REPRODUCED]
-    return "\n".join(_table(["item", "seed", "verdict", "reason"], rows, "14 16 12 58")) + "\n"
+    return "\n".join(_table(["item", "seed", "verdict", "seed against fishocp", "reason"], rows,
+                            "12 14 10 24 40")) + "\n"
 
 
 def _check_api(app: Any) -> None:

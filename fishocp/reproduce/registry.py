@@ -277,7 +277,8 @@ ITEMS: tuple[Item, ...] = (
             "Sec. 5.2.4: the plan is tracked", equal()),
          _q("tracking_rmse", "NMPC tracking RMSE of the depth", "m", expect=7.2e-4, expect_check=close(rel=0.3))),
         ProblemFile("problems/bcd_track_5m_to_5p05m.toml", {"lost": "results.0.lost",
-                                                             "tracking_rmse": "results.0.tracking_rmse"}),
+                                                             "tracking_rmse": "results.0.tracking_rmse"},
+                    quick_fields={"plans": ("virtual",), "controllers": ("nmpc",)}),  # results.0 either way
         "fishocp simulate problems/bcd_track_5m_to_5p05m.toml", Verdict.REPRODUCED,
         "Warm-started NMPC (IPOPT, horizon 50 x 0.2 s) tracks the virtual plan to below 1 mm RMS under 1 mm "
         "depth-sensor noise with a Kalman filter."),

@@ -203,6 +203,8 @@ def _run_problem_file(spec: ProblemFile, quick: bool) -> Measured:
 
     file = read_problem_file(project_root() / spec.path)
     problem = file.problem
+    if quick and spec.quick_fields:
+        problem = problem.replace(**dict(spec.quick_fields))
     if isinstance(problem, Scenario):
         runs = spec.quick_runs if quick and spec.quick_runs is not None else spec.runs
         solution = problem.simulate(runs=runs)

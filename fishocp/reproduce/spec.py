@@ -190,6 +190,10 @@ class ProblemFile:
         Monte Carlo runs of a scenario (``None``: the file's own), full and ``--quick``.
     options, quick_options
         Solver options replacing the file's ``[solve] options`` (``None``: the file's).
+    quick_fields
+        Fields of the problem replaced with ``--quick`` (through the problem's own ``replace``,
+        so its rules apply), e.g. fewer controllers of a scenario; the metrics must still
+        point at the same entries.
     """
 
     path: str
@@ -198,6 +202,7 @@ class ProblemFile:
     quick_runs: int | None = None
     options: Mapping[str, Any] | None = None
     quick_options: Mapping[str, Any] | None = None
+    quick_fields: Mapping[str, Any] | None = None
 
 
 @dataclass(frozen=True)

@@ -34,7 +34,7 @@ def fig_2_4(quick: bool) -> Measured:
     """Exact DSC joint angles (Eq. 2.6) against the sinusoids of Eq. 2.7 for a 0.5 pi joint phase shift."""
     from fishocp.models.dsc import distortion_table
 
-    rows = distortion_table((0.1, 0.3, 0.5))
+    rows = distortion_table((0.1, 0.5) if quick else (0.1, 0.2, 0.3, 0.4, 0.5))  # the ratio needs the two ends
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(5.5, 4), layout="constrained")
     ax.plot([r["amplitude2"] for r in rows], [r["distortion_beta2"] for r in rows], "o-", label="beta2")
