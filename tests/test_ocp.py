@@ -339,14 +339,13 @@ def test_a_model_subclass_with_its_own_ocp_is_solvable():
     assert sol.sample([0.5]).p.shape == (1,)
 
 
-def test_readme_own_model_code_runs():
-    """The README's "Your own model" Python block (the acceptance code) runs as written."""
+def test_own_model_guide_code_runs():
+    """The first Python block of the "Your own model" guide page (the acceptance code) runs as written."""
     from pathlib import Path
 
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    section = text.split("## Your own model", 1)[1]
-    code = section.split("```python", 1)[1].split("```", 1)[0]
+    text = (Path(__file__).resolve().parents[1] / "docs" / "guide" / "own_model.md").read_text()
+    code = text.split("```python", 1)[1].split("```", 1)[0]
     namespace: dict = {}
-    exec(compile(code, "README.md", "exec"), namespace)
+    exec(compile(code, "docs/guide/own_model.md", "exec"), namespace)
     assert namespace["sol"].ok and namespace["step"].status is Status.OPTIMAL
     assert namespace["sol"].final_time == pytest.approx(1.9046, abs=1e-4)
