@@ -258,13 +258,14 @@ def test_bad_engine():
 
 
 def test_table_4_1_mpc_number(root):
-    """Table 4.1's MPC entry (5 runs): mean steady-state MSE 0.04140683 rad^2 with a fresh OSQP workspace per run.
+    """Table 4.1's MPC entry (5 runs, seed plant Eq. 3.29, input-gap trigger): mean steady-state MSE 0.03116892 rad^2.
 
-    (With one workspace shared by the runs of an entry it was 0.04140684: each run warm-started from the
-    previous run's last solve.)
+    Each run gets a fresh OSQP workspace, so the number does not depend on which runs share a process
+    (a shared workspace warm-starts each run from the previous run's last solve and moves the 8th digit).
     """
     p = load(root / "problems" / "steering_table_4_1.toml")
     p = p.replace(controllers=tuple(c for c in p.controllers if c.kind.value == "mpc"))
     result = p.simulate().results[0]
-    assert result["mse_total"] == pytest.approx(0.04140683, abs=5e-9)
-    assert result["triggers"] == 26.0
+    assert result["mse_total"] == pytest.approx(0.03116892, abs=5e-9)
+    assert result["triggers"] == pytest.approx(11.4)
+    assert result["bias_violations"] == 0.0

@@ -7,6 +7,7 @@ import pytest
 from fishocp import ProblemError
 from fishocp.applications.steering.loop import run_loop
 from fishocp.applications.steering.metrics import run_metrics
+from fishocp.applications.steering.plant import SteeringPlant
 from fishocp.applications.steering.scenario import ControllerSpec, SteeringScenario, SubTask
 from fishocp.control.mpc.loop import EventTriggeredMPCLoop
 from fishocp.control.mpc.problem import EventTriggeredMPC, MPCCost, petc_gain
@@ -58,18 +59,20 @@ def test_saturated_plan_is_feasible_and_closest():
     assert plan.cost == pytest.approx(c.plan_cost(x, plan.inputs), rel=1e-4, abs=1e-6)
 
 
-def _step_scenario() -> SteeringScenario:
+def _step_scenario(preset: str = "seed_calibrated") -> SteeringScenario:
     return SteeringScenario(controllers=(ControllerSpec(kind="petc"),), channels=(ChannelSpec(),),
-                            schedule=(SubTask(math.pi / 4, 22.0),), position_noise=0.0)
+                            schedule=(SubTask(math.pi / 4, 22.0),), position_noise=0.0,
+                            plant=SteeringPlant(preset=preset))
 
 
 @pytest.mark.parametrize("trigger", [PeriodicTrigger(), StateErrorTrigger(0.2)], ids=["periodic", "sigma0.2"])
 def test_no_oscillation_on_fish2d_step(trigger):
-    """pi/4 step on the nonlinear fish, perfect channel, no noise: the MPC settles like the PETC.
+    """pi/4 step on the quadratic-damping fish, perfect channel, no noise: the MPC settles like the PETC.
 
     The LQR cost (kept as ``cost="lqr"``) overshoots by 0.43-0.53 rad and is still swinging
     (|error| up to 0.35-0.39 rad in the last 5 s); the default cost overshoots by about
-    0.25 rad, as the PETC does, and ends within 0.02 rad.
+    0.25 rad, as the PETC does, and ends within 0.02 rad.  (On the seed's linear-damping plant,
+    which Eq. 4.1 describes, the LQR cost settles too: :func:`test_lqr_cost_settles_on_the_seed_plant`.)
     """
     sc = _step_scenario()
     settings, windows = sc.settings(), sc.windows()
@@ -89,6 +92,15 @@ def test_no_oscillation_on_fish2d_step(trigger):
     tr_lqr, m_lqr = run(EventTriggeredMPCLoop(EventTriggeredMPC(trigger=trigger, cost="lqr").compile()))
     assert m_lqr.overshoot[0] > 0.4                                  # the failure this test guards against
     assert np.max(np.abs(tr_lqr.psi[-10:] - math.pi / 4)) > 0.3
+
+
+def test_lqr_cost_settles_on_the_seed_plant():
+    """The LQR cost's swing is the quadratic plant's gain mismatch with Eq. 4.1: on Eq. 3.29 it overshoots < 0.1 rad."""
+    sc = _step_scenario("seed_eq_3_29")
+    ctl = EventTriggeredMPCLoop(EventTriggeredMPC(trigger=PeriodicTrigger(), cost="lqr").compile())
+    tr = run_loop(ctl, sc.settings(), sc.windows(), ChannelSpec(), np.random.default_rng(0))
+    m = run_metrics(tr, 1, 0.5, 0.5, 10.0, 0.15)
+    assert m.overshoot[0] < 0.1 and np.max(np.abs(tr.psi[-10:] - math.pi / 4)) < 0.05
 
 
 def test_table_4_1_mse_comparable_to_petc():

@@ -94,9 +94,23 @@ def _print_results(report: dict[str, Any]) -> None:
     columns: list[str] = []
     for row in results:  # union of the scalar keys, in order of appearance
         columns += [k for k, v in row.items() if k not in columns and not isinstance(v, (dict, list))]
-    headers = [f"{c} [{units[c]}]" if units.get(c) else c for c in columns]
-    right = [not isinstance(next((row[c] for row in results if row.get(c) is not None), ""), str) for c in columns]
-    rows = [[cell(row.get(c)) for c in columns] for row in results]
+    if report.get("columns"):  # the result's own layout; a list-valued key is one column per element
+        wanted, columns = report["columns"], []
+        for c in wanted:
+            size = max((len(r[c]) for r in results if isinstance(r.get(c), list)), default=0)
+            columns += [f"{c}[{i + 1}]" for i in range(size)] if size else [c]
+
+    def value(row: dict[str, Any], c: str) -> Any:
+        name, _, index = c.partition("[")
+        if index and isinstance(row.get(name), list):
+            i = int(index[:-1]) - 1
+            return row[name][i] if i < len(row[name]) else None
+        return row.get(c)
+
+    headers = [f"{c} [{units[c.partition('[')[0]]}]" if units.get(c.partition("[")[0]) else c for c in columns]
+    right = [not isinstance(next((value(row, c) for row in results if value(row, c) is not None), ""), str)
+             for c in columns]
+    rows = [[cell(value(row, c)) for c in columns] for row in results]
     print_table(report.get("title") or str(report.get("kind", "")), headers, rows, right)
     lines = [f"status: {report['status']}  runs per entry: {report.get('runs')}  wall time [s]: {report['wall_time']:.2f}"]
     if report.get("message"):

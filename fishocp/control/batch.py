@@ -33,11 +33,12 @@ from fishocp.core.errors import ProblemError
 from fishocp.methods.lti.model import DiscreteLTI
 from fishocp.sim.exact import row_dot, row_matvec, row_norm
 
-from .osfc import OSFC
+from .osfc import OSFC, OSFC43
 from .petc import PETC, PETCGains, siso_matrices
 from .pid import _ErrorFeedback
 
-__all__ = ["BatchPETC", "BatchOSFC", "BatchErrorFeedback", "BatchObserver", "BatchPredictor", "batch_controller"]
+__all__ = ["BatchPETC", "BatchOSFC", "BatchOSFC43", "BatchErrorFeedback", "BatchObserver", "BatchPredictor",
+           "batch_controller"]
 
 
 class _BatchStraight:
@@ -125,6 +126,8 @@ class BatchPETC:
 
     def __init__(self, proto: PETC, runs: int, samples: int) -> None:
         self.sigma = proto.sigma
+        self.initial_send = proto.initial_send
+        self.fresh = False
         self.straight = _BatchStraight(proto.model)
         self.obs = BatchObserver(runs, proto.gains, proto.model)
         self.pred = BatchPredictor(runs, samples, proto.gains, proto.model)
@@ -134,13 +137,15 @@ class BatchPETC:
         x0 = self.straight(y)
         self.obs.reset(x0)
         self.pred.reset(k, x0)
+        self.fresh = self.initial_send
 
     def remote(self, k: int, y: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
         xbar = self.obs.xbar
         err = row_norm(self.pred.z - xbar)
         bound = self.sigma * row_norm(xbar)
         self.payload[k] = (xbar.copy(), self.obs.q3.copy(), y.copy())
-        return err > bound, (err, bound)
+        fresh, self.fresh = self.fresh, False
+        return (err > bound) | fresh, (err, bound)
 
     def deliver(self, mask: np.ndarray, k: int, ks: int) -> None:
         self.pred.receive(mask, k, ks, *self.payload[ks])
@@ -196,6 +201,33 @@ class BatchOSFC(_BatchHeld):
         self.obs.update(um, y)
 
 
+class BatchOSFC43(_BatchHeld):
+    """OSFC of Eq. 4.2-4.3 for R runs; see :class:`~fishocp.control.osfc.OSFC43`."""
+
+    def __init__(self, proto: OSFC43, runs: int, samples: int) -> None:
+        super().__init__(runs)
+        self.K, self.Kd = np.array(proto.gains.K), proto.gains.Kd
+        self.straight = _BatchStraight(proto.model)
+        self.obs = BatchObserver(runs, proto.gains.observer_gains(), proto.model)
+        self.psi_d = 0.0
+        self.started = False
+
+    def set_reference(self, psi_d: float) -> None:
+        self.psi_d = float(psi_d)
+
+    def reset(self, k: int, y: np.ndarray) -> None:
+        if not self.started:
+            self.obs.reset(self.straight(y + self.psi_d))
+            self.started = True
+
+    def remote(self, k: int, y: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
+        self.payload[k] = row_dot(self.obs.xbar, self.K) + self.Kd * self.psi_d
+        return np.ones(self.R, bool), self._event()
+
+    def advance(self, u: np.ndarray, um: np.ndarray, y: np.ndarray) -> None:
+        self.obs.update(um, y + self.psi_d)
+
+
 class BatchErrorFeedback(_BatchHeld):
     """PID (Sec. 4.2.4) and AHC (Eq. 6.18) for R runs; see :mod:`fishocp.control.pid`."""
 
@@ -227,16 +259,16 @@ def batch_controller(proto: Any, runs: int, samples: int) -> Any:
     Raises
     ------
     ProblemError
-        ``proto`` has no batched twin (a controller class other than PETC, OSFC, PID, AHC and
-        the event-triggered MPC loop).
+        ``proto`` has no batched twin (a controller class other than PETC, OSFC, OSFC43, PID, AHC
+        and the event-triggered MPC loop).
     """
     from .batch_mpc import BatchMPC
     from .mpc.loop import EventTriggeredMPCLoop
     from .pid import AHC, PID
 
     # exact classes: a subclass may change the law, and its twin would silently differ
-    twins = {EventTriggeredMPCLoop: BatchMPC, PETC: BatchPETC, OSFC: BatchOSFC, PID: BatchErrorFeedback,
-             AHC: BatchErrorFeedback}
+    twins = {EventTriggeredMPCLoop: BatchMPC, PETC: BatchPETC, OSFC: BatchOSFC, OSFC43: BatchOSFC43,
+             PID: BatchErrorFeedback, AHC: BatchErrorFeedback}
     twin = twins.get(type(proto))
     if twin is not None:
         return twin(proto, runs, samples)

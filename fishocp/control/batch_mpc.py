@@ -14,7 +14,8 @@ import numpy as np
 from fishocp.sim.exact import clip, row_norm
 
 from .batch import BatchObserver, BatchPredictor, _BatchStraight
-from .mpc.loop import EventTriggeredMPCLoop
+from .mpc.loop import EventTriggeredMPCLoop, remote_plan
+from .triggers import InputGapTrigger
 
 __all__ = ["BatchMPC"]
 
@@ -25,7 +26,8 @@ class BatchMPC:
     Parameters
     ----------
     proto
-        A fresh per-run loop controller; its compiled MPC is copied once per run with a new workspace.
+        A fresh per-run loop controller (after its ``use_channel``); its compiled MPC is copied
+        once per run with a new workspace.
     runs, samples
         Runs R and controller samples per run.
     """
@@ -38,50 +40,75 @@ class BatchMPC:
         self.ctrls = [ctrl.fresh() for _ in range(runs)]
         self.bmax = prob.bias_max
         self.trigger = prob.trigger
+        self.gap_trigger = isinstance(prob.trigger, InputGapTrigger)
         self.sigma = float(getattr(prob.trigger, "sigma", np.nan))
+        self.delay, self.compensate, self.p_deliver = proto.delay, proto.compensate, proto.p_deliver
         self.straight = _BatchStraight(proto.model)
         self.obs = BatchObserver(runs, proto.gains, proto.model)
         self.pred = BatchPredictor(runs, samples, proto.gains, proto.model)
-        self.buf, self.blen = np.zeros((runs, self.N)), np.zeros(runs, int)
+        side = proto.mirror.pred  # the per-run predictor law, for the roll-outs
+        self.side = (side.A, side.B, side.C, side.K, side.H, self.bmax)
+        self.width = self.N + self.compensate
+        self.buf, self.blen = np.zeros((runs, self.width)), np.zeros(runs, int)
         self.last_u = np.zeros(runs)
         self.failures = np.zeros(runs, int)
         self.solve_times: list[list[float]] = [[] for _ in range(runs)]
         self.payload: dict[int, tuple[np.ndarray, ...]] = {}
+        self.inflight: list[list[tuple[int, tuple[float, ...]]]] = [[] for _ in range(runs)]
 
     def reset(self, k: int, y: np.ndarray) -> None:
         x0 = self.straight(y)
         self.obs.reset(x0)
         self.pred.reset(k, x0)
         self.blen = np.zeros(self.R, int)
+        self.inflight = [[] for _ in range(self.R)]
 
-    def _remote_per_run(self, k: int, X: np.ndarray, Xp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        want, plans = np.zeros(self.R, bool), np.zeros((self.R, self.N))
+    def _remote_per_run(self, k: int, X: np.ndarray, Xp: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        want, plans, gaps = np.zeros(self.R, bool), np.zeros((self.R, self.width)), np.full(self.R, np.nan)
+        d = self.compensate
         for r in range(self.R):
-            buffered = np.array(self.buf[r, :self.blen[r]]) if self.blen[r] else None
-            res = self.ctrls[r].step(X[r].copy(), self.last_u[r], k * self.dt, x_pred=Xp[r].copy(), buffered=buffered)
+            self.inflight[r] = [(ks, plan) for ks, plan in self.inflight[r] if ks + self.delay >= k]
+            buffer = list(self.buf[r, :self.blen[r]])
+            pending = float(self.pred.pend[r]) if self.pred.has_pend[r] else None
+            res, robot, gaps[r] = remote_plan(self.ctrls[r], k, X[r].copy(), Xp[r].copy(), float(self.last_u[r]),
+                                              buffer, (self.pred.z[r].copy(), float(self.pred.q[r]), pending),
+                                              self.side, inflight=self.inflight[r], delay=self.delay, compensate=d,
+                                              p_deliver=self.p_deliver)
             if res.solution is None:
                 self.failures[r] += 1
                 continue
             self.solve_times[r].append(res.solution.time)
             if res.triggered:
-                want[r], plans[r] = True, res.solution.inputs
-        return want, plans
+                want[r] = True
+                plans[r, :d] = robot[:d] if d else ()
+                plans[r, d:] = res.solution.inputs
+        return want, plans, gaps
 
     def remote(self, k: int, y: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
         xbar, q3 = self.obs.xbar, self.obs.q3
         z, q = self.pred.z, self.pred.q
         X = np.concatenate([xbar, q3[:, None]], axis=1)
         Xp = np.concatenate([z, q[:, None]], axis=1)
-        want, plans = self._remote_per_run(k, X, Xp)
-        err, bound = row_norm(z - xbar), self.sigma * row_norm(xbar)
+        want, plans, gaps = self._remote_per_run(k, X, Xp)
+        if self.gap_trigger:
+            err, bound = gaps, np.full(self.R, float(self.trigger.floor))
+        else:
+            err, bound = row_norm(z - xbar), self.sigma * row_norm(xbar)
         self.payload[k] = (xbar.copy(), q3.copy(), y.copy(), plans)
         return want, (err, bound)
+
+    def on_sent(self, mask: np.ndarray, k: int) -> None:
+        """The runs of ``mask`` put their packet on the channel at ``k``."""
+        if self.delay:
+            plans = self.payload[k][3]
+            for r in np.flatnonzero(mask):
+                self.inflight[r].append((k, tuple(float(v) for v in plans[r])))
 
     def deliver(self, mask: np.ndarray, k: int, ks: int) -> None:
         xbar, q3, y, plans = self.payload[ks]
         self.pred.receive(mask, k, ks, xbar, q3, y)
         d = k - ks
-        keep = max(self.N - d, 0)
+        keep = max(self.width - d, 0)
         self.buf[mask] = 0.0
         if keep:
             self.buf[np.ix_(mask, np.arange(keep))] = plans[mask][:, d:]

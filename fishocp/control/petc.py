@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fishocp.core.errors import ProblemError
-from fishocp.core.validation import require_finite, require_nonnegative
+from fishocp.core.validation import require_bool, require_finite, require_nonnegative
 from fishocp.methods.lti.model import DiscreteLTI, seed_steering_model
 
 __all__ = ["PETCGains", "Packet", "PredictorSide", "Observer", "PETC", "straight_state", "siso_matrices"]
@@ -259,6 +259,12 @@ class PETC(MirroredRemote):
     model
         The discrete single-input, single-output model the observer and predictors run
         (default: the steering model Eq. 4.1).
+    initial_send
+        Also send at the first sample of every sub-task, whatever Eq. 4.19 says (Sec. 4.2.1:
+        "the state variables are sent at time k = 0").  The robot already starts from the same
+        straight-swimming state as the remote side, so the packet only hands it the measured
+        ``y``; it counts as a trigger, as the seed's counts do (Table 4.1's 3 = the initial
+        send and two events), and over a slow channel it spends the sub-task's first slot.
 
     Notes
     -----
@@ -268,14 +274,17 @@ class PETC(MirroredRemote):
 
     name = "PETC"
 
-    def __init__(self, gains: PETCGains | None = None, sigma: float = 0.2, model: DiscreteLTI | None = None) -> None:
+    def __init__(self, gains: PETCGains | None = None, sigma: float = 0.2, model: DiscreteLTI | None = None,
+                 initial_send: bool = False) -> None:
         self.gains = gains or PETCGains.seed()
         self.model = model or seed_steering_model()
         self.sigma = require_nonnegative("sigma", sigma)
+        self.initial_send = require_bool("initial_send", initial_send)
         self.observer = Observer(self.gains, self.model)
         self.mirror = PredictorSide(self.gains, self.model)
         self.robot = PredictorSide(self.gains, self.model)
         self.event = (0.0, 0.0)
+        self._fresh = False
 
     def reset(self, k: int, y: float) -> None:
         """Task divider: observer and predictors restart at the straight-swimming state for ``y``."""
@@ -283,14 +292,17 @@ class PETC(MirroredRemote):
         self.observer.reset(x0)
         self.mirror.reset(k, x0)
         self.robot.reset(k, x0)
+        self._fresh = self.initial_send
 
     def remote_packet(self, k: int, y: float) -> Packet | None:
-        """Eq. 4.19: a packet when ``||z_2 - x_bar|| > sigma ||x_bar||``, else ``None``."""
+        """Eq. 4.19: a packet when ``||z_2 - x_bar|| > sigma ||x_bar||`` (or at a sub-task's first sample with
+        ``initial_send``), else ``None``."""
         xbar = self.observer.xbar
         err = float(np.linalg.norm(self.mirror.z - xbar))
         bound = self.sigma * float(np.linalg.norm(xbar))
         self.event = (err, bound)
-        if err > bound:
+        fresh, self._fresh = self._fresh, False
+        if err > bound or fresh:
             return Packet(k=k, xbar=xbar.copy(), q3=self.observer.q3, y=y)
         return None
 

@@ -126,6 +126,9 @@ class SimulationSolution(Solution):
         Representative time series for plotting (not exported).
     plotter
         ``plotter(solution, ax) -> axes`` drawing the traces.
+    columns
+        Keys of :attr:`results` a table of them shows, in order (a list-valued key is one
+        column per element); empty: every scalar key.
     """
 
     results: tuple[Mapping[str, Any], ...] = ()
@@ -133,11 +136,14 @@ class SimulationSolution(Solution):
     result_units: Mapping[str, str] = field(default_factory=dict)
     traces: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)
     plotter: Callable[[Any, Any], Any] | None = field(default=None, repr=False, compare=False)
+    columns: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-safe summary with the ``results`` list."""
+        """JSON-safe summary with the ``results`` list (and ``columns`` when set)."""
         out = super().to_dict()
         out.update(runs=self.runs, results=[dict(r) for r in self.results], result_units=dict(self.result_units))
+        if self.columns:
+            out["columns"] = list(self.columns)
         return jsonable(out)
 
     def plot(self, ax: Any = None) -> Any:

@@ -320,6 +320,17 @@ class ChannelSpec:
             parts.append(FixedDelay(self.delay))
         object.__setattr__(self, "parts", tuple(parts))
 
+    def delivery_probability(self) -> float:
+        """Probability that a packet sent gets through: ``(1 - loss) (1 - burst.mean_loss)`` (stationary)."""
+        p = 1.0 - self.loss
+        if self.burst is not None:
+            p *= 1.0 - self.burst.mean_loss
+        return p
+
+    def delay_steps(self, sample_time: float) -> int:
+        """The fixed transport delay in control samples of ``sample_time`` s."""
+        return FixedDelay(self.delay).steps(sample_time) if self.delay > 0 else 0
+
     def channel(self, rate: float | None = None, start: float = 0.0) -> Channel:
         """The composed channel; ``rate`` (Hz) overrides :attr:`rate` (a sub-task's own rate)."""
         rate = self.rate if rate is None else rate

@@ -9,9 +9,10 @@ from .identification import (
 )
 from .loop import LoopSettings, RunTrace, SubTaskWindow, run_loop
 from .metrics import RunMetrics, run_metrics
+from .plant import SteeringPlant
 from .scenario import ControllerKind, ControllerSpec, PlantParams, SteeringScenario, SubTask
 
-__all__ = ["SteeringScenario", "SubTask", "ControllerSpec", "ControllerKind", "PlantParams", "run_loop",
+__all__ = ["SteeringScenario", "SubTask", "ControllerSpec", "ControllerKind", "PlantParams", "SteeringPlant", "run_loop",
            "LoopSettings", "SubTaskWindow", "RunTrace", "RunMetrics", "run_metrics", "FishCalibration",
            "FishCalibrationSolution", "CalibrationResiduals", "LeastSquaresOptions", "SteeringIdentification",
            "SteeringIdentificationSolution", "IdentificationResiduals", "MoespOptions", "simulate_mse"]

@@ -8,15 +8,17 @@ is replayed on arrays of runs with the same IEEE operation on the same operands 
   (:func:`fishocp.sim.kernel.compile_kernel`), so any :class:`~fishocp.models.fish2d.Fish2D`
   parameters (or any other SX model) batch without re-derivation;
 * controllers: the batched twins of :mod:`fishocp.control.batch` and :mod:`fishocp.control.batch_mpc`;
-* sensing: the chord heading with ``np.hypot`` / ``np.arctan2`` (equal to the numpy scalar path
-  of :func:`~fishocp.sim.sensors.heading_from_positions`) and the exact unwrap
-  :func:`~fishocp.sim.exact.ieee_remainder`;
+* sensing: the noise law's own draws and scaling (:class:`~fishocp.sim.sensors.PositionNoise`),
+  the chord heading with ``np.hypot`` / ``np.arctan2`` (equal to the numpy scalar path
+  of :func:`~fishocp.sim.sensors.heading_from_positions`), the hold rule and the wrap at the
+  first controller sample, and the exact unwrap :func:`~fishocp.sim.exact.ieee_remainder`;
 * channel: :class:`~fishocp.sim.channels_batch.BatchChannel`;
 * randomness: one generator per run, drawn in the per-run loop's order.  A run's stream is
-  ``standard_normal(2)`` (first camera sample), then for each sample ``k``: the Gilbert-Elliott
-  initial state when a sub-task starts at ``k``, the loss draws when a packet is sent at ``k``,
-  and ``standard_normal((per, 2))`` (camera noise).  Over a channel without random loss the
-  stream is normals only and is drawn as one block per run (:func:`draw_noise_blocks`).
+  ``unit(2)`` (first camera sample; standard normals, or uniforms for the uniform law), then for
+  each sample ``k``: the Gilbert-Elliott initial state when a sub-task starts at ``k``, the loss
+  draws when a packet is sent at ``k``, and ``unit((per, 2))`` (camera noise).  Over a channel
+  without random loss the stream is camera noise only and is drawn as one block per run
+  (:func:`draw_noise_blocks`).
 
 Sub-task windows, slots and delays depend only on time, so the time loop and its bookkeeping
 are scalar; only the per-run state is held in arrays (controllers (R,) / (R, n); camera samples
@@ -36,8 +38,9 @@ from fishocp.sim.channels import ChannelSpec
 from fishocp.sim.channels_batch import BatchChannel
 from fishocp.sim.exact import clip, ieee_remainder
 from fishocp.sim.kernel import PlantKernel, compile_kernel
+from fishocp.sim.sensors import PositionNoise
 
-from .loop import LoopSettings, RunTrace, SubTaskWindow
+from .loop import HeadingHold, LoopSettings, RunTrace, SubTaskWindow
 
 __all__ = ["BatchTrace", "run_loop_batch", "draw_noise_blocks", "plant_kernel"]
 
@@ -104,15 +107,19 @@ class BatchTrace:
                         subtask=self.subtask.copy(), xy=xy, mirror_gap=self.mirror_gap[r].copy(), extras=extras)
 
 
-def draw_noise_blocks(gens: Sequence[np.random.Generator], samples: int, per: int) -> np.ndarray:
-    """All camera noise of runs over a channel that draws nothing: (R, 2 + 2 samples per) standard normals.
+def draw_noise_blocks(gens: Sequence[np.random.Generator], samples: int, per: int,
+                      noise: PositionNoise | None = None) -> np.ndarray:
+    """All camera noise of runs over a channel that draws nothing: (R, 2 + 2 samples per) unscaled draws.
 
-    Equal to the per-run loop's ``standard_normal(2)`` followed by ``samples`` calls of
-    ``standard_normal((per, 2))``: the generator's normals come out value by value.
+    Equal to the per-run loop's ``unit(2)`` followed by ``samples`` calls of ``unit((per, 2))``
+    (standard normals by default, or ``noise``'s law): the generator's values come out value by value.
     """
     blocks = np.empty((len(gens), 2 + 2 * samples * per))
     for r, g in enumerate(gens):
-        g.standard_normal(out=blocks[r])
+        if noise is None:
+            g.standard_normal(out=blocks[r])
+        else:
+            noise.unit(g, out=blocks[r])
     return blocks
 
 
@@ -146,21 +153,25 @@ def run_loop_batch(factory: Callable[[], Any], settings: LoopSettings, windows: 
     n = int(round(windows[-1].end / ts))
     per = settings.camera_per_sample
     lag = settings.heading_lag
-    noise = settings.position_noise
+    noise = settings.noise
+    hold, hold_always = settings.hold_length, settings.heading_hold is HeadingHold.ALWAYS
     kernel = plant_kernel(settings)
     ch = BatchChannel(channel, ts, R)
-    ctl = batch_controller(factory(), R, n)
+    proto = factory()
+    if hasattr(proto, "use_channel"):
+        proto.use_channel(channel, ts)
+    ctl = batch_controller(proto, R, n)
 
     if ch.random:
         Z = None
-        first = np.array([g.standard_normal(2) for g in gens]).reshape(R, 2).T  # (2, R)
+        first = np.array([noise.unit(g, 2) for g in gens]).reshape(R, 2).T  # (2, R)
     else:
-        Z = noise_blocks if noise_blocks is not None else draw_noise_blocks(gens, n, per)
+        Z = noise_blocks if noise_blocks is not None else draw_noise_blocks(gens, n, per, noise)
         first = Z[:, 0:2].T
     ncam = n * per + 1
     camX, camY = np.empty((ncam, R)), np.empty((ncam, R))
-    camX[0] = 0.0 + noise * first[0]
-    camY[0] = 0.0 + noise * first[1]
+    camX[0] = 0.0 + noise.scale(first[0])
+    camY[0] = 0.0 + noise.scale(first[1])
 
     rows = {name: np.zeros((n, R)) for name in ("psi", "psi_meas", "u_cmd", "u", "sent", "received", "mirror_gap")}
     event = np.full((n, R, 2), np.nan)
@@ -177,22 +188,29 @@ def run_loop_batch(factory: Callable[[], Any], settings: LoopSettings, windows: 
     freq = np.full(R, float(settings.frequency))
     zeros = np.zeros(R)
     delivered = np.zeros(R, bool)
+    fixed = np.zeros(R, bool)  # HeadingHold.START: a chord was accepted since the controller started
     for k in range(n):
         t = k * ts
         L = k * per
-        if L + 1 > lag:  # heading from the chord of two noisy camera samples, unwrapped
+        if L + 1 > lag and (hold_always or k >= starts[0]):  # the chord heading, unwrapped (loop.py)
             dx = camX[L] - camX[L - lag]
             dy = camY[L] - camY[L - lag]
-            ok = np.hypot(dx, dy) > 4 * noise
+            ok = fixed | (np.hypot(dx, dy) > hold)
             if ok.any():
                 h = np.arctan2(dy, dx)
                 psi_meas = np.where(ok, psi_meas + ieee_remainder(h - psi_meas, _TWO_PI), psi_meas)
+            if not hold_always:
+                fixed = ok
         for i, (s, e) in enumerate(zip(starts, ends)):
             if s <= k < e:
                 if active != i:
+                    if active < 0:  # the first controller sample: undo 2-pi slips of the standstill
+                        psi_meas = ieee_remainder(psi_meas, _TWO_PI)
                     active = i
                     ch.open(windows[i].rate, t, gens)
                     arrive[k:] = False
+                    if hasattr(ctl, "set_reference"):
+                        ctl.set_reference(windows[i].psi_d)
                     ctl.reset(k, psi_meas - windows[i].psi_d)
                 break
         t_arr[k] = t
@@ -208,6 +226,8 @@ def run_loop_batch(factory: Callable[[], Any], settings: LoopSettings, windows: 
             event[k, :, 0], event[k, :, 1] = ev
             attempt = want & ch.can_send(t)
             rows["sent"][k] = attempt
+            if hasattr(ctl, "on_sent"):
+                ctl.on_sent(attempt, k)
             if ch.random:
                 uniforms = np.zeros((R, ch.n_uniform))
             else:
@@ -218,7 +238,7 @@ def run_loop_batch(factory: Callable[[], Any], settings: LoopSettings, windows: 
             for r, g in enumerate(gens):
                 if attempt is not None and attempt[r]:
                     uniforms[r] = g.random(ch.n_uniform)
-                g.standard_normal(out=noise_k[r])
+                noise.unit(g, out=noise_k[r])
             noise_k = noise_k.T
             if attempt is not None:
                 delivered = ch.send(attempt, t, uniforms)
@@ -244,8 +264,8 @@ def run_loop_batch(factory: Callable[[], Any], settings: LoopSettings, windows: 
         x = traj[-1]
         for j, state in enumerate(traj):
             c = L + 1 + j
-            camX[c] = state[0] + noise * noise_k[2 * j]
-            camY[c] = state[2] + noise * noise_k[2 * j + 1]
+            camX[c] = state[0] + noise.scale(noise_k[2 * j])
+            camY[c] = state[2] + noise.scale(noise_k[2 * j + 1])
             if nxy:
                 xyX[c], xyY[c] = state[0][:nxy], state[2][:nxy]
     trace = BatchTrace(t=t_arr, psi=rows["psi"].T.copy(), psi_meas=rows["psi_meas"].T.copy(), psi_d=psi_d_arr,

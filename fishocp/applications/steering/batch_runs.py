@@ -94,7 +94,7 @@ def simulate_entry(problem: SteeringScenario, controller: int, channel: int, run
     for lo in range(0, len(runs), chunk):
         idx = runs[lo:lo + chunk]
         gens = generators([problem.seed, channel], idx)
-        blocks = None if random_channel else draw_noise_blocks(gens, samples, per)
+        blocks = None if random_channel else draw_noise_blocks(gens, samples, per, settings.noise)
         record = 1 if keep_first and lo == 0 else 0
         trace = run_loop_batch(make, settings, windows, chan, gens, record_xy=record, noise_blocks=blocks)
         m = batch_metrics(trace, len(windows), problem.sample_time, problem.bias_max, problem.steady_after,

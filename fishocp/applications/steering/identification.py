@@ -5,6 +5,15 @@ The seed's procedure: 100-s runs of the planar fish with a random bias in
 successive positions; MOESP on (bias, heading) at 0.5 s; a bank of 20 models from
 20 runs, each validated on 50 fresh 20-s runs; the lowest mean MSE wins.
 
+The plant is the seed's simulator Eq. 3.29 (:class:`~fishocp.applications.steering.plant.SteeringPlant`
+``seed_eq_3_29``, linearised damping) and the noise "+-1 cm" read as a 3-sigma bound
+(sigma = 0.00333 m, :data:`SEED_ID_NOISE`), as in :mod:`fishocp.sim.sensors`: on that plant
+the identified model has the integrator and the yaw pole of Eq. 3.30 (about 1.00 and 0.89;
+Eq. 3.30: 1.012 and |0.910|) and Eq. 4.1 predicts fresh runs to 0.018 rad^2.  With
+sigma = 0.01 m the 0.5-s chord's heading noise (0.18 rad at the fish's 0.156 m/s) turns the
+yaw pole into a spurious complex pair.  The third pole of Eq. 3.30 (its pair at 0.91) is not
+identifiable on this plant: sampled at 0.5 s its course dynamics are second order.
+
 Readings: the heading at ``t_k`` is the chord over the previous hold
 (``hold * rate`` position samples), so the model is strictly proper (``D = 0``);
 every run starts swimming straight at the steady speed with one hold of zero bias.
@@ -21,6 +30,7 @@ import numpy as np
 from fishocp.core.errors import NoSolution, ProblemError
 from fishocp.core.problem import Problem
 from fishocp.core.registry import kinds, register_backend
+from fishocp.core.schema import from_mapping
 from fishocp.core.serialize import jsonable
 from fishocp.core.solution import Solution, SolveStats
 from fishocp.core.status import Status
@@ -29,12 +39,18 @@ from fishocp.methods.subspace import default_horizon, moesp_fit
 from fishocp.models.fish2d import Fish2D, Fish2DParams
 from fishocp.models.nomoto import heading_rate_after_step
 from fishocp.sim import Method, PositionSensor, heading_from_positions, simulate_batch
+from fishocp.sim.sensors import PositionNoise, as_noise
+
+from .plant import SteeringPlant
 
 if TYPE_CHECKING:
     import control
 
 __all__ = ["SteeringIdentification", "SteeringIdentificationSolution", "IdentificationResiduals", "MoespOptions",
-           "simulate_mse"]
+           "simulate_mse", "SEED_ID_NOISE"]
+
+SEED_ID_NOISE = PositionNoise(bound=0.01, sigmas=3.0)
+"""Sec. 3.4's "+-1 cm" Gaussian position noise, the bound read as 3 sigma (sigma = 0.00333 m)."""
 
 
 @dataclass(frozen=True)
@@ -44,8 +60,11 @@ class SteeringIdentification(Problem):
     Parameters
     ----------
     params
-        Fish parameters; default :meth:`Fish2DParams.seed_calibrated` (a ``[params]``
-        table in a problem file overrides Table 3.1, i.e. :meth:`Fish2DParams.seed`).
+        Fish parameters; default the seed's simulator :meth:`Fish2DParams.seed_eq_3_29` (a
+        ``[params]`` table in a problem file overrides it).
+    plant
+        A plant preset with overrides instead (``plant = { preset = "seed_calibrated" }``), as the
+        steering scenarios take it; give ``params`` or ``plant``, not both.
     frequency
         Flapping frequency, Hz (2 Hz, as the seed's simulations of Sec. 4.2.3).
     duration, validation_duration
@@ -55,7 +74,8 @@ class SteeringIdentification(Problem):
     hold
         Bias hold time = model sample time, s (0.5).
     sensor_rate, noise
-        Position rate (Hz) and Gaussian noise standard deviation (m): 10 Hz, 0.01 m.
+        Position rate (Hz) and noise: a :class:`~fishocp.sim.sensors.PositionNoise` (a table in a
+        file) or a Gaussian standard deviation (m); 10 Hz and "+-1 cm" as a 3-sigma bound.
     bank, validations
         Models in the bank (20) and validation runs per model (50).
     order
@@ -68,14 +88,15 @@ class SteeringIdentification(Problem):
 
     kind: ClassVar[str] = "steering_identification"
 
-    params: Fish2DParams = field(default_factory=Fish2DParams.seed_calibrated)
+    params: Fish2DParams = field(default_factory=Fish2DParams.seed_eq_3_29)
+    plant: SteeringPlant | None = None
     frequency: float = 2.0
     duration: float = 100.0
     validation_duration: float = 20.0
     bias_range: float = 0.3
     hold: float = 0.5
     sensor_rate: float = 10.0
-    noise: float = 0.01
+    noise: float | PositionNoise = SEED_ID_NOISE
     bank: int = 20
     validations: int = 50
     order: int = 3
@@ -86,11 +107,20 @@ class SteeringIdentification(Problem):
     def __post_init__(self) -> None:
         if not isinstance(self.params, Fish2DParams):
             raise ProblemError(f"`params` must be a Fish2DParams (got {type(self.params).__name__})")
+        if self.plant is not None:
+            if not isinstance(self.plant, SteeringPlant):
+                raise ProblemError(f"`plant` must be a table with `preset` and overrides (got {self.plant!r})")
+            if self.params != Fish2DParams.seed_eq_3_29():
+                raise ProblemError("give the fish either as `params` or as `plant`, not both")
+        noise = self.noise
+        if isinstance(noise, dict):
+            noise = from_mapping(PositionNoise, noise, "`noise`")
+        if isinstance(noise, (int, float)) and not isinstance(noise, bool) and not (noise >= 0 and math.isfinite(noise)):
+            raise ProblemError(f"`noise` must be a finite standard deviation >= 0 m (got {self.noise!r})")
+        object.__setattr__(self, "noise", noise if isinstance(noise, PositionNoise) else as_noise(noise, "noise"))
         for name in ("frequency", "duration", "validation_duration", "hold", "sensor_rate", "step"):
             require_positive(name, getattr(self, name))
         require_in("bias_range", self.bias_range, 0.0, 0.5)
-        if not (self.noise >= 0 and math.isfinite(self.noise)):
-            raise ProblemError(f"`noise` must be a finite standard deviation >= 0 m (got {self.noise!r})")
         for name in ("bank", "validations", "order", "random_seed"):
             value = getattr(self, name)
             low = 0 if name == "random_seed" else 1
@@ -113,9 +143,14 @@ class SteeringIdentification(Problem):
             raise ProblemError(f"`method` must be 'rk2' or 'rk4' (got {self.method!r})")
 
     @property
+    def fish_params(self) -> Fish2DParams:
+        """The simulator's parameters (``plant``'s when given, else ``params``)."""
+        return self.plant.params() if self.plant is not None else self.params
+
+    @property
     def model(self) -> Fish2D:
         """The simulator's model."""
-        return Fish2D(self.params)
+        return Fish2D(self.fish_params)
 
     def report(self, solution: Any) -> dict[str, Any]:
         """The seed's identified model (Eq. 4.1 / 3.30) next to the chosen one, on the same fresh runs."""

@@ -4,13 +4,31 @@ The plant is :class:`~fishocp.models.fish2d.Fish2D` integrated with the seed's R
 (Sec. 4.2.3) at constant flapping frequency; the servo limits the bias to
 ``|delta| <= bias_max`` (the only saturation: commands beyond it are counted as
 bound violations by :mod:`fishocp.applications.steering.metrics`).  The camera samples positions
-with Gaussian noise; the heading is the chord angle of two camera samples
-(:func:`fishocp.sim.sensors.heading_from_positions`), unwrapped, and held while the chord is
-shorter than four noise widths.  The controller
-runs every ``sample_time`` (0.5 s, the model's) from the end of the straight swim.
+with noise (:class:`~fishocp.sim.sensors.PositionNoise`: Gaussian, or uniform within a bound).
+The controller runs every ``sample_time`` (0.5 s, the model's) from the end of the straight swim.
+
+Heading from positions
+----------------------
+The measured heading is the angle of the chord between two camera samples ``heading_lag``
+apart (:func:`fishocp.sim.sensors.heading_from_positions`; 5 samples = 0.5 s at 10 Hz), unwrapped
+sample to sample.  Two rules keep it meaningful while the fish is slow:
+
+* **hold**: a chord shorter than ``heading_hold_sigmas`` noise standard deviations carries no
+  heading and the last one is kept (:class:`HeadingHold` ``"always"``), or (``"start"``) chords
+  are ignored during the straight swim -- the fish starts at heading 0 -- and held from the
+  controller start only until the first one long enough, then always used.  A hold that never
+  releases freezes the heading: with 0.02 m noise, four sigmas (0.08 m) are longer than the
+  0.5-s chord of the seed's plant at 2 Hz (0.078 m).
+* **wrap at the start**: at the first controller sample the unwrapped heading is brought back
+  to ``(-pi, pi]`` (the fish swam straight from heading 0).  At standstill the chords are pure
+  noise and the unwrapping random-walks by multiples of 2 pi; without this a few runs in a
+  hundred start the controller with an error of about 2 pi (and command the full bias to turn
+  the fish round).  A run without such a slip is unchanged (the IEEE remainder of a value
+  within ``(-pi, pi]`` is the value itself).
 """
 from __future__ import annotations
 
+import enum
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -23,9 +41,19 @@ from fishocp.control.petc import Packet
 from fishocp.models.fish2d import Fish2D
 from fishocp.sim.channels import ChannelSpec
 from fishocp.sim.integrators import Method, step_function
-from fishocp.sim.sensors import heading_from_positions
+from fishocp.sim.sensors import PositionNoise, as_noise, heading_from_positions
 
-__all__ = ["LoopController", "LoopSettings", "SubTaskWindow", "RunTrace", "run_loop"]
+__all__ = ["LoopController", "LoopSettings", "SubTaskWindow", "RunTrace", "run_loop", "HeadingHold"]
+
+
+class HeadingHold(enum.StrEnum):
+    """When a chord too short to carry a heading is skipped (see the module docstring)."""
+
+    ALWAYS = "always"
+    """At every sample: chords shorter than ``heading_hold_sigmas`` noise sigmas keep the last heading."""
+    START = "start"
+    """Heading 0 during the straight swim; from the controller start the hold applies until the first
+    chord long enough, then every chord is used."""
 
 
 class LoopController(Protocol):
@@ -69,11 +97,16 @@ class LoopSettings:
     camera_rate
         Camera rate, Hz.
     position_noise
-        Standard deviation of the camera position noise, m.
+        Camera position noise: a :class:`~fishocp.sim.sensors.PositionNoise`, or the standard
+        deviation of a Gaussian, m.
     heading_lag
         Camera samples spanned by the heading chord.
     substeps
         RK2 steps per camera sample.
+    heading_hold_sigmas
+        A chord shorter than this many noise standard deviations carries no heading (>= 0).
+    heading_hold
+        :class:`HeadingHold`: when that rule applies.
     """
 
     model: Fish2D
@@ -81,14 +114,28 @@ class LoopSettings:
     bias_max: float = 0.5
     sample_time: float = 0.5
     camera_rate: float = 10.0
-    position_noise: float = 0.02
+    position_noise: float | PositionNoise = 0.02
     heading_lag: int = 5
     substeps: int = 2
+    heading_hold_sigmas: float = 2.0
+    heading_hold: HeadingHold = HeadingHold.ALWAYS
     _step: ca.Function | None = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "heading_hold", HeadingHold(self.heading_hold))
+        as_noise(self.position_noise)
         step = step_function(self.model, 1.0 / self.camera_rate, Method.RK2, self.substeps)
         object.__setattr__(self, "_step", step)
+
+    @property
+    def noise(self) -> PositionNoise:
+        """The position noise law."""
+        return as_noise(self.position_noise)
+
+    @property
+    def hold_length(self) -> float:
+        """Chords up to this length (m) carry no heading: ``heading_hold_sigmas`` noise standard deviations."""
+        return self.heading_hold_sigmas * self.noise.std
 
     @property
     def camera_per_sample(self) -> int:
@@ -145,6 +192,12 @@ def run_loop(controller: LoopController, settings: LoopSettings, windows: Sequen
     on_step
         Called after each controller sample (tests inspect the predictor copies).
 
+    A controller may also have ``set_reference(psi_d)`` (called with the new sub-task's
+    heading before ``reset``), ``use_channel(channel, sample_time)`` (called once, before
+    the first sample, so that it can size its plan to the channel's known loss and delay)
+    and ``on_sent(packet, k)`` (called when its packet is put on the channel: the slot was
+    open; whether it arrives is learnt from the acknowledgement, ``deliver``).
+
     Returns
     -------
     RunTrace
@@ -155,7 +208,10 @@ def run_loop(controller: LoopController, settings: LoopSettings, windows: Sequen
     step = settings.plant_step()
     lag = settings.heading_lag
     x = np.zeros(6)  # standstill at the origin, heading 0 (Sec. 4.2.3)
-    cam = [np.zeros(2) + settings.position_noise * rng.standard_normal(2)]
+    noise = settings.noise
+    hold, hold_always = settings.hold_length, settings.heading_hold is HeadingHold.ALWAYS
+    fixed = False  # HeadingHold.START: a chord was accepted since the controller started
+    cam = [np.zeros(2) + noise.scale(noise.unit(rng, 2))]
     tr = RunTrace(*(np.zeros(n) for _ in range(8)), event=np.full((n, 2), np.nan), subtask=np.full(n, -1),
                   xy=np.zeros((n * per + 1, 2)), mirror_gap=np.zeros(n))
     tr.xy[0] = x[[0, 2]]
@@ -165,20 +221,27 @@ def run_loop(controller: LoopController, settings: LoopSettings, windows: Sequen
     session = None
     psi_meas = 0.0
     active = -1
+    if hasattr(controller, "use_channel"):
+        controller.use_channel(channel, ts)
     for k in range(n):
         t = k * ts
-        # camera: heading from the chord of two noisy positions, unwrapped; a chord shorter than
-        # four noise widths (the fish at standstill) carries no heading and is skipped, else the
-        # unwrapping random-walks by multiples of 2 pi before the fish starts swimming
-        if len(cam) > lag and np.hypot(*(cam[-1] - cam[-1 - lag])) > 4 * settings.position_noise:
-            h = float(heading_from_positions(np.array([cam[-1 - lag], cam[-1]]))[0])
-            psi_meas = psi_meas + math.remainder(h - psi_meas, 2 * math.pi)
+        # camera: heading from the chord of two noisy positions, unwrapped; a chord too short to
+        # carry a heading (the fish at standstill) is skipped (module docstring)
+        if len(cam) > lag and (hold_always or k >= starts[0]):
+            if fixed or np.hypot(*(cam[-1] - cam[-1 - lag])) > hold:
+                h = float(heading_from_positions(np.array([cam[-1 - lag], cam[-1]]))[0])
+                psi_meas = psi_meas + math.remainder(h - psi_meas, 2 * math.pi)
+                fixed = not hold_always
         for i, (s, e) in enumerate(zip(starts, ends)):
             if s <= k < e:
                 if active != i:
+                    if active < 0:  # the first controller sample: undo 2-pi slips of the standstill
+                        psi_meas = math.remainder(psi_meas, 2 * math.pi)
                     active = i
                     session = channel.channel(windows[i].rate, start=t).session(rng, ts)
                     inbox.clear()
+                    if hasattr(controller, "set_reference"):  # controllers of the absolute heading (Eq. 4.3)
+                        controller.set_reference(windows[i].psi_d)
                     controller.reset(k, psi_meas - windows[i].psi_d)
                 break
         tr.t[k], tr.psi[k], tr.psi_meas[k] = t, x[4], psi_meas
@@ -195,6 +258,8 @@ def run_loop(controller: LoopController, settings: LoopSettings, windows: Sequen
                 delay = session.send(t)
                 if delay is not None:
                     inbox.setdefault(k + delay, []).append(packet)
+                if hasattr(controller, "on_sent"):  # the remote side knows what it put on the channel
+                    controller.on_sent(packet, k)
             for arrived in inbox.pop(k, []):
                 controller.deliver(arrived, k)
                 tr.received[k] = 1.0
@@ -210,7 +275,7 @@ def run_loop(controller: LoopController, settings: LoopSettings, windows: Sequen
         traj = np.asarray(step(x, np.array([settings.frequency, u])))  # (6, per)
         x = traj[:, -1].copy()
         tr.xy[k * per + 1:(k + 1) * per + 1] = traj[[0, 2], :].T
-        noisy = traj[[0, 2], :].T + settings.position_noise * rng.standard_normal((per, 2))
+        noisy = traj[[0, 2], :].T + noise.scale(noise.unit(rng, (per, 2)))
         cam.extend(noisy)
         if len(cam) > 4 * lag + per:
             del cam[: len(cam) - (lag + 1)]

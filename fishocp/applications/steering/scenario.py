@@ -23,12 +23,13 @@ import numpy as np
 
 from fishocp.control.mpc.loop import EventTriggeredMPCLoop
 from fishocp.control.mpc.problem import EventTriggeredMPC
-from fishocp.control.osfc import OSFC
+from fishocp.control.osfc import OSFC, OSFC43, OSFC43Gains
 from fishocp.control.petc import PETC, PETCGains
 from fishocp.control.pid import AHC, PID, PIDGains
 from fishocp.control.triggers import TriggerKind, make_trigger
 from fishocp.core.errors import ProblemError
 from fishocp.core.problem import Scenario
+from fishocp.core.schema import from_mapping
 from fishocp.core.solution import SolveStats
 from fishocp.core.validation import (
     MAX_SAMPLES,
@@ -39,21 +40,29 @@ from fishocp.core.validation import (
     require_nonnegative,
     require_size,
 )
-from fishocp.models.fish2d import Fish2D, Fish2DParams
+from fishocp.models.fish2d import Fish2D
 from fishocp.models.flow_fish import AHCGains
 from fishocp.results.simulation import EntryOutcome, SimulationSolution, all_finite, overall_status, summary_message
 from fishocp.sim.channels import ChannelSpec
+from fishocp.sim.sensors import PositionNoise, as_noise
 
-from .loop import LoopSettings, RunTrace, SubTaskWindow, run_loop
+from .loop import HeadingHold, LoopSettings, RunTrace, SubTaskWindow, run_loop
 from .metrics import run_metrics
+from .plant import PlantParams, SteeringPlant
 
-__all__ = ["SteeringScenario", "SubTask", "ControllerSpec", "ControllerKind", "PlantParams", "MAX_HEADING"]
+__all__ = ["SteeringScenario", "SubTask", "ControllerSpec", "ControllerKind", "PlantParams", "SteeringPlant",
+           "MAX_HEADING", "SEED_POSITION_NOISE"]
+
+SEED_POSITION_NOISE = PositionNoise(bound=0.02, sigmas=3.0)
+"""Sec. 4.2.3's "Gaussian noise with +-0.02 m magnitude", the bound read as 3 sigma (sigma = 0.00667 m)."""
 
 MAX_HEADING = 1000.0
 """Largest desired heading accepted, rad (about 160 turns; larger values lose all precision in the heading error)."""
 
-RESULT_UNITS = {"triggers": "packets", "transmissions": "packets", "mse_total": "rad^2", "mse_subtasks": "rad^2",
-                "settling_time": "s", "overshoot": "rad", "max_abs_bias": "rad", "bias_violations": "samples"}
+RESULT_UNITS = {"triggers": "packets", "triggers_subtasks": "packets", "triggers_std": "packets",
+                "transmissions": "packets", "mse_total": "rad^2", "mse_subtasks": "rad^2", "mse_total_std": "rad^2",
+                "mse_subtasks_std": "rad^2", "settling_time": "s", "overshoot": "rad", "max_abs_bias": "rad",
+                "bias_violations": "samples"}
 
 
 class ControllerKind(enum.StrEnum):
@@ -63,21 +72,14 @@ class ControllerKind(enum.StrEnum):
     """Eq. 4.14-4.19."""
     OSFC = "osfc"
     """Eq. 4.21 (zero-order hold)."""
+    OSFC43 = "osfc43"
+    """Sec. 4.1, Eq. 4.2-4.3: ``u = K x_bar + K_d psi_d`` on the absolute heading (Fig. 4.1), held."""
     PID = "pid"
     """Sec. 4.2.4."""
     AHC = "ahc"
     """Eq. 6.18."""
     MPC = "mpc"
     """Dropout-aware event-triggered MPC (:mod:`fishocp.control.mpc`)."""
-
-
-class PlantParams(enum.StrEnum):
-    """Parameter preset of the Fish2D plant."""
-
-    SEED = "seed"
-    """Table 3.1."""
-    SEED_CALIBRATED = "seed_calibrated"
-    """Table 3.1 fitted to Sec. 2.5 (the model the steering model was identified on)."""
 
 
 def _positive(name: str, value: float) -> float:
@@ -134,6 +136,15 @@ class ControllerSpec:
         MPC horizon (samples), weights and optional rate bound (rad per sample).
     trigger, cost_threshold, cost_floor
         MPC trigger kind and cost-rise parameters.
+    floor, p_deliver
+        Input-gap trigger (``trigger = "input_gap"``): deadband, rad^2 (>= 0), and delivery
+        probability in (0, 1]; ``p_deliver`` unset takes the channel's.
+    delay_compensation
+        MPC: over a channel with a fixed delay, plan from the state predicted at arrival.
+    initial_send
+        PETC: also send at the first sample of every sub-task (Sec. 4.2.1; counted as a trigger).
+    osfc43
+        Gains of the Sec. 4.1 OSFC (``K``, ``Kd``, ``L``; default the printed ones).
     """
 
     kind: ControllerKind
@@ -154,6 +165,11 @@ class ControllerSpec:
     trigger: TriggerKind = TriggerKind.STATE_ERROR
     cost_threshold: float = 0.5
     cost_floor: float = 0.05
+    floor: float = 0.03
+    p_deliver: float | None = None
+    delay_compensation: bool = True
+    initial_send: bool = False
+    osfc43: OSFC43Gains = OSFC43Gains()
 
     def __post_init__(self) -> None:
         try:
@@ -165,7 +181,11 @@ class ControllerSpec:
         PETCGains(self.K, self.L, self.H)
         PIDGains(self.kp, self.ki, self.kd)
         AHCGains(self.ahc_kp, self.ahc_ki)
-        make_trigger(self.trigger, self.sigma, self.cost_threshold, self.cost_floor)
+        require_bool("controllers.initial_send", self.initial_send)
+        require_bool("controllers.delay_compensation", self.delay_compensation)
+        if not isinstance(self.osfc43, OSFC43Gains):
+            raise ProblemError(f"`controllers.osfc43` must be a table of K, Kd, L (got {self.osfc43!r})")
+        self._trigger()
         if self.kind is ControllerKind.MPC:
             self.mpc()
         if not self.name:
@@ -176,11 +196,14 @@ class ControllerSpec:
         """The ``K, L, H`` of this entry."""
         return PETCGains(self.K, self.L, self.H)
 
+    def _trigger(self) -> Any:
+        return make_trigger(self.trigger, self.sigma, self.cost_threshold, self.cost_floor, gap_floor=self.floor,
+                            p_deliver=self.p_deliver)
+
     def mpc(self) -> EventTriggeredMPC:
         """The MPC problem of an MPC entry."""
         return EventTriggeredMPC(horizon=self.horizon, output_weight=self.output_weight,
-                                 input_weight=self.input_weight, rate_max=self.rate_max,
-                                 trigger=make_trigger(self.trigger, self.sigma, self.cost_threshold, self.cost_floor))
+                                 input_weight=self.input_weight, rate_max=self.rate_max, trigger=self._trigger())
 
     def factory(self) -> Callable[[], Any]:
         """A function returning a fresh loop controller.
@@ -191,15 +214,17 @@ class ControllerSpec:
         """
         k = self.kind
         if k is ControllerKind.PETC:
-            return lambda: PETC(self.gains(), self.sigma)
+            return lambda: PETC(self.gains(), self.sigma, initial_send=self.initial_send)
         if k is ControllerKind.OSFC:
             return lambda: OSFC(self.gains())
+        if k is ControllerKind.OSFC43:
+            return lambda: OSFC43(self.osfc43)
         if k is ControllerKind.PID:
             return lambda: PID(PIDGains(self.kp, self.ki, self.kd))
         if k is ControllerKind.AHC:
             return lambda: AHC(AHCGains(self.ahc_kp, self.ahc_ki))
         compiled = self.mpc().compile()
-        return lambda: EventTriggeredMPCLoop(compiled.fresh(), self.gains())
+        return lambda: EventTriggeredMPCLoop(compiled.fresh(), self.gains(), delay_compensation=self.delay_compensation)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -225,11 +250,25 @@ class SteeringScenario(Scenario):
     camera_rate
         Camera rate, Hz (a multiple of ``1 / sample_time``).
     position_noise
-        Standard deviation of the position noise, m (Sec. 4.2.3: 0.02 m).
+        Camera position noise: a :class:`~fishocp.sim.sensors.PositionNoise` (in a file a table,
+        ``{ law = "gaussian", bound = 0.02, sigmas = 3 }``, ``{ law = "uniform", bound = 0.02 }``
+        or ``{ sigma = 0.01 }``) or a Gaussian standard deviation, m.  Default Sec. 4.2.3's
+        "+-0.02 m" read as a 3-sigma bound (sigma = 0.00667 m, :data:`SEED_POSITION_NOISE`).
     heading_lag
-        Camera samples spanned by the heading chord (>= 1).
+        Camera samples spanned by the heading chord (>= 1): 5 = 0.5 s at 10 Hz (default).  The
+        seed derives the heading "from a series of positions" without saying how many: 20
+        samples (2 s) bring the PETC's trigger counts to the seed's (Fig. 4.4, Table 4.1).
+    heading_hold_sigmas, heading_hold
+        The hold rule of the measured heading (:mod:`~fishocp.applications.steering.loop`): chords
+        shorter than ``heading_hold_sigmas`` noise sigmas (default 2) carry no heading, at every
+        sample (``"always"``) or only until the first accepted chord after the straight swim
+        (``"start"``).
+    plant
+        :class:`~fishocp.applications.steering.plant.SteeringPlant` (``plant = { preset =
+        "seed_eq_3_29", damping = "linear" }``); default the seed's simulator Eq. 3.29.
     params
-        Plant preset.
+        Shorthand for ``plant = { preset = ... }`` (a preset name), kept for older files; give
+        one of ``params`` and ``plant``.
     runs
         Monte Carlo runs per entry (>= 1).
     seed
@@ -256,9 +295,12 @@ class SteeringScenario(Scenario):
     straight: float = 3.0
     sample_time: float = 0.5
     camera_rate: float = 10.0
-    position_noise: float = 0.02
+    position_noise: float | PositionNoise = SEED_POSITION_NOISE
     heading_lag: int = 5
-    params: PlantParams = PlantParams.SEED_CALIBRATED
+    heading_hold_sigmas: float = 2.0
+    heading_hold: HeadingHold = HeadingHold.ALWAYS
+    plant: SteeringPlant = SteeringPlant()
+    params: PlantParams | None = None
     runs: int = 1
     seed: int = 0
     steady_after: float = 10.0
@@ -278,8 +320,28 @@ class SteeringScenario(Scenario):
             object.__setattr__(self, name, items)
         for name in ("frequency", "bias_max", "sample_time", "camera_rate", "settle_band"):
             _positive(name, getattr(self, name))
-        for name in ("straight", "position_noise", "steady_after"):
+        for name in ("straight", "steady_after", "heading_hold_sigmas"):
             require_nonnegative(name, getattr(self, name))
+        noise = self.position_noise
+        if isinstance(noise, dict):
+            noise = from_mapping(PositionNoise, noise, "`position_noise`")
+        object.__setattr__(self, "position_noise", noise if isinstance(noise, PositionNoise) else as_noise(noise))
+        try:
+            object.__setattr__(self, "heading_hold", HeadingHold(self.heading_hold))
+        except ValueError as exc:
+            raise ProblemError(f"`heading_hold` must be one of {[h.value for h in HeadingHold]} "
+                               f"(got {self.heading_hold!r})") from exc
+        if not isinstance(self.plant, SteeringPlant):
+            raise ProblemError(f"`plant` must be a table with `preset` and overrides (got {self.plant!r})")
+        if self.params is not None:
+            try:
+                object.__setattr__(self, "params", PlantParams(self.params))
+            except ValueError as exc:
+                raise ProblemError(f"`params` must be one of {[p.value for p in PlantParams]} "
+                                   f"(got {self.params!r})") from exc
+            if self.plant != SteeringPlant() and self.plant.preset is not self.params:
+                raise ProblemError(f"give the plant either as `params` = {self.params.value!r} or as `plant` = "
+                                   f"{{ preset = {self.plant.preset.value!r}, ... }}, not both")
         per = self.sample_time * self.camera_rate
         total_time = self.straight + sum(t.duration for t in self.schedule)
         camera_samples = total_time * self.camera_rate
@@ -293,7 +355,6 @@ class SteeringScenario(Scenario):
             require_int(name, v, minimum=1)
         require_int('seed', self.seed, minimum=0)
         require_bool("allow_saturation", self.allow_saturation)
-        object.__setattr__(self, "params", PlantParams(self.params))
         for c in self.channels:
             if c.delay > 0:
                 c.channel().session(np.random.default_rng(0), self.sample_time)  # delay multiple of the sample time
@@ -310,12 +371,19 @@ class SteeringScenario(Scenario):
             t += s.duration
         return out
 
+    @property
+    def fish_plant(self) -> SteeringPlant:
+        """The plant the runs simulate (``plant``, or ``params`` as its preset)."""
+        if self.params is not None and self.plant == SteeringPlant():
+            return SteeringPlant(preset=self.params)
+        return self.plant
+
     def settings(self) -> LoopSettings:
         """Plant and sensing of the runs."""
-        params = getattr(Fish2DParams, self.params.value)()
-        return LoopSettings(model=Fish2D(params), frequency=self.frequency, bias_max=self.bias_max,
+        return LoopSettings(model=Fish2D(self.fish_plant.params()), frequency=self.frequency, bias_max=self.bias_max,
                             sample_time=self.sample_time, camera_rate=self.camera_rate,
-                            position_noise=self.position_noise, heading_lag=self.heading_lag)
+                            position_noise=self.position_noise, heading_lag=self.heading_lag,
+                            heading_hold_sigmas=self.heading_hold_sigmas, heading_hold=self.heading_hold)
 
     def run(self, controller: int = 0, channel: int = 0, run: int = 0, settings: LoopSettings | None = None,
             on_step: Callable[[Any, int], None] | None = None) -> RunTrace:
@@ -389,9 +457,12 @@ class SteeringScenario(Scenario):
                     "controller": cspec.name, "channel": chan.name, "runs": runs,
                     "triggers": float(np.mean([sum(m.triggers) for m in ms])),
                     "triggers_subtasks": np.mean([m.triggers for m in ms], axis=0).tolist(),
+                    "triggers_std": float(np.std([sum(m.triggers) for m in ms])),
                     "transmissions": float(np.mean([m.transmissions for m in ms])),
                     "mse_total": float(np.mean([m.mse_total for m in ms])),
                     "mse_subtasks": np.mean([m.mse for m in ms], axis=0).tolist(),
+                    "mse_total_std": float(np.std([m.mse_total for m in ms])),
+                    "mse_subtasks_std": np.std([m.mse for m in ms], axis=0).tolist(),
                     "settling_time": _nanmean([m.settling for m in ms]),
                     "overshoot": np.mean([m.overshoot for m in ms], axis=0).tolist(),
                     "max_abs_bias": float(max(m.max_abs_bias for m in ms)),
@@ -406,11 +477,17 @@ class SteeringScenario(Scenario):
         from .plot import plot_traces
 
         problems = summary_message(outcomes, [f"{r['controller']} / {r['channel']}" for r in results])
+        if len(self.schedule) > 1:  # Table 4.1's layout: triggers and MSE per sub-task, then the totals
+            columns = ("controller", "channel", "runs", "triggers_subtasks", "triggers", "mse_subtasks", "mse_total",
+                       "transmissions", "max_abs_bias", "bias_violations", "outcome", "violations")
+        else:
+            columns = ("controller", "channel", "runs", "triggers", "mse_total", "settling_time", "overshoot",
+                       "transmissions", "max_abs_bias", "bias_violations", "outcome", "violations")
         return SimulationSolution(
             problem=self, status=overall_status(outcomes), solver="fish2d-rk2",
             message=f"{len(results)} entries x {runs} runs" + (f"; {problems}" if problems else ""),
             stats=SolveStats(wall_time=time.perf_counter() - t0), results=tuple(results), runs=runs,
-            result_units=RESULT_UNITS,
+            result_units=RESULT_UNITS, columns=columns,
             traces={"runs": traces, "windows": windows, "sigma": {c.name: c.sigma for c in self.controllers},
                     "bias_max": self.bias_max}, plotter=plot_traces)
 

@@ -141,12 +141,23 @@ class MPCController:
         return J + float(z @ self.P_T @ z)
 
     def step(self, x: np.ndarray, u_prev: float = 0.0, t: float = 0.0, *, x_pred: np.ndarray | None = None,
-             buffered: np.ndarray | None = None) -> StepResult:
-        """Solve at ``x`` and ask the trigger whether to send (``x_pred``: the robot's assumed state)."""
+             buffered: np.ndarray | None = None, x_now: np.ndarray | None = None,
+             robot_inputs: np.ndarray | None = None, p_deliver: float = 1.0) -> StepResult:
+        """Solve at ``x`` and ask the trigger whether to send.
+
+        ``x_pred`` is the robot's assumed state and ``x_now`` the observed one (default ``x``; they
+        differ from ``x`` when the plan is computed for a delayed arrival); ``buffered`` the robot's
+        remaining plan from ``x`` (cost-rise trigger); ``robot_inputs`` what the robot will apply
+        without a packet, from ``x``, and ``p_deliver`` the channel's delivery probability
+        (input-gap trigger).
+        """
         status, plan = self.solve(x, u_prev)
         if plan is None:
             return StepResult(float("nan"), status, False, None)
         plan_cost = self.plan_cost(x, buffered) if buffered is not None and len(buffered) else None
-        x_pred = x if x_pred is None else x_pred
-        fire = bool(self.problem.trigger.should_update(x, x_pred, t, plan_cost=plan_cost, optimal_cost=plan.cost))
+        x_now = x if x_now is None else x_now
+        x_pred = x_now if x_pred is None else x_pred
+        fire = bool(self.problem.trigger.should_update(x_now, x_pred, t, plan_cost=plan_cost, optimal_cost=plan.cost,
+                                                       robot_inputs=robot_inputs, plan_inputs=plan.inputs,
+                                                       p_deliver=p_deliver))
         return StepResult(float(plan.inputs[0]), status, fire, plan)

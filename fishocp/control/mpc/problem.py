@@ -46,7 +46,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from fishocp.control.petc import PETCGains, siso_matrices
-from fishocp.control.triggers import CostRiseTrigger, PeriodicTrigger, StateErrorTrigger
+from fishocp.control.triggers import CostRiseTrigger, InputGapTrigger, PeriodicTrigger, StateErrorTrigger
 from fishocp.core.errors import ProblemError
 from fishocp.core.validation import require_int, require_nonnegative, require_positive
 from fishocp.methods.lti.model import DiscreteLTI, as_model, seed_steering_model
@@ -142,7 +142,7 @@ class EventTriggeredMPC:
     input_weight: float = 30.0
     bias_max: float = 0.5
     rate_max: float | None = None
-    trigger: StateErrorTrigger | CostRiseTrigger | PeriodicTrigger = field(default_factory=lambda: StateErrorTrigger(0.2))
+    trigger: StateErrorTrigger | CostRiseTrigger | PeriodicTrigger | InputGapTrigger = field(default_factory=lambda: StateErrorTrigger(0.2))
     eps: float = 1e-4
     cost: MPCCost = MPCCost.PETC
     gains: PETCGains = field(default_factory=PETCGains.seed)
