@@ -75,6 +75,27 @@ def test_mpc_batch_equals_per_run_loop(trigger, channel):
     assert worst <= TOL
 
 
+@pytest.mark.parametrize("spec,channel", [(ControllerSpec(kind="osfc43"), "bernoulli"),
+                                          (ControllerSpec(kind="osfc43"), "composite"),
+                                          (ControllerSpec(kind="petc", initial_send=True), "rcr_0p3hz"),
+                                          (ControllerSpec(kind="petc", initial_send=True), "composite")],
+                         ids=["osfc43-bernoulli", "osfc43-composite", "petc_initial-rcr", "petc_initial-composite"])
+def test_batch_equals_per_run_loop_new_kinds(spec, channel):
+    """The Eq. 4.3 OSFC and the PETC with the initial send of Sec. 4.2.1 have exact batched twins."""
+    worst = compare(spec.factory(), SCENARIO.settings(), SCENARIO.windows(), CHANNELS[channel],
+                    [[5, 1, r] for r in range(2)])
+    assert worst <= TOL
+
+
+@pytest.mark.parametrize("channel", ["delay", "gilbert_elliott", "composite"])
+def test_mpc_input_gap_batch_equals_per_run_loop(channel):
+    """The input-gap MPC (roll-out of the robot's mirror, delay compensation, in-flight plans) batched."""
+    spec = ControllerSpec(kind="mpc", horizon=10, trigger="input_gap", floor=0.02)
+    windows = [SubTaskWindow(2.0, 8.0, math.pi / 4, None), SubTaskWindow(8.0, 12.0, math.pi / 2, 0.5)]
+    worst = compare(spec.factory(), SCENARIO.settings(), windows, CHANNELS[channel], [[4, 2, r] for r in range(2)])
+    assert worst <= TOL
+
+
 def test_mpc_lqr_cost_falls_back_to_per_run_step():
     spec = ControllerSpec(kind="mpc", horizon=8)
     problem = spec.mpc()

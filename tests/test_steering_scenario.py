@@ -61,7 +61,24 @@ def test_cli_json_fig_4_4():
     r = d["results"][0]
     assert {"controller", "channel", "runs", "triggers", "mse_total", "mse_subtasks", "max_abs_bias",
             "bias_violations"} <= set(r)
-    assert r["runs"] == 2 and 5 <= r["triggers"] <= 44      # far fewer than one per sample... at most all 44
+    # seed plant, 3-sigma noise: 5-run mean 26.8 +- 2.1 (std of a run); 2 runs: 25.5 (seed 13, noise-driven)
+    assert r["runs"] == 2 and 20.0 <= r["triggers"] <= 33.0
+    assert r["overshoot"][0] < 0.1                              # "negligible" (seed)
+
+
+@pytest.mark.cli
+def test_cli_table_4_1_layout():
+    """`fishocp simulate problems/steering_table_4_1.toml` prints Table 4.1: triggers and MSE per sub-task, per controller."""
+    out = subprocess.run([*CLI, "simulate", str(PROBLEMS / "steering_table_4_1.toml"), "--runs", "1"],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode in (0, 1), out.stderr
+    header = next(line for line in out.stdout.splitlines() if line.startswith("controller"))
+    cols = ["triggers_subtasks[1]", "triggers_subtasks[2]", "triggers", "mse_subtasks[1]", "mse_subtasks[2]",
+            "mse_total"]
+    positions = [header.index(c + " [") for c in cols]
+    assert positions == sorted(positions)
+    rows = [line.split()[0] for line in out.stdout.splitlines()[2:] if line.split()]
+    assert {"PETC", "OSFC", "PID", "MPC"} <= set(rows)
 
 
 @pytest.mark.cli
