@@ -149,13 +149,15 @@ def test_load_and_from_file():
 
 
 def test_nested_table_overrides_the_fields_own_default(tmp_path):
-    """A [params] table starts from the field's default preset (here seed_calibrated), not from seed()."""
+    """A [params] table starts from the field's default preset (here seed_eq_3_29), not from seed()."""
     from fishocp.models import Fish2DParams
 
     text = (ROOT / "problems" / "steering_identification.toml").read_text()
+    text = "\n".join(line for line in text.splitlines() if not line.startswith("plant ="))  # params or plant
     path = tmp_path / "ident.toml"
     path.write_text(text.split("[solve]")[0] + "\n[params]\nmass = 1.0\n")
     problem = fishocp.load(path)
-    calibrated = Fish2DParams.seed_calibrated()
+    default = Fish2DParams.seed_eq_3_29()
     assert problem.params.mass == 1.0
-    assert problem.params.c_x == calibrated.c_x != Fish2DParams.seed().c_x
+    assert problem.params.amplitude1 == default.amplitude1 != Fish2DParams.seed().amplitude1
+    assert problem.params.damping is default.damping

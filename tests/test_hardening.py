@@ -345,7 +345,7 @@ def test_simulation_outcomes():
 
 def test_steering_scenario_without_allowed_saturation_fails_and_says_why(tmp_path):
     text = (PROBLEMS / "steering_petc_step.toml").read_text().replace("allow_saturation = true", "allow_saturation = false")
-    code, out, err = cli("simulate", write(tmp_path, text), "--json")
+    code, out, err = cli("simulate", write(tmp_path, text), "--json", "--runs", "1")
     report = json.loads(out)
     assert code == 1 and report["status"] == "failed"
     assert "servo bound violated in 1/1 runs" in report["results"][0]["violations"]

@@ -66,13 +66,17 @@ def tradeoff_points(scenario: SteeringScenario, *, petc_sigmas: Sequence[float] 
     ----------
     scenario
         A steering scenario; its controllers are replaced, its first channel is used (for OSFC
-        and PID with the slot rate replaced by each of ``rates``).
+        and PID with the slot rate replaced by each of ``rates``; when the sub-tasks set their
+        own rates, as Table 4.1's do, OSFC and PID get the one point of the scenario's rates).
     petc_sigmas, mpc_floors, rates
         The knob values (empty: leave the family out).
     runs
         Monte Carlo runs per point (default the scenario's).
     horizon
-        MPC horizon, samples.
+        MPC horizon, samples, when the scenario has no input-gap MPC entry.
+
+    The PETC and MPC points vary the scenario's own first PETC entry and first input-gap MPC
+    entry (keeping e.g. Table 4.1's initial send), or default entries when it has none.
 
     Returns
     -------
@@ -80,10 +84,21 @@ def tradeoff_points(scenario: SteeringScenario, *, petc_sigmas: Sequence[float] 
         In the order PETC, MPC, OSFC, PID.
     """
     channel = scenario.channels[0]
+
+    def base(kind: ControllerKind, default: ControllerSpec, **match: Any) -> ControllerSpec:
+        for c in scenario.controllers:  # the file's own entry of that kind keeps its options
+            if c.kind is kind and all(getattr(c, k) == v for k, v in match.items()):
+                return c
+        return default
+
+    petc = base(ControllerKind.PETC, ControllerSpec(kind=ControllerKind.PETC))
+    mpc = base(ControllerKind.MPC, ControllerSpec(kind=ControllerKind.MPC, horizon=horizon, trigger="input_gap"),
+               trigger="input_gap")
     specs: list[tuple[str, str, float, ControllerSpec, Any]] = []
-    specs += [("PETC", "sigma", s, ControllerSpec(kind=ControllerKind.PETC, sigma=s), channel) for s in petc_sigmas]
-    specs += [("MPC", "floor", f, ControllerSpec(kind=ControllerKind.MPC, horizon=horizon, trigger="input_gap",
-                                                 floor=f), channel) for f in mpc_floors]
+    specs += [("PETC", "sigma", s, dataclasses.replace(petc, sigma=s, name=""), channel) for s in petc_sigmas]
+    specs += [("MPC", "floor", f, dataclasses.replace(mpc, floor=f, name=""), channel) for f in mpc_floors]
+    if any(t.rate is not None for t in scenario.schedule):  # sub-tasks set their own rates (Table 4.1)
+        rates = (channel.rate,) if rates else ()
     for family, kind in (("OSFC", ControllerKind.OSFC), ("PID", ControllerKind.PID)):
         specs += [(family, "rate", r, ControllerSpec(kind=kind), dataclasses.replace(channel, rate=r))
                   for r in rates]
