@@ -74,6 +74,21 @@ def test_fig_4_4_longer_heading_chord_brings_the_seeds_count():
     assert 7.0 <= r["triggers"] <= 18.0 and r["overshoot"][0] < 0.15
 
 
+def test_table_4_1_petc_counts_with_the_longer_chord():
+    """Table 4.1 with a 2-s heading chord: PETC 4.4 / 3.4 triggers over 5 runs (seed 3 / 5, total 7.8 vs 8)."""
+    sc = load(PROBLEMS / "steering_table_4_1.toml").replace(heading_lag=20)
+    sc = sc.replace(controllers=sc.controllers[:1])
+    r = sc.simulate(runs=3).results[0]
+    assert 5.0 <= r["triggers"] <= 12.0 and r["triggers_subtasks"][1] <= 5.0
+
+
+def test_table_4_1_experimental_gains_run_away_on_the_simulator():
+    """Sec. 4.2.4's K = [3.7, -3.33, 2.93] is unstable on Eq. 4.1 (spectral radius 1.016) and on Eq. 3.29."""
+    sc = load(PROBLEMS / "steering_table_4_1_experimental.toml")
+    r = {x["controller"]: x for x in sc.replace(controllers=sc.controllers[:2]).simulate(runs=2).results}
+    assert r["PETC σ=0.2"]["mse_total"] > 0.3 and r["OSFC"]["mse_total"] > 0.3
+
+
 def test_fig_4_5_fewer_triggers_for_larger_sigma():
     """Fig. 4.5: the trigger count falls strictly with sigma (5 runs: 32.4 / 25.8 / 19.2 / 11.4)."""
     r = _results("steering_sigma_sweep")

@@ -43,15 +43,15 @@ Eq. 3.30 poles          1.012, 0.910 +- 0.009j       1.0019, 0.8898, -0.785     
                                                      predicts the hold-out runs to 0.018 rad^2   reproduced,
                                                      (0.12 on ``seed_calibrated``)               3rd noise
 turn rate vs bias       "almost linear"              exponent 0.984, R^2 > 0.999 (2.4 Hz)        reproduced
-Fig. 4.4 triggers       13                           26.8 +- 2.1 (0.5-s chord; 8 noise-free;     differs,
-                                                     ``heading_lag = 20``: about 12)             noise-set
+Fig. 4.4 triggers       13                           26.8 +- 2.1 (0.5-s chord; 8 noise-free);    differs,
+                                                     13.0 with ``heading_lag = 20`` (2-s chord)  noise-set
 Fig. 4.4 overshoot      negligible                   0.049 rad, settling 9.9 s                   reproduced
 Fig. 4.5 sigma .1-.5    fewer triggers with sigma    32.4 / 25.8 / 19.2 / 11.4                   reproduced
 Fig. 4.6 (0.5 Hz)       OSFC 11, PETC 3              OSFC 11, PETC 10.4; MSE 0.013 vs 0.005      OSFC and
                                                                                                  ranking
                                                                                                  reproduced
-Table 4.1 triggers      PETC 3/5, OSFC, PID 30/5     PETC 14.2/4.8, OSFC and PID 30/5            OSFC, PID
-                                                     (100 runs: PETC 16.0/4.8)                   reproduced
+Table 4.1 triggers      PETC 3/5, OSFC, PID 30/5     PETC 14.2/4.8 (100 runs 16.0/4.8; 2-s       OSFC, PID
+                                                     chord 4.4/3.4), OSFC and PID 30/5           reproduced
 Table 4.1 MSE           PETC .115/.121, OSFC         PETC .038/.030, OSFC .037/.073, PID         ranking at
                         .051/.476, PID .083/.336     .077/.188 (100 runs: .037/.024,             0.3 Hz and
                                                      .036/.066, .072/.158)                       PID 2 Hz
@@ -66,7 +66,9 @@ series of positions", and a 2-s chord brings Fig. 4.4 and Table 4.1 to the seed'
 seed's MSEs are pool experiments, the simulator's are 3-5 times lower for PETC.  Eq. 4.3 has no
 integral action and the printed observer gain leaves slow poles (0.926 +- 0.015j), so the heading
 is still rising at 12 s.  The Sec. 4.2.4 experimental gains are unstable on Eq. 4.1 (spectral
-radius 1.016) and diverge on this plant too.
+radius 1.016) and diverge on this plant too (``steering_table_4_1_experimental.toml``: PETC MSE
+0.84 / 2.6 rad^2).  The 2-s chord is not the default: it makes PID lag (Table 4.1 PID 0.154 / 0.193
+against 0.077 / 0.188 with the 0.5-s chord and the seed's 0.083 / 0.336).
 """
 from __future__ import annotations
 
