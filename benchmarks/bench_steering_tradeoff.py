@@ -13,8 +13,11 @@ it sweeps PETC's sigma, the MPC's input-gap floor and the OSFC/PID slot rate
 (:func:`fishocp.applications.steering.tradeoff.tradeoff_points`) and prints every point, then the
 peer ratio: for PETC at sigma = 0.2 (the seed's), the MPC point with the fewest transmissions at
 no more MSE, and transmissions MPC / PETC.  ``--plot DIR`` writes one figure per channel.
+``--paired`` adds the paired MSE difference (the runs share their noise) between the file's input-gap
+MPC entry and its PETC entry, run by run; ``--no-sweep`` prints only that.
 
     python benchmarks/bench_steering_tradeoff.py --runs 100 --plot /tmp/tradeoff
+    python benchmarks/bench_steering_tradeoff.py --runs 100 --paired --no-sweep
 """
 from __future__ import annotations
 
@@ -23,6 +26,9 @@ import math
 import time
 from pathlib import Path
 
+import numpy as np
+
+from fishocp.applications.steering.batch_runs import simulate_entry
 from fishocp.applications.steering.tradeoff import dominating_point, plot_tradeoff, tradeoff_points
 from fishocp.io.problem_files import load
 
@@ -30,14 +36,32 @@ ROOT = Path(__file__).resolve().parents[1]
 FILES = ("steering_table_4_1", "steering_lossy_bernoulli30", "steering_lossy_bursts", "steering_lossy_delay")
 
 
+def paired(scenario, runs: int) -> str:
+    """MSE of the file's input-gap MPC minus its PETC's, run by run: mean, standard error, share of runs won."""
+    kinds = [(c.kind.value, c.trigger.value) for c in scenario.controllers]
+    ip = next(i for i, (k, _) in enumerate(kinds) if k == "petc")
+    im = next(i for i, (k, t) in enumerate(kinds) if k == "mpc" and t == "input_gap")
+    a = np.asarray(simulate_entry(scenario, ip, 0, range(runs)).metrics["mse_total"])
+    b = np.asarray(simulate_entry(scenario, im, 0, range(runs)).metrics["mse_total"])
+    d = b - a
+    return (f"paired MSE MPC - PETC: {d.mean():+.5f} +- {d.std(ddof=1) / math.sqrt(runs):.5f} (std err); "
+            f"PETC {a.mean():.5f}, MPC {b.mean():.5f}; MPC lower in {int(np.sum(d < 0))}/{runs} runs")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=100)
     ap.add_argument("--files", nargs="*", default=list(FILES))
     ap.add_argument("--plot", type=Path, default=None, help="directory for one PNG per channel")
+    ap.add_argument("--paired", action="store_true", help="paired MSE difference MPC - PETC per file")
+    ap.add_argument("--no-sweep", action="store_true", help="skip the trade-off sweep")
     args = ap.parse_args()
     for name in args.files:
         scenario = load(ROOT / "problems" / f"{name}.toml")
+        if args.paired:
+            print(f"\n== {name}: {paired(scenario, args.runs)}")
+        if args.no_sweep:
+            continue
         t0 = time.perf_counter()
         points = tradeoff_points(scenario, runs=args.runs)
         wall = time.perf_counter() - t0
