@@ -148,3 +148,17 @@ def test_dominating_point_logic():
            TradeoffPoint("MPC", "floor", 0.01, 19.0, 0.028, 0.0, 0.0)]
     assert dominating_point(pts, "MPC", a).value == 0.03
     assert dominating_point(pts[:2], "MPC", a) is None
+
+
+def test_plot_tradeoff_draws_one_line_per_family(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from fishocp.applications.steering.tradeoff import plot_tradeoff
+
+    pts = [TradeoffPoint(f, "k", v, 10.0 * v + i, 0.03 + 0.01 * v, 0.0, 0.0)
+           for i, f in enumerate(("PETC", "MPC", "OSFC", "PID")) for v in (0.1, 0.5)]
+    ax = plot_tradeoff(pts, title="t")
+    assert [line.get_label() for line in ax.get_lines()] == ["PETC", "MPC", "OSFC", "PID"]
+    ax.figure.savefig(tmp_path / "tradeoff.png")
+    assert (tmp_path / "tradeoff.png").stat().st_size > 0
