@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
 
 _SUBSET = {"sec_2_5_speed", "sec_2_5_turn", "fig_2_10", "fig_2_8", "eq_3_29", "eq_3_31", "eq_4_20", "sec_4_1_gains",
-          "sec_4_2_4_gains", "fig_4_6", "table_5_2", "fig_5_9", "fig_5_10", "fig_5_11", "fig_5_12", "fig_5_4",
+          "sec_4_2_4_gains", "fig_4_4", "fig_4_5", "fig_4_6", "table_4_1", "table_5_2", "fig_5_9", "fig_5_10", "fig_5_11", "fig_5_12", "fig_5_4",
           "fig_5_5", "fig_5_6", "fig_6_3", "fig_6_7"}
 SUBSET = [it.id for it in ITEMS if it.id in _SUBSET]  # registry order
 
@@ -75,15 +75,15 @@ def test_every_tolerance_can_fail(item):
         assert any(q.compared for q in item.quantities), item.id
 
 
-def test_open_items_are_exactly_the_ones_pending_the_seed_plant():
-    """Identification (Ch. 3) and heading control (Ch. 4) wait for the seed plant; they carry real tolerances."""
+def test_the_only_open_item_is_the_petc_count_of_fig_4_6():
+    """Every other item has a verdict; the open one reports its numbers and pins none."""
     open_ids = {it.id for it in ITEMS if it.expected is Verdict.OPEN}
-    assert open_ids == {"eq_3_30", "fig_4_4", "fig_4_5", "fig_4_6", "table_4_1"}
+    assert open_ids == {"fig_4_6"}
     for it in ITEMS:
         if it.id in open_ids:
-            assert "pending the seed-plant reproduction" in it.explanation.lower()
+            assert "not found" in it.explanation
             assert all(q.compared for q in it.quantities if q.seed is not None)
-            assert not any(q.pinned for q in it.quantities), it.id  # the seed-plant work decides their numbers
+            assert not any(q.pinned for q in it.quantities), it.id
 
 
 @pytest.mark.parametrize("kind, value, ref, ok", [
@@ -125,7 +125,7 @@ def test_quick_verdict_matches_the_registry(quick_run, item_id):
     item = json.loads(result.stdout)["items"][SUBSET.index(item_id)]
     registered = rep.by_id(item_id)
     assert item["status"] == "ran", item["error"]
-    if registered.expected is Verdict.OPEN:  # pending the seed plant: it runs and reports, nothing is judged
+    if registered.expected is Verdict.OPEN:  # it runs and reports, nothing is judged
         assert item["verdict"] == Verdict.OPEN.value and all(q["holds_pin"] is None for q in item["quantities"])
         return
     assert item["verdict"] == registered.expected.value and item["confirmed"]
