@@ -1,4 +1,5 @@
-"""Re-planning a dive from the BCD's moving state when the target changes mid-dive (Sec. 5.2.3-5.2.4).
+"""Re-planning a dive from the BCD's moving state when the target changes mid-dive (Sec. 5.2.3-5.2.4)
+==================================================================================================
 
 The BCD tracks the fastest jerk-limited plan within the input bound from 5 m to 6 m (PDA
 controller, 1 mm depth noise).  After 15 s, while it is sinking, the target changes to 5.5 m:
