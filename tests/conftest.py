@@ -1,4 +1,4 @@
-"""Shared test fixtures: paths of the real problem files, and their solves cached for the whole run."""
+"""Shared test fixtures: paths of the real problem files, and their solves cached for the whole run; hypothesis profiles."""
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -7,8 +7,15 @@ from typing import Any
 
 import matplotlib
 import pytest
+from hypothesis import settings
 
 matplotlib.use("Agg")
+
+# The suite is a gate: property tests draw the same examples on every run ("default"), so a
+# result does not depend on the run.  `pytest --hypothesis-profile=explore` draws new ones.
+settings.register_profile("default", derandomize=True, deadline=None)
+settings.register_profile("explore", derandomize=False, deadline=None, max_examples=500)
+settings.load_profile("default")
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"

@@ -47,8 +47,19 @@ def ruckig_duration(axes, minimum_duration=None, synchronization=None, end_state
         return None
     if end_state:
         p, v, acc = traj.at_time(traj.duration)
-        return traj.duration, (float(p[0]), float(v[0]), float(acc[0]))
+        return traj.duration, (float(p[0]), float(v[0]), float(acc[0])), _ruckig_overshoot(traj, axes[0])
     return traj.duration
+
+
+def _ruckig_overshoot(traj, ax) -> float:
+    """How far ruckig's own trajectory leaves the velocity/acceleration bounds (sampled), relative to them."""
+    vmax, vmin, amax, amin = ax[7:11]
+    worst = 0.0
+    for t in np.linspace(0.0, traj.duration, 4001):
+        _, v, a = traj.at_time(float(t))
+        worst = max(worst, (v[0] - vmax) / abs(vmax), (vmin - v[0]) / abs(vmin), (a[0] - amax) / abs(amax),
+                    (amin - a[0]) / abs(amin))
+    return worst
 
 
 def problem(ax, **extra) -> MinTimeJerk:
@@ -119,6 +130,8 @@ def check_solution(sol, ax, tol=1e-12):
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(axes())
 @example((0.0, 0.0, 0.0, 1e-8, 1.52e-5, 0.0, 1e6, 100.0, -100.0, 1e4, -1e4))  # ruckig stops 1e-8 m short
+@example((0.0, 0.0, 0.0, 1e-4, 0.0, 5e-9, 1e-10, 3.162277660168379e-07, -3.162277660168379e-07, 1e-8, -1e-8))
+# ^ ruckig's 392.7 s trajectory reaches 6.7e-7 m/s, twice the velocity bound; the bounded optimum takes 528.3 s
 def test_solve_matches_ruckig_or_names_the_error(ax):
     rk = ruckig_duration([ax], end_state=True)
     T_r = None if rk is None else rk[0]
@@ -137,7 +150,8 @@ def test_solve_matches_ruckig_or_names_the_error(ax):
         T, J = max(sol.final_time, T_r), ax[6]
         scales = (abs(ax[0]) + abs(ax[3]) + J * T**3, abs(ax[1]) + abs(ax[4]) + J * T**2, abs(ax[2]) + abs(ax[5]) + J * T)
         miss = max(abs(x - y) / sc for x, y, sc in zip(rk[1], ax[3:6], scales))
-        assert miss > 1e-9 or sol.final_time < T_r, (sol.final_time, T_r, miss)
+        # or ruckig's trajectory leaves the bounds (seen with a target acceleration: twice the velocity bound)
+        assert miss > 1e-9 or rk[2] > 1e-9 or sol.final_time < T_r, (sol.final_time, T_r, miss, rk[2])
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -283,3 +297,13 @@ def test_cli_solves_the_moving_problem_file():
     (num,) = report["compare"]
     assert num["solver"] == "ipopt" and num["status"] == "optimal"
     assert num["comparison"]["relative_final_time_difference"] < 1e-6
+
+
+@pytest.mark.xfail(strict=True, raises=ProblemError,
+                   reason="known defect: with start and target in the same motion state (v0 = vf, a0 = af != 0) "
+                          "the sign test of the extremal-chain solver picks the frame without the first feasible "
+                          "component, and no profile is found; ruckig finds the 12.9477 s one")
+def test_same_moving_state_at_start_and_target():
+    ax = (0.0, 0.25, 0.25, 0.5, 0.25, 0.25, 0.1, 1.0, -1.0, 1.0, -1.0)
+    sol = problem(ax).solve()
+    assert sol.final_time == pytest.approx(ruckig_duration([ax]), rel=1e-9)
