@@ -295,3 +295,14 @@ def test_warm_start_only_where_the_option_takes_a_solution():
     tomography = fishocp.load(ROOT / "problems" / "tomography_particles_36cells.toml")
     assert _takes_warm_start(bcd, "ipopt") and _takes_warm_start(_Toy(), None)
     assert not _takes_warm_start(tomography, None)
+
+
+def test_fields_of_one_point_are_set_together():
+    """start = 6 with the file's target 6 would be refused alone; with target = 6.45 the point is valid."""
+    from fishocp.sweep.spec import apply_overrides
+
+    base = fishocp.load(ROOT / "problems" / "bcd_dive_5m_to_6m.toml")
+    moved = apply_overrides(base, {"start": 6.0, "target": 6.45})
+    assert (moved.start, moved.target) == (6.0, 6.45)
+    with pytest.raises(ProblemError, match="`start` = 6.0, `target` = 6.0"):
+        apply_overrides(base, {"start": 6.0, "target": 6.0})

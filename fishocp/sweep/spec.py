@@ -235,6 +235,26 @@ def _replace(obj: Any, name: str, value: Any, where: str) -> Any:
         raise ProblemError(f"{where}: {exc}") from exc
 
 
+def _set_together(obj: Any, values: Mapping[str, Any]) -> Any:
+    """``obj`` with several of its own fields set in one validated rebuild."""
+    fields = {f.name for f in dataclasses.fields(obj) if f.init}
+    converted = {}
+    for key, value in values.items():
+        if key not in fields:
+            raise ConfigError(f"unknown sweep key `{key}`: {type(obj).__name__} has no field {key!r}; "
+                              f"fields: {sorted(fields)}")
+        converted[key] = _convert(obj, key, value, f"sweep key `{key}` = {value!r}")
+    where = "sweep point " + ", ".join(f"`{k}` = {v!r}" for k, v in values.items())
+    own = getattr(type(obj), "replace", None)
+    try:
+        new = own(obj, **converted) if callable(own) else dataclasses.replace(obj, **converted)
+    except ProblemError as exc:
+        raise ProblemError(f"{where}: {exc}") from exc
+    for key in converted:
+        new = _relabel(obj, new, key)
+    return new
+
+
 def _relabel(old: Any, new: Any, changed: str) -> Any:
     """Keep a label derived from the fields derived: ``ControllerSpec(kind="petc", sigma=0.2).name`` is
     "PETC σ=0.2", so after ``sigma = 0.5`` it must read "PETC σ=0.5" (a label the user wrote stays)."""
@@ -259,7 +279,12 @@ def apply_overrides(problem: Any, values: Mapping[str, Any], seed: int | None = 
         A value breaks the field's rule (the message names key, value and rule).
     """
     out = problem
+    top = {k: v for k, v in values.items() if "." not in k}
+    if len(top) > 1:  # set together: a start and target swept jointly are checked as a pair, not one at a time
+        out = _set_together(out, top)
     for key, value in values.items():
+        if key in top and len(top) > 1:
+            continue
         try:
             out = _set(out, key.split("."), value, key)
         except ProblemError as exc:
