@@ -159,6 +159,17 @@ def mutated(draw, kind: str) -> tuple[dict[str, Any], str]:
     return doc, f"{how} {path!r}"
 
 
+@pytest.fixture(scope="module", autouse=True)
+def _lazy_imports_done():
+    """The CLI imports python-control, SciPy and OSQP on first use; the alarm below may fire anywhere, and an
+    import it interrupts would stay half-done in ``sys.modules`` for every later example.  Import them first."""
+    import control  # noqa: F401
+    import osqp  # noqa: F401
+    import scipy.integrate  # noqa: F401
+    import scipy.optimize  # noqa: F401
+    import scipy.signal  # noqa: F401
+
+
 class _Slow(BaseException):
     """Raised by the alarm: the example took longer than LIMIT_S (dropped, not failed)."""
 
