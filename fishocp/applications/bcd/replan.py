@@ -72,6 +72,6 @@ def splice(reference: Samples, k: int, new_plan: TrajectorySolution, steps: int,
 
 def reference_input(model: BCD, reference: Any) -> np.ndarray:
     """The gas rate the plant would need along ``reference`` (the inverse dynamics of Eq. 5.16)."""
-    _, rate = (np.asarray(v).ravel() for v in model.inverse_dynamics(reference.position, reference.velocity,
-                                                                     reference.acceleration, reference.jerk))
+    _, rate = model.inverse_dynamics_many(reference.position, reference.velocity, reference.acceleration,
+                                          reference.jerk)
     return rate

@@ -205,8 +205,7 @@ class BCDTracking(Scenario):
             n_steps = int(np.ceil(steps[plan_kind]))
             t = np.arange(n_steps + self.horizon + 1) * self.dt
             ref = plan.sample(t)
-            _, u_ref = (np.asarray(v).ravel() for v in model.inverse_dynamics(ref.position, ref.velocity,
-                                                                            ref.acceleration, ref.jerk))
+            _, u_ref = model.inverse_dynamics_many(ref.position, ref.velocity, ref.acceleration, ref.jerk)
             ends = (self.start, self.target, self.final_target)
             limits = (min(ends) - 2.0, max(ends) + 2.0, 3 * x2max)
             retarget = None if self.retarget_time is None else _Retarget(
