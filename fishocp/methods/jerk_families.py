@@ -3,7 +3,7 @@
 The plant is ``p' = v, v' = a, a' = j`` with ``|j| <= J``, ``v_min <= v <= v_max`` and
 ``a_min <= a <= a_max``, moved from ``(0, v0, a0)`` to ``(pd, vf, af)``.  A time-optimal
 profile has seven phases ``[t1 .. t7]`` with jerks ``s J [+1, 0, -1, 0, -1, 0, +1]`` (the
-seed's bang-bang and bang-off-bang-bang profiles, Eq. 5.34 and 5.37, are the rest-to-rest
+seed's bang-bang and bang-off-bang profiles, Eq. 5.34 and 5.37, are the rest-to-rest
 cases): ``t2`` and ``t6`` hold the acceleration at a bound, ``t4`` cruises at a velocity
 bound.  ``a1`` is the acceleration at the end of ``t1`` (the peak) and ``a2`` at the start
 of ``t7`` (the trough).

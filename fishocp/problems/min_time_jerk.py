@@ -36,7 +36,7 @@ class MinTimeJerk(Problem):
     """Minimum-time move of ``p''' = j`` with ``|j| <= J`` and velocity and acceleration bounds.
 
     The virtual model of the BCD (Eq. 5.25); the seed's bang-bang (Eq. 5.34) and
-    bang-off-bang-bang (Eq. 5.37) profiles are its rest-to-rest solutions when the
+    bang-off-bang (Eq. 5.37) profiles are its rest-to-rest solutions when the
     acceleration bound is inactive.  Start and target may move (velocity and acceleration),
     and the bounds may be asymmetric.
 
