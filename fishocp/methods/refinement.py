@@ -123,7 +123,7 @@ def _path_activity(ocp: MinTimeOCP, x: np.ndarray, u: np.ndarray, tol: float):
     """``near(k) -> [(j, side), ...]``: path constraints active at both ends of interval ``k``.
 
     A constraint is active at a node when it is within ``tol`` of a finite bound,
-    relative to its range over the grid (at least 1e-12).
+    relative to the farthest it gets from that bound over the grid (at least 1e-12).
     """
     if ocp.path is None:
         return lambda k: []
@@ -132,11 +132,9 @@ def _path_activity(ocp: MinTimeOCP, x: np.ndarray, u: np.ndarray, tol: float):
     lb, ub = np.asarray(ocp.path_lb, float), np.asarray(ocp.path_ub, float)
     active = []
     for side, bound in ((1, ub), (-1, lb)):
-        with np.errstate(invalid="ignore"):
-            dist = np.abs(at - bound)
         finite = np.isfinite(bound)
-        spread = np.where(finite, np.nanmax(np.where(finite, dist, np.nan), axis=(0, 1)) if finite.any() else 1.0, 1.0)
-        scale = np.maximum(np.nan_to_num(spread, nan=1.0), 1e-12)
+        dist = np.abs(at - np.where(finite, bound, 0.0))              # (n, 2, ng); unused where the bound is infinite
+        scale = np.maximum(np.max(dist, axis=(0, 1)), 1e-12)          # how far the constraint gets from this bound
         active.append((side, finite & np.all(dist <= tol * scale, axis=1)))   # (n, ng)
 
     def near(k: int) -> list[tuple[int, int]]:
