@@ -432,9 +432,10 @@ def _refine(mt: MinTimeOCP, plans: list[ArcPlan], g: _Grid, steps: int, st: Solv
         T_ref = float(np.sum(durations))
         collapsed = [a for a, d in enumerate(durations) if d <= 1e-9 * T_ref]
         if T_ref > g.T * (1 + 1e-8):
-            # the grid's time bounds the optimum only if its trajectory is admissible between the nodes too
+            # the grid's time bounds the optimum only if its trajectory is admissible between the nodes too; one
+            # that cuts a constraint by a fraction c gains time of that order, not more than 10 c of its duration
             cut = dense_violation(mt, _GridFlowAdapter(g, steps, mt), g.t)
-            if cut <= 1e-9:
+            if cut <= 1e-9 or T_ref > g.T * (1 + 10 * cut):
                 return f"found a slower trajectory than the grid's ({T_ref:.9g} s > {g.T:.9g} s): wrong structure", info
             notes.append(f"the grid solution cuts a constraint between nodes by {cut:.2g} (scaled), so its "
                          f"{g.T:.9g} s is no bound on the refined {T_ref:.9g} s")
