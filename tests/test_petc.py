@@ -1,5 +1,6 @@
 """PETC (Eq. 4.14-4.19): sigma = 0 is state feedback; robot and remote predictor copies agree."""
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -7,7 +8,10 @@ import pytest
 from fishocp import ProblemError, analyse_gains
 from fishocp.applications.steering.scenario import ControllerSpec, SteeringScenario, SubTask
 from fishocp.control.petc import PETC, PETCGains, straight_state
+from fishocp.io.problem_files import load
 from fishocp.sim.channels import ChannelSpec
+
+PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
 
 
 def _scenario(*controllers, channel=ChannelSpec(), duration=10.0):
@@ -60,3 +64,58 @@ def test_straight_state_output():
 def test_bad_sigma():
     with pytest.raises(ProblemError, match="sigma"):
         PETC(sigma=-0.1)
+
+
+def _linear_plant_sends(ctl: PETC, A: np.ndarray, b: np.ndarray, c: np.ndarray, samples: int = 44,
+                        bias_max: float = 0.5) -> int:
+    """Packets PETC sends over a perfect channel when the plant is the linear model ``(A, b, c)`` itself.
+
+    The plant starts at the straight-swimming state the task divider resets to (heading error -pi/4,
+    Sec. 4.2.2) and the servo bound applies to robot and mirror alike.
+    """
+    x = straight_state(-math.pi / 4, ctl.model)
+    ctl.reset(0, float(c @ x))
+    sent = 0
+    for k in range(samples):
+        y = float(c @ x)
+        packet = ctl.remote_packet(k, y)
+        if packet is not None:
+            ctl.deliver(packet, k)
+            sent += 1
+        u = min(max(ctl.robot_input(), -bias_max), bias_max)
+        ctl.advance(u, min(max(ctl.mirror_input(), -bias_max), bias_max), y)
+        x = A @ x + b * u
+    return sent
+
+
+def test_no_event_when_the_plant_is_the_predictors_model():
+    """Eq. 4.19 fires only on a predictor-observer gap: on a plant that *is* Eq. 4.1, PETC sends the
+    initial packet and nothing else for 22 s; changing two coefficients of the plant's A by 0.1 % already
+    adds events.
+    (This is why the trigger counts of Fig. 4.4-4.6 measure how well the model fits the simulator.)"""
+    model = PETC().model
+    A, B, C, _ = model.matrices()
+    assert _linear_plant_sends(PETC(sigma=0.2, initial_send=True), A, B[:, 0], C[0]) == 1
+    A_off = A.copy()
+    A_off[0, 1:] *= 1.001
+    assert _linear_plant_sends(PETC(sigma=0.2, initial_send=True), A_off, B[:, 0], C[0]) > 1
+
+
+def test_controller_model_entry_runs_the_given_model():
+    """``controllers.model``: PETC and OSFC run the given model; bad combinations name the field."""
+    spec = load(PROBLEMS / "steering_rcr_0p5hz.toml").controllers[2]
+    ctl = spec.factory()()
+    assert ctl.model.n == 2 and ctl.model is spec.model and ctl.observer.A.shape == (2, 2)
+    table = {"A": [[0.9]], "B": [[1.0]], "C": [[1.0]], "dt": 0.5}
+    assert ControllerSpec(kind="osfc", K=(1.0,), L=(0.5,), model=table).factory()().model.n == 1
+    cases = [(dict(kind="pid", model=table), "read by"),
+             (dict(kind="petc", model=table), "one entry per state"),
+             (dict(kind="petc", K=(1.0,), L=(0.5,), model="no_such_model"), "preset"),
+             (dict(kind="petc", K=(1.0,), L=(0.5,), model={**table, "B": [[1.0, 0.0]], "D": [[0.0, 0.0]]}),
+              "one input")]
+    for kwargs, words in cases:
+        with pytest.raises(ProblemError, match=words) as info:
+            ControllerSpec(**kwargs)
+        assert "controllers.model" in str(info.value) or "controllers.K" in str(info.value)
+    with pytest.raises(ProblemError, match="sample_time"):
+        _scenario(ControllerSpec(kind="petc", K=(1.0,), L=(0.5,), model={**table, "dt": 0.25}))

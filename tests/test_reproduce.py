@@ -75,15 +75,11 @@ def test_every_tolerance_can_fail(item):
         assert any(q.compared for q in item.quantities), item.id
 
 
-def test_the_only_open_item_is_the_petc_count_of_fig_4_6():
-    """Every other item has a verdict; the open one reports its numbers and pins none."""
-    open_ids = {it.id for it in ITEMS if it.expected is Verdict.OPEN}
-    assert open_ids == {"fig_4_6"}
-    for it in ITEMS:
-        if it.id in open_ids:
-            assert "not found" in it.explanation
-            assert all(q.compared for q in it.quantities if q.seed is not None)
-            assert not any(q.pinned for q in it.quantities), it.id
+def test_every_item_has_a_verdict():
+    """No item is left open: each is reproduced, explained or a documented discrepancy, with numbers pinned."""
+    assert not [it.id for it in ITEMS if it.expected is Verdict.OPEN]
+    fig_4_6 = next(it for it in ITEMS if it.id == "fig_4_6")
+    assert fig_4_6.expected is Verdict.EXPLAINED and sum(q.pinned for q in fig_4_6.quantities) >= 2
 
 
 @pytest.mark.parametrize("kind, value, ref, ok", [

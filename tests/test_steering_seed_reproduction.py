@@ -98,11 +98,40 @@ def test_fig_4_5_fewer_triggers_for_larger_sigma():
 
 
 def test_fig_4_6_osfc_every_slot_petc_better():
-    """Fig. 4.6 at 0.5 Hz: OSFC sends at all 11 slots (seed 11); PETC's error is smaller (seed: qualitatively)."""
+    """Fig. 4.6 at 0.5 Hz: OSFC sends at all 11 slots (seed 11); PETC's error is smaller (seed: qualitatively).
+
+    PETC running Eq. 4.1 sends 10.4 times (5 runs; seed 3); the same PETC running the model identified on
+    this simulator, with gains designed on it to Eq. 4.20's specification, sends 5.0 times.
+    """
     r = _results("steering_rcr_0p5hz", runs=3)
     assert r["OSFC"]["triggers"] == 11.0
-    assert r["PETC σ=0.2"]["triggers"] <= 11.0
-    assert r["PETC σ=0.2"]["mse_total"] < r["OSFC"]["mse_total"]
+    petc, fitted = r["PETC σ=0.2"], r["PETC σ=0.2, plant model"]
+    assert petc["mse_total"] < r["OSFC"]["mse_total"]
+    assert 9.0 <= petc["triggers"] <= 11.0 and 4.0 <= fitted["triggers"] <= 6.0
+    assert fitted["bias_violations"] == 0.0
+
+
+def test_plant_model_of_fig_4_6_is_the_identified_one_and_its_gains_follow():
+    """The model and gains printed in the Fig. 4.6 file are what their own files compute.
+
+    problems/steering_identification_2nd_order.toml gives the model (compared through its Markov
+    parameters and poles, which do not depend on the state basis); problems/gains_petc_plant_model.toml
+    designs K, L, H on it.
+    """
+    rcr = load(PROBLEMS / "steering_rcr_0p5hz.toml").controllers[2]
+    gains_problem = load(PROBLEMS / "gains_petc_plant_model.toml")
+    A, B, C, _ = rcr.model.matrices()
+    np.testing.assert_array_equal(np.asarray(gains_problem.model.A), A)
+    sol = load(PROBLEMS / "steering_identification_2nd_order.toml").solve()
+    Ai, Bi, Ci = (np.asarray(getattr(sol.system, n)) for n in "ABC")
+    markov = [(C @ np.linalg.matrix_power(A, j) @ B).item() for j in range(12)]
+    markov_i = [(Ci @ np.linalg.matrix_power(Ai, j) @ Bi).item() for j in range(12)]
+    np.testing.assert_allclose(markov, markov_i, rtol=1e-9, atol=1e-12)
+    gains = gains_problem.solve()
+    assert gains.ok
+    np.testing.assert_allclose(np.ravel(gains.K), rcr.K, rtol=1e-12)
+    np.testing.assert_allclose(np.ravel(gains.L), rcr.L, rtol=1e-12)
+    assert float(np.ravel(gains.H)[0]) == pytest.approx(rcr.H, rel=1e-12)
 
 
 def test_table_4_1_counts_and_ranking():

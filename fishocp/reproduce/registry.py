@@ -198,16 +198,31 @@ ITEMS: tuple[Item, ...] = (
     Item(
         "fig_4_6", "OSFC against PETC at a reduced rate of 0.5 Hz", 4, "Sec. 4.2.3, Fig. 4.6",
         (_q("triggers_osfc", "OSFC transmissions", "packets", 11, "Fig. 4.6", equal()),
-         _q("triggers_petc", "PETC transmissions (mean of 5 runs)", "packets", 3, "Fig. 4.6", close(abs=2)),
+         _q("triggers_petc", "PETC transmissions, predictor on Eq. 4.1 (mean of 5 runs)", "packets", 3, "Fig. 4.6",
+            close(abs=2), expect=10.4, expect_check=close(abs=0.05)),
+         _q("triggers_petc_plant_model", "PETC transmissions, predictor on the model identified on the plant "
+            "(mean of 5 runs)", "packets", 3, "Fig. 4.6", close(abs=2), expect=5.0, expect_check=close(abs=0.05)),
          _q("mse_osfc", "OSFC steady-state MSE", "rad^2"),
-         _q("mse_petc", "PETC steady-state MSE", "rad^2")),
+         _q("mse_petc", "PETC steady-state MSE, predictor on Eq. 4.1", "rad^2",
+            expect=0.005423, expect_check=close(rel=0.01)),
+         _q("mse_petc_plant_model", "PETC steady-state MSE, predictor on the plant's model", "rad^2",
+            expect=0.04556, expect_check=close(rel=0.01))),
         ProblemFile("problems/steering_rcr_0p5hz.toml",
                     {"triggers_osfc": "results.0.triggers", "triggers_petc": "results.1.triggers",
-                     "mse_osfc": "results.0.mse_total", "mse_petc": "results.1.mse_total"}),
-        "fishocp simulate problems/steering_rcr_0p5hz.toml", Verdict.OPEN,
-        "The OSFC count (one packet per 2-s slot, 11) and the ranking (PETC's MSE below OSFC's: 0.0054 against "
-        "0.0127 rad^2) come out as in the seed; PETC transmits 10.4 times, not 3, and even without camera "
-        "noise it transmits 6 times: the cause is not found yet."),
+                     "triggers_petc_plant_model": "results.2.triggers", "mse_osfc": "results.0.mse_total",
+                     "mse_petc": "results.1.mse_total", "mse_petc_plant_model": "results.2.mse_total"}),
+        "fishocp simulate problems/steering_rcr_0p5hz.toml", Verdict.EXPLAINED,
+        "OSFC sends at all 11 slots, and PETC's error is below OSFC's (0.0054 against 0.0127 rad^2), as in the "
+        "seed.  PETC's count measures how well its predictor's model fits the plant: between two slots the "
+        "predictor runs open loop for 2 s while the observer follows the plant, and Eq. 4.19 compares their gap "
+        "with sigma ||x_bar||, a bound that shrinks to zero at the target (on a plant that is Eq. 4.1 itself, "
+        "PETC sends only the initial packet: tests/test_petc.py).  Eq. 4.1 was identified on the seed's "
+        "simulator; on this one it predicts the hold-out runs to 0.018 rad^2 (eq_3_30), and PETC sends 10.4 "
+        "times (7 with position_noise = 0).  With the second-order model identified on this simulator "
+        "(0.0056 rad^2, problems/steering_identification_2nd_order.toml) and gains designed on it to Eq. 4.20's "
+        "specification (problems/gains_petc_plant_model.toml), the same PETC sends 5.0 times (2 without "
+        "noise), around the seed's 3.  That design is slower here (overshoot 0.19 rad, error 0.046 rad^2), so "
+        "the Eq. 4.1 entry stays the reproduction of the figure."),
     Item(
         "table_4_1", "Two sub-tasks (2 Hz, then 0.3 Hz): PETC, OSFC, PID", 4, "Sec. 4.2.4, Table 4.1",
         (_q("petc_triggers", "PETC transmissions per sub-task", "packets", [3, 5], "Table 4.1", close(abs=2),

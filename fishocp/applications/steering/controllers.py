@@ -8,7 +8,7 @@ builds fresh loop controllers for :func:`~fishocp.applications.steering.loop.run
 from __future__ import annotations
 
 import enum
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -20,6 +20,7 @@ from fishocp.control.pid import AHC, PID, PIDGains
 from fishocp.control.triggers import TriggerKind, make_trigger
 from fishocp.core.errors import ProblemError
 from fishocp.core.validation import require_bool, require_int, require_nonnegative
+from fishocp.methods.lti.model import DiscreteLTI, as_model
 from fishocp.models.flow_fish import AHCGains
 
 __all__ = ["ControllerKind", "ControllerSpec"]
@@ -40,6 +41,10 @@ class ControllerKind(enum.StrEnum):
     """Eq. 6.18."""
     MPC = "mpc"
     """Dropout-aware event-triggered MPC (:mod:`fishocp.control.mpc`)."""
+
+
+_MODEL_KINDS = frozenset({ControllerKind.PETC, ControllerKind.OSFC})
+"""The kinds whose observer and predictors run a configurable model (the others: Eq. 4.1 or their own)."""
 
 
 @dataclass(frozen=True)
@@ -73,6 +78,11 @@ class ControllerSpec:
         PETC: also send at the first sample of every sub-task (Sec. 4.2.1; counted as a trigger).
     osfc43
         Gains of the Sec. 4.1 OSFC (``K``, ``Kd``, ``L``; default the printed ones).
+    model
+        PETC, OSFC: the discrete single-input, single-output model their observer and predictors
+        run (a :class:`~fishocp.methods.lti.model.DiscreteLTI`, a preset name or a table of
+        ``A, B, C, D?, dt``); ``K`` and ``L`` need one entry per state and ``dt`` must be the
+        scenario's sample time.  Unset: the seed's Eq. 4.1.
     """
 
     kind: ControllerKind
@@ -98,6 +108,7 @@ class ControllerSpec:
     delay_compensation: bool = True
     initial_send: bool = False
     osfc43: OSFC43Gains = OSFC43Gains()
+    model: DiscreteLTI | str | Mapping[str, Any] | None = None
 
     def __post_init__(self) -> None:
         try:
@@ -113,12 +124,28 @@ class ControllerSpec:
         require_bool("controllers.delay_compensation", self.delay_compensation)
         if not isinstance(self.osfc43, OSFC43Gains):
             raise ProblemError(f"`controllers.osfc43` must be a table of K, Kd, L (got {self.osfc43!r})")
+        self._check_model()
         self._trigger()
         if self.kind is ControllerKind.MPC:
             self.mpc()
         if not self.name:
             label = self.kind.value.upper() + (f" σ={self.sigma:g}" if self.kind is ControllerKind.PETC else "")
             object.__setattr__(self, "name", label)
+
+    def _check_model(self) -> None:
+        if self.model is None:
+            return
+        if self.kind not in _MODEL_KINDS:
+            raise ProblemError(f"`controllers.model` is read by {sorted(k.value for k in _MODEL_KINDS)} only; a "
+                               f"{self.kind.value!r} entry runs its own model (got a model for it)")
+        model = as_model(self.model, "controllers.model")
+        if model.m != 1 or model.p != 1:
+            raise ProblemError(f"`controllers.model` must have one input and one output (got {model.m} inputs, "
+                               f"{model.p} outputs)")
+        if len(self.K) != model.n or len(self.L) != model.n:
+            raise ProblemError(f"`controllers.K` and `controllers.L` need one entry per state of `controllers.model` "
+                               f"({model.n}; got {len(self.K)} and {len(self.L)})")
+        object.__setattr__(self, "model", model)
 
     def gains(self) -> PETCGains:
         """The ``K, L, H`` of this entry."""
@@ -142,9 +169,9 @@ class ControllerSpec:
         """
         k = self.kind
         if k is ControllerKind.PETC:
-            return lambda: PETC(self.gains(), self.sigma, initial_send=self.initial_send)
+            return lambda: PETC(self.gains(), self.sigma, model=self.model, initial_send=self.initial_send)
         if k is ControllerKind.OSFC:
-            return lambda: OSFC(self.gains())
+            return lambda: OSFC(self.gains(), model=self.model)
         if k is ControllerKind.OSFC43:
             return lambda: OSFC43(self.osfc43)
         if k is ControllerKind.PID:

@@ -47,9 +47,9 @@ Fig. 4.4 triggers       13                           26.8 +- 2.1 (0.5-s chord; 8
                                                      13.0 with ``heading_lag = 20`` (2-s chord)  noise-set
 Fig. 4.4 overshoot      negligible                   0.049 rad, settling 9.9 s                   reproduced
 Fig. 4.5 sigma .1-.5    fewer triggers with sigma    32.4 / 25.8 / 19.2 / 11.4                   reproduced
-Fig. 4.6 (0.5 Hz)       OSFC 11, PETC 3              OSFC 11, PETC 10.4; MSE 0.013 vs 0.005      OSFC and
-                                                                                                 ranking
-                                                                                                 reproduced
+Fig. 4.6 (0.5 Hz)       OSFC 11, PETC 3              OSFC 11, PETC 10.4; MSE 0.013 vs 0.005;     OSFC and
+                                                     PETC on the plant's own 2nd-order model     ranking
+                                                     5.0 (gains_petc_plant_model.toml)           reproduced
 Table 4.1 triggers      PETC 3/5, OSFC, PID 30/5     PETC 14.2/4.8 (100 runs 16.0/4.8; 2-s       OSFC, PID
                                                      chord 4.4/3.4), OSFC and PID 30/5           reproduced
 Table 4.1 MSE           PETC .115/.121, OSFC         PETC .038/.030, OSFC .037/.073, PID         ranking at
@@ -60,9 +60,11 @@ Fig. 4.1 (Eq. 4.3)      full left, then back; ~1 rad -0.5 rad for 2 s, back by 6
                                                      at 12 s (steering_osfc_eq_4_3.toml)         explained
 ======================  ===========================  ==========================================  =========
 
-The PETC's count is set by the heading noise through the 0.5-s chord (its relative threshold
-``sigma ||x_bar||`` shrinks to zero at the target); the seed derives the heading "from a
-series of positions", and a 2-s chord brings Fig. 4.4 and Table 4.1 to the seed's counts.  The
+The PETC's count is set by the predictor-observer gap, against a relative threshold
+``sigma ||x_bar||`` that shrinks to zero at the target.  Two things open that gap: heading noise
+through the 0.5-s chord (the seed derives the heading "from a series of positions", and a 2-s
+chord brings Fig. 4.4 and Table 4.1 to the seed's counts) and the misfit of Eq. 4.1 to this plant
+(noise-free, PETC still sends 7 times at 0.5 Hz; with the model identified on this plant, 2).  The
 seed's MSEs are pool experiments, the simulator's are 3-5 times lower for PETC.  Eq. 4.3 has no
 integral action and the printed observer gain leaves slow poles (0.926 +- 0.015j), so the heading
 is still rising at 12 s.  The Sec. 4.2.4 experimental gains are unstable on Eq. 4.1 (spectral

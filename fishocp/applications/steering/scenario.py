@@ -183,6 +183,10 @@ class SteeringScenario(Scenario):
             object.__setattr__(self, name, items)
         for name in ("frequency", "bias_max", "sample_time", "camera_rate", "settle_band"):
             _positive(name, getattr(self, name))
+        for c in self.controllers:
+            if c.model is not None and abs(c.model.dt - self.sample_time) > 1e-12 * self.sample_time:
+                raise ProblemError(f"`controllers.model` of {c.name!r} is sampled every {c.model.dt:g} s; the "
+                                   f"controllers run every `sample_time` = {self.sample_time:g} s")
         for name in ("straight", "steady_after", "heading_hold_sigmas"):
             require_nonnegative(name, getattr(self, name))
         noise = self.position_noise
