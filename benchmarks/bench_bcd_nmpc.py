@@ -1,4 +1,4 @@
-"""NMPC step time on the BCD: warm-started step vs a cold IPOPT re-solve of the same NLP (issue 7).
+"""NMPC step time on the BCD: warm-started step vs a cold IPOPT re-solve of the same NLP.
 
 Runs the closed loop of ``problems/bcd_track_5m_to_5p05m.toml`` (virtual plan, noise-free depth),
 and at every step also solves the same NLP cold from the reference-based initial point.  Prints
@@ -36,8 +36,9 @@ def main() -> None:
         x = model.equilibrium(5.0)[0]
         for k in range(steps):
             window = (ref.position[k:k + args.horizon + 1], ref.velocity[k:k + args.horizon + 1], u_ref[k:k + args.horizon])
-            w = nmpc.step(x, *window)
+            # cold first: the warm step records the applied input, which the next NLP's rate term reads
             c = nmpc.step(x, *window, cold=True)
+            w = nmpc.step(x, *window)
             warm.append(w.solve_time)
             cold.append(c.solve_time)
             iters_w.append(w.iterations)
