@@ -221,8 +221,9 @@ ITEMS: tuple[Item, ...] = (
         "times (7 with position_noise = 0).  With the second-order model identified on this simulator "
         "(0.0056 rad^2, problems/steering_identification_2nd_order.toml) and gains designed on it to Eq. 4.20's "
         "specification (problems/gains_petc_plant_model.toml), the same PETC sends 5.0 times (2 without "
-        "noise), around the seed's 3.  That design is slower here (overshoot 0.19 rad, error 0.046 rad^2), so "
-        "the Eq. 4.1 entry stays the reproduction of the figure."),
+        "noise), around the seed's 3; the same entry added to the files of Fig. 4.4 and Table 4.1 sends 8.2 "
+        "(seed 13; Eq. 4.1: 26.8) and 6.8 / 2.8 (seed 3 / 5; Eq. 4.1: 14.2 / 4.8).  That design is slower here "
+        "(overshoot 0.19 rad, error 0.046 rad^2), so the Eq. 4.1 entry stays the reproduction of the figure."),
     Item(
         "table_4_1", "Two sub-tasks (2 Hz, then 0.3 Hz): PETC, OSFC, PID", 4, "Sec. 4.2.4, Table 4.1",
         (_q("petc_triggers", "PETC transmissions per sub-task", "packets", [3, 5], "Table 4.1", close(abs=2),
