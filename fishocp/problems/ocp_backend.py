@@ -9,17 +9,15 @@ answers the original problem (its samples carry the problem's derived quantities
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
 
 from fishocp.core.errors import ConfigError
 from fishocp.core.registry import kinds, register_backend
-from fishocp.methods.min_time import CasadiOptions, check_common_options
+from fishocp.methods.min_time import CasadiOptions
 from fishocp.methods.min_time_ocp import describes_min_time_ocp
-from fishocp.methods.nlp import DEFAULT_TIME_LIMIT
 from fishocp.methods.ocp_solve import SolveSettings, solve_spec
 from fishocp.results.trajectory import TrajectorySolution
 
@@ -29,50 +27,33 @@ __all__ = ["OCPOptions", "solve_ocp"]
 
 
 @dataclass(frozen=True)
-class OCPOptions:
-    """Options of the :class:`fishocp.OCP` backends.
+class OCPOptions(CasadiOptions):
+    """Options of the :class:`fishocp.OCP` backends: those of the minimum-time backends
+    (:class:`~fishocp.methods.min_time.CasadiOptions`) with two defaults of their own.
 
     Attributes
     ----------
     intervals, steps
         Override the problem's ``intervals`` and RK4 ``steps`` (``None``: the problem's).
     refine
-        Refine the switching times of a minimum-time problem with box constraints
+        Refine the switching times of a minimum-time problem with box or path constraints
         (see :mod:`fishocp.methods.ocp_solve`); other problems ignore it.
-    arc_tolerance, smoothing, min_arc_intervals, max_intervals
-        Structure detection and mesh doubling before refinement (see :class:`~fishocp.methods.min_time.CasadiOptions`).
     tol
         NLP tolerance (finite, > 0).
-    max_iter
-        NLP iteration limit per solve.
-    time_limit
-        Wall-time limit per NLP solve, s (IPOPT: status ``time_limit``; fatrop and
-        sqpmethod have no such option).
     warm_start
         A previous solution to start from (resampled on the grid; its multipliers are
         reused when the grid is the same).
-    solver_options
-        Raw options of the NLP plugin, by name.
+
+    The other fields (``arc_tolerance``, ``smoothing``, ``min_arc_intervals``,
+    ``max_intervals``, ``max_iter``, ``time_limit``, ``solver_options``) are as in
+    :class:`~fishocp.methods.min_time.CasadiOptions`.
     """
 
     intervals: int | None = None
-    steps: int | None = None
-    refine: bool = True
-    arc_tolerance: float = 1e-3
-    smoothing: float = 1e-3
-    min_arc_intervals: int = 3
-    max_intervals: int = 1600
     tol: float = 1e-8
-    max_iter: int = 3000
-    time_limit: float = DEFAULT_TIME_LIMIT
-    warm_start: TrajectorySolution | None = None
-    solver_options: Mapping[str, Any] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        check_common_options(self)
 
 
-def _settings(problem: OCP, opts: Any) -> SolveSettings:
+def _settings(problem: OCP, opts: CasadiOptions) -> SolveSettings:
     return SolveSettings(
         intervals=opts.intervals if opts.intervals is not None else problem.intervals,
         method=problem.method, integrator=problem.integrator,
@@ -83,7 +64,7 @@ def _settings(problem: OCP, opts: Any) -> SolveSettings:
         solver_options=dict(opts.solver_options))
 
 
-def solve_ocp(problem: OCP, opts: Any, plugin: str, answer: Any = None) -> TrajectorySolution:
+def solve_ocp(problem: OCP, opts: CasadiOptions, plugin: str, answer: Any = None) -> TrajectorySolution:
     """Solve ``problem`` with ``plugin``; the solution answers ``answer`` (default the problem itself)."""
     start = time.perf_counter()
     spec = problem.spec
@@ -119,14 +100,7 @@ def _ocp_sqp(problem: OCP, options: OCPOptions) -> TrajectorySolution:
 def solve_min_time_problem(problem: Any, options: CasadiOptions, plugin: str) -> TrajectorySolution:
     """Solve a problem that describes itself by ``ocp()`` through :class:`fishocp.OCP`."""
     ocp = OCP.from_min_time(problem.ocp(), intervals=options.intervals, steps=options.steps)
-    return solve_ocp(ocp, _as_ocp_options(options), plugin, answer=problem)
-
-
-def _as_ocp_options(o: CasadiOptions) -> OCPOptions:
-    return OCPOptions(intervals=o.intervals, steps=o.steps, refine=o.refine, arc_tolerance=o.arc_tolerance,
-                      smoothing=o.smoothing, min_arc_intervals=o.min_arc_intervals, max_intervals=o.max_intervals,
-                      tol=o.tol, max_iter=o.max_iter, time_limit=o.time_limit, warm_start=o.warm_start,
-                      solver_options=o.solver_options)
+    return solve_ocp(ocp, options, plugin, answer=problem)
 
 
 @register_backend("ipopt", supports=describes_min_time_ocp, options=CasadiOptions, requires=("casadi",), priority=10)
