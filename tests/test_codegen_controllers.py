@@ -21,16 +21,16 @@ PRECISIONS = ("float64", "float32")
 STEPS = 1500
 
 
-# float32 observer/predictor states of the steering model: the realization of Eq. 4.1 is so
-# ill-conditioned (cond(I - A + L C) ~ 6e4) that float32 rounding -- of the constants alone,
-# ~3.5e-5 of the state's size, and of the arithmetic, of the same order -- moves the observer
-# state by 2e-5..5e-5 of its size over a run.  The outputs (the servo commands) meet 1e-5 of
-# the size of their summands; the states are held to this looser bound (README, float32 caveats).
-STATE_RTOL32 = 1e-4
+# float32 observer/predictor states: the generated float32 code runs them in the orthogonal
+# Schur basis of A (fishocp.io.codegen.coordinates); in the original coordinates of Eq. 4.1,
+# a companion-like realization, rounding its first row to float32 alone moved the observer
+# state by 5.3e-5 of its size.  States are read back with the generated *_get_state.
 
 
-def state_rtol(precision):
-    return RTOL[precision] if precision == "float64" else STATE_RTOL32
+def _get_state(so, name, R, n, st):
+    out = (R * n)()
+    getattr(so, name)(ctypes.byref(st), out)
+    return out[:]
 
 
 # ------------------------------------------------------------------ OSFC from a gain solution (Eq. 4.2-4.7)
@@ -82,7 +82,7 @@ def test_osfc_matches_the_closed_loop_of_the_gain_solution(gain_solution, osfc_l
         cu.append(u_c)
         pu.append(out[p:])
         s = Acl @ s + Bcl @ r
-        cx.append(st.x_hat[:])
+        cx.append(_get_state(so, f"{prefix}_get_state", R, n, st))
         px.append(s[n:2 * n])
         terms = np.abs(gain_solution.gain) @ np.abs(s[n:2 * n])
         if gain_solution.H is not None:
@@ -94,16 +94,20 @@ def test_osfc_matches_the_closed_loop_of_the_gain_solution(gain_solution, osfc_l
     assert scaled_error(cx, px) <= RTOL[precision]
 
 
+# (precision, state coordinates): the defaults, and float64 in the Schur basis (the transform's own check)
+HELD = (("float64", "auto"), ("float32", "auto"), ("float64", "schur"))
+
+
 @pytest.fixture(scope="module")
 def osfc_held_libs(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("osfc_held")
-    return {p: compile_library(OSFC(), tmp, p) for p in PRECISIONS}
+    return {(p, t): compile_library(OSFC(), tmp / t, p, transform=t) for p, t in HELD}
 
 
-@pytest.mark.parametrize("precision", PRECISIONS)
-def test_osfc_remote_side_matches_fishocp_osfc_over_a_lossy_channel(osfc_held_libs, precision):
+@pytest.mark.parametrize(("precision", "transform"), HELD)
+def test_osfc_remote_side_matches_fishocp_osfc_over_a_lossy_channel(osfc_held_libs, precision, transform):
     """Eq. 4.21: the remote computes the bias every slot; the robot holds the last one that arrived."""
-    lib, so = osfc_held_libs[precision]
+    lib, so = osfc_held_libs[precision, transform]
     R = real(precision)
     py = OSFC()
     st = _osfc_struct(R, 3, 1, 1)()
@@ -133,9 +137,10 @@ def test_osfc_remote_side_matches_fishocp_osfc_over_a_lossy_channel(osfc_held_li
         scale = max(scale, float(K @ np.abs(py.observer.xbar)) + abs(py.gains.H * py.observer.q3))
         cu.append(min(max(u[0], -0.5), 0.5))
         pu.append(min(max(packet.u, -0.5), 0.5))
-        cx.append(st.x_hat[:])
+        cx.append(_get_state(so, "osfc_get_state", R, 3, st))
         px.append(py.observer.xbar.copy())
-    assert scaled_error(cx, px) <= state_rtol(precision)
+    assert lib.info["transform"] == ("schur" if precision == "float32" or transform == "schur" else "original")
+    assert scaled_error(cx, px) <= RTOL[precision]
     assert scaled_error(cu, pu, scale) <= RTOL[precision]
 
 
@@ -279,16 +284,16 @@ def test_petc_robot_and_remote_match_python(petc_libs, precision):
         pu.append(u)
         K = np.abs(np.asarray(py.gains.K))
         scale_u = max(scale_u, float(K @ np.abs(py.robot.z)) + abs(py.gains.H * py.robot.q))
-        cz.append([*robot.z[:], robot.q])
+        cz.append([*_get_state(so, "petc_robot_get_state", R, 3, robot), robot.q])
         pz.append([*py.robot.z, py.robot.q])
-        cx.append([*remote.x_bar[:], remote.q3])
+        cx.append([*_get_state(so, "petc_remote_get_state", R, 3, remote), remote.q3])
         px.append([*py.observer.xbar, py.observer.q3])
     assert arrived > 200 and sent_py > 300
     if precision == "float64":
         assert sent_c == sent_py
     assert scaled_error(cu, pu, scale_u) <= RTOL[precision]
-    assert scaled_error(cz, pz) <= state_rtol(precision)
-    assert scaled_error(cx, px) <= state_rtol(precision)
+    assert scaled_error(cz, pz) <= RTOL[precision]
+    assert scaled_error(cx, px) <= RTOL[precision]
 
 
 def test_petc_robot_refuses_packets_from_the_future_or_too_old(petc_libs):

@@ -53,14 +53,16 @@ def generate(obj: Any, precision: Precision | str = Precision.FLOAT64, prefix: s
             raise NoSolution(f"gain set {obj.name or '(unnamed)'} failed ({obj.status.value}: {obj.message}); "
                              "there is nothing to generate")
         spec = ObserverFeedback.from_solution(obj, u_max=options.pop("u_max", None), names=options.pop("names", ()))
+        transform = options.pop("transform", "auto")
         _no_more(options)
-        return generate_osfc(spec, precision, prefix or obj.name or "osfc")
+        return generate_osfc(spec, precision, prefix or obj.name or "osfc", transform)
     if isinstance(obj, OSFC):
         from .osfc import ObserverFeedback, generate_osfc
 
         spec = ObserverFeedback.from_osfc(obj, u_max=options.pop("u_max", 0.5), names=options.pop("names", ()))
+        transform = options.pop("transform", "auto")
         _no_more(options)
-        return generate_osfc(spec, precision, prefix or "osfc")
+        return generate_osfc(spec, precision, prefix or "osfc", transform)
     if isinstance(obj, PETC):
         from .petc import generate_petc
 
@@ -108,7 +110,10 @@ def export_c(obj: Any, directory: str | os.PathLike[str], *, precision: Precisio
         Replace an existing ``directory``.
     **options
         Per kind: ``u_max`` (input bound, rad; OSFC/PETC/PID), ``anti_windup`` (PID),
-        ``history`` (PETC), ``steps`` (model RK4 sub-steps), ``names``.
+        ``history`` (PETC), ``steps`` (model RK4 sub-steps), ``names``, ``transform``
+        (OSFC/PETC state coordinates: ``"auto"`` -- the orthogonal Schur basis of ``A`` for
+        float32, the original coordinates for float64 --, ``"schur"`` or ``"original"``;
+        see :mod:`fishocp.io.codegen.coordinates`).
 
     Returns
     -------

@@ -20,6 +20,7 @@ import numpy as np
 
 from fishocp.core.errors import NoSolution, ProblemError
 
+from .coordinates import StateTransform, convert_function, state_transform, transform_lines
 from .cwriter import CTypes, Precision, banner, c_array, c_identifier, guard_name, name_list, names_block
 from .library import LibraryFiles
 
@@ -167,8 +168,11 @@ def _sat_lines(ct: CTypes, prefix: str, var: str, idx: str) -> list[str]:
 
 
 def generate_osfc(spec: ObserverFeedback, precision: Precision | str = Precision.FLOAT64,
-                  prefix: str = "osfc") -> LibraryFiles:
+                  prefix: str = "osfc", transform: StateTransform | str = StateTransform.AUTO) -> LibraryFiles:
     """The OSFC library ``<prefix>.h`` / ``<prefix>.c`` for ``spec``.
+
+    ``transform`` picks the coordinates the observer runs in (:mod:`.coordinates`; ``auto``:
+    the orthogonal Schur basis of ``A`` for float32, the original ones for float64).
 
     Raises
     ------
@@ -181,6 +185,11 @@ def generate_osfc(spec: ObserverFeedback, precision: Precision | str = Precision
     n, m, p = spec.n, spec.m, spec.p
     R, P = f"{prefix}_real", prefix.upper()
     straight = straight_vector(spec.A, spec.C[0]) if (m, p) == (1, 1) else None
+    co = state_transform(spec.A, prec, transform)
+    A, B, C, K, L = co.similar(spec.A), co.state(spec.B), co.read(spec.C), co.read(spec.K), co.state(spec.L)
+    if straight is not None:
+        straight = co.state(straight)
+    tr_h, tr_c = transform_lines(prefix, R, co, prec)
     has_h, has_kd, has_sat = spec.H is not None, spec.Kd is not None, spec.u_max is not None
     names_h, names_c = names_block(prefix, [("STATE", spec.state_names), ("INPUT", spec.input_names),
                                             ("OUTPUT", spec.output_names)])
@@ -193,8 +202,8 @@ def generate_osfc(spec: ObserverFeedback, precision: Precision | str = Precision
          f"typedef {ct.real} {R};", "",
          f"#define {P}_DT {ct.lit(spec.dt)}  /* sample time, s */",
          f"#define {P}_HAS_INTEGRATOR {int(has_h)}", f"#define {P}_HAS_REFERENCE_GAIN {int(has_kd)}",
-         f"#define {P}_HAS_INPUT_BOUND {int(has_sat)}", *names_h, "",
-         "/* controller state: observer estimate, integrator of y - r, last applied input */",
+         f"#define {P}_HAS_INPUT_BOUND {int(has_sat)}", *names_h, "", *tr_h, "",
+         "/* controller state: observer estimate (x~ = T x_hat, see above), integrator of y - r, last applied input */",
          "typedef struct {",
          f"    {R} x_hat[{n}];",
          f"    {R} q[{p}];",
@@ -202,8 +211,10 @@ def generate_osfc(spec: ObserverFeedback, precision: Precision | str = Precision
          f"}} {prefix}_state;", "",
          "/* zero estimate, integrator and input */",
          f"void {prefix}_init({prefix}_state *s);",
-         "/* task divider: restart the observer at x_hat0 (n entries) and the integrator at 0 */",
-         f"void {prefix}_reset({prefix}_state *s, const {R} x_hat0[{n}]);"]
+         "/* task divider: restart the observer at x_hat0 (n entries, original coordinates) and the integrator at 0 */",
+         f"void {prefix}_reset({prefix}_state *s, const {R} x_hat0[{n}]);",
+         "/* the observer estimate in the original coordinates: x_hat = T^T x~ */",
+         f"void {prefix}_get_state(const {prefix}_state *s, {R} x_hat[{n}]);"]
     if straight is not None:
         h += ["/* restart at the straight-swimming state for output error y (Sec. 4.2.2) */",
               f"void {prefix}_reset_straight({prefix}_state *s, {R} y);"]
@@ -216,11 +227,13 @@ def generate_osfc(spec: ObserverFeedback, precision: Precision | str = Precision
           "", f"#endif /* {guard} */"]
     c = [banner(f"Observer-based state feedback (OSFC), implementation; see {prefix}.h.", GENERATOR),
          "", f'#include "{prefix}.h"', "", *names_c, "",
-         "/* model x(k+1) = A x + B u, y = C x + D u (row-major) and gains */",
-         c_array(R, f"{prefix}_A", spec.A, prec), c_array(R, f"{prefix}_B", spec.B, prec),
-         c_array(R, f"{prefix}_C", spec.C, prec), c_array(R, f"{prefix}_D", spec.D, prec),
-         "/* feedback gain, u = -K x convention (Eq. 4.3 / 4.7) */", c_array(R, f"{prefix}_K", spec.K, prec),
-         "/* observer gain (Eq. 4.2 / 4.14) */", c_array(R, f"{prefix}_L", spec.L, prec)]
+         *tr_c, "", *convert_function(prefix, R, co, f"{prefix}_to_internal", True), "",
+         *convert_function(prefix, R, co, f"{prefix}_to_original", False), "",
+         "/* model x~(k+1) = A x~ + B u, y = C x~ + D u in the coordinates above (T A T^T, T B, C T^T; row-major) */",
+         c_array(R, f"{prefix}_A", A, prec), c_array(R, f"{prefix}_B", B, prec),
+         c_array(R, f"{prefix}_C", C, prec), c_array(R, f"{prefix}_D", spec.D, prec),
+         "/* feedback gain, u = -K x convention (Eq. 4.3 / 4.7), K T^T */", c_array(R, f"{prefix}_K", K, prec),
+         "/* observer gain (Eq. 4.2 / 4.14), T L */", c_array(R, f"{prefix}_L", L, prec)]
     if has_h:
         c += ["/* integral gain (Eq. 4.7) */", c_array(R, f"{prefix}_H", spec.H, prec)]
     if has_kd:
@@ -228,14 +241,17 @@ def generate_osfc(spec: ObserverFeedback, precision: Precision | str = Precision
     if has_sat:
         c += ["/* input bound |u| <= u_max */", c_array(R, f"{prefix}_u_max", spec.u_max, prec)]
     if straight is not None:
-        c += ["/* straight-swimming direction, C v = 1 (Sec. 4.2.2) */", c_array(R, f"{prefix}_straight", straight, prec)]
+        c += ["/* straight-swimming direction, C v = 1 (Sec. 4.2.2), T v */",
+              c_array(R, f"{prefix}_straight", straight, prec)]
     c += ["", f"void {prefix}_init({prefix}_state *s)", "{", "    int i;",
           f"    for (i = 0; i < {n}; ++i) {{ s->x_hat[i] = 0; }}",
           f"    for (i = 0; i < {p}; ++i) {{ s->q[i] = 0; }}",
           f"    for (i = 0; i < {m}; ++i) {{ s->u[i] = 0; }}", "}", "",
           f"void {prefix}_reset({prefix}_state *s, const {R} x_hat0[{n}])", "{", "    int i;",
-          f"    for (i = 0; i < {n}; ++i) {{ s->x_hat[i] = x_hat0[i]; }}",
-          f"    for (i = 0; i < {p}; ++i) {{ s->q[i] = 0; }}", "}", ""]
+          f"    {prefix}_to_internal(x_hat0, s->x_hat);",
+          f"    for (i = 0; i < {p}; ++i) {{ s->q[i] = 0; }}", "}", "",
+          f"void {prefix}_get_state(const {prefix}_state *s, {R} x_hat[{n}])", "{",
+          f"    {prefix}_to_original(s->x_hat, x_hat);", "}", ""]
     if straight is not None:
         c += [f"void {prefix}_reset_straight({prefix}_state *s, {R} y)", "{", "    int i;",
               f"    for (i = 0; i < {n}; ++i) {{ s->x_hat[i] = {prefix}_straight[i] * y; }}",
@@ -275,7 +291,7 @@ def generate_osfc(spec: ObserverFeedback, precision: Precision | str = Precision
           f"    {prefix}_output(s, r, u);", f"    {prefix}_update(s, u, y, r);", "}"]
     info = {"n": n, "m": m, "p": p, "dt": spec.dt, "states": list(spec.state_names),
             "inputs": list(spec.input_names), "outputs": list(spec.output_names), "integrator": has_h,
-            "reference_gain": has_kd, "u_max": None if spec.u_max is None else spec.u_max.tolist(),
+            "reference_gain": has_kd, "transform": co.kind.value, "T": co.T.tolist(), "u_max": None if spec.u_max is None else spec.u_max.tolist(),
             "state_struct": f"{prefix}_state", "step": f"{prefix}_step"}
     return LibraryFiles(kind="osfc", prefix=prefix, precision=prec,
                         files={f"{prefix}.h": "\n".join(h), f"{prefix}.c": "\n".join(c)},

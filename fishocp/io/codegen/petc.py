@@ -26,6 +26,7 @@ import numpy as np
 from fishocp.core.errors import ProblemError
 from fishocp.core.validation import require_int
 
+from .coordinates import StateTransform, convert_function, state_transform
 from .cwriter import CTypes, Precision, banner, c_array, c_identifier, guard_name, names_block
 from .library import LibraryFiles
 from .osfc import default_names, straight_vector
@@ -41,17 +42,19 @@ def _predictor_functions(pre: str, T: str, R: str, n: int, hist: int, public: bo
     c = [f"{st}void {pre}_init({T} *s)", "{", "    int i;",
          f"    for (i = 0; i < {n}; ++i) {{ s->z[i] = 0; }}",
          f"    for (i = 0; i < {hist}; ++i) {{ s->history[i] = 0; }}",
-         "    s->q = 0;", "    s->pending_y = 0;", "    s->pending = 0;", "    s->k = 0;", "}", "",
-         f"{st}void {pre}_reset({T} *s, long k, const {R} z0[{n}], {R} q0)", "{", "    int i;",
-         f"    for (i = 0; i < {n}; ++i) {{ s->z[i] = z0[i]; }}",
-         "    s->q = q0;", "    s->pending = 0;", "    s->pending_y = 0;", "    s->k = k;", "}", "",
-         f"{st}void {pre}_reset_straight({T} *s, long k, {R} y)", "{", f"    {R} z0[{n}];", "    int i;",
-         f"    for (i = 0; i < {n}; ++i) {{ z0[i] = PETC_STRAIGHT[i] * y; }}",
-         f"    {pre}_reset(s, k, z0, 0);", "}", "",
+         "    s->q = 0;", "    s->pending_y = 0;", "    s->pending = 0;", "    s->k = 0;", "}", ""]
+    if public:  # the mirror is reset only to the straight state and read through the remote's struct
+        c += [f"void {pre}_reset({T} *s, long k, const {R} z0[{n}], {R} q0)", "{",
+              "    to_internal(z0, s->z);",
+              "    s->q = q0;", "    s->pending = 0;", "    s->pending_y = 0;", "    s->k = k;", "}", "",
+              f"void {pre}_get_state(const {T} *s, {R} z[{n}])", "{", "    to_original(s->z, z);", "}", ""]
+    c += [f"{st}void {pre}_reset_straight({T} *s, long k, {R} y)", "{", "    int i;",
+         f"    for (i = 0; i < {n}; ++i) {{ s->z[i] = PETC_STRAIGHT[i] * y; }}",
+         "    s->q = 0;", "    s->pending = 0;", "    s->pending_y = 0;", "    s->k = k;", "}", "",
          f"{st}int {pre}_receive({T} *s, const PETC_PACKET *pkt, long k)", "{",
          f"    {R} z[{n}], next[{n}], acc;", "    long j;", "    int i, l;",
          f"    if (pkt->k > k || k - pkt->k > {hist}) {{ return -1; }}",
-         f"    for (i = 0; i < {n}; ++i) {{ z[i] = pkt->x_bar[i]; }}",
+         "    to_internal(pkt->x_bar, z);  /* packets carry the original coordinates */",
          "    s->q = pkt->q3;",
          "    /* propagate a delayed packet with the inputs applied since it was sent (Eq. 4.15-4.16) */",
          "    for (j = pkt->k; j < k; ++j) {",
@@ -87,21 +90,24 @@ def _predictor_functions(pre: str, T: str, R: str, n: int, hist: int, public: bo
 def _constants(prefix: str, R: str, prec: Precision, A: np.ndarray, b: np.ndarray, c: np.ndarray, K: np.ndarray,
                H: float, straight: np.ndarray, u_max: float | None, L: np.ndarray | None) -> list[str]:
     ct = CTypes(prec)
-    out = ["/* model x(k+1) = A x + B u, y = C x (Eq. 4.1, row-major) */",
+    out = ["/* model x~(k+1) = A x~ + B u, y = C x~ (Eq. 4.1 in the coordinates x~ = T x: T A T^T, T B, C T^T;",
+           "   row-major) */",
            c_array(R, "PETC_A", A, prec), c_array(R, "PETC_B", b, prec), c_array(R, "PETC_C", c, prec),
-           "/* u = -K z + H q (Eq. 4.18, gains Eq. 4.20) */", c_array(R, "PETC_K", K, prec),
+           "/* u = -K z + H q (Eq. 4.18, gains Eq. 4.20; K T^T) */", c_array(R, "PETC_K", K, prec),
            f"static const {R} PETC_H = {ct.lit(H)};",
-           "/* straight-swimming direction, C v = 1: the task divider's reset state per unit error (Sec. 4.2.2) */",
+           "/* straight-swimming direction, C v = 1: the task divider's reset state per unit error (Sec. 4.2.2);",
+           "   T v */",
            c_array(R, "PETC_STRAIGHT", straight, prec)]
     if u_max is not None:
         out.append(f"static const {R} PETC_U_MAX = {ct.lit(u_max)};  /* servo bound, rad */")
     if L is not None:
-        out += ["/* observer gain (Eq. 4.14) */", c_array(R, "PETC_L", L, prec)]
+        out += ["/* observer gain (Eq. 4.14; T L) */", c_array(R, "PETC_L", L, prec)]
     return out
 
 
 def generate_petc(controller: Any, precision: Precision | str = Precision.FLOAT64, prefix: str = "petc", *,
-                  u_max: float | None = 0.5, history: int = 64, names: Sequence[Sequence[str]] = ()) -> LibraryFiles:
+                  u_max: float | None = 0.5, history: int = 64, names: Sequence[Sequence[str]] = (),
+                  transform: StateTransform | str = StateTransform.AUTO) -> LibraryFiles:
     """Robot and remote sides of a :class:`fishocp.PETC` (any SISO model it runs, default Eq. 4.1).
 
     Parameters
@@ -115,6 +121,11 @@ def generate_petc(controller: Any, precision: Precision | str = Precision.FLOAT6
     history
         Samples of applied inputs the robot keeps to propagate delayed packets (>= 1);
         a packet older than that is refused by ``receive``.
+    transform
+        State coordinates of the predictors and the observer (:mod:`.coordinates`; ``auto``:
+        the orthogonal Schur basis of ``A`` for float32, the original ones for float64).
+        Packets and every state crossing the API stay in the original coordinates; the
+        trigger rule Eq. 4.19 is unchanged because ``T`` is orthogonal.
 
     Raises
     ------
@@ -138,6 +149,8 @@ def generate_petc(controller: Any, precision: Precision | str = Precision.FLOAT6
     straight = straight_vector(A, c)
     if straight is None:
         raise ProblemError("the model has no straight-swimming direction (C v = 0 for the eigenvalue nearest 1)")
+    co = state_transform(A, prec, transform)
+    A, b, c, K, L, straight = co.similar(A), co.state(b), co.read(c), co.read(K), co.state(L), co.state(straight)
     sx, su, sy = default_names(controller.model, n, 1, 1, names)
     R, P = f"{prefix}_real", prefix.upper()
     has_sat = u_max is not None
@@ -152,8 +165,17 @@ def generate_petc(controller: Any, precision: Precision | str = Precision.FLOAT6
              f"#define {P}_SIGMA {ct.lit(sigma)}  /* trigger threshold of Eq. 4.19 */",
              f"#define {P}_HISTORY {hist}  /* samples of applied inputs kept by a predictor */",
              f"#define {P}_HAS_INPUT_BOUND {int(has_sat)}", *names_h, "",
+             f"/* State coordinates: {co.kind.value}.  The predictor and observer states in the structs below are",
+             "   x~ = T x (T orthogonal, T^-1 = T^T"
+             + (", here the identity" if co.identity else ", the real Schur basis of A: Z^T in A = Z S Z^T") + ");",
+             "   every state passed to or returned by a function, and every packet, is in the model's original",
+             "   coordinates x.  Norms are the same in both (Eq. 4.19). */",
+             f"#define {P}_HAS_TRANSFORM {int(not co.identity)}",
+             "/* x~ = T x, row-major */", c_array(R, f"{prefix}_T", co.T, prec),
+             "/* x = T_INV x~ = T^T x~, row-major */", c_array(R, f"{prefix}_T_INV", co.T_inv, prec), "",
              "/* what the remote side sends (Sec. 4.2.2): sample k, observer state, Integrator-3, output error */",
-             "typedef struct {", "    long k;", f"    {R} x_bar[{n}];", f"    {R} q3;", f"    {R} y;", f"}} {PK};", "",
+             "typedef struct {", "    long k;", f"    {R} x_bar[{n}];  /* original coordinates */", f"    {R} q3;",
+             f"    {R} y;", f"}} {PK};", "",
              "/* a predictor side (Eq. 4.15-4.16): Predictor-i z, Integrator-i q, the inputs it applied */",
              "typedef struct {", f"    {R} z[{n}];", f"    {R} q;", f"    {R} pending_y;", "    int pending;",
              f"    {R} history[{hist}];", "    long k;", f"}} {TR};", "",
@@ -173,6 +195,8 @@ def generate_petc(controller: Any, precision: Precision | str = Precision.FLOAT6
                f"void {prefix}_robot_reset({TR} *s, long k, const {R} z0[{n}], {R} q0);",
                "/* task divider: restart at sample k at the straight-swimming state of output error y (Sec. 4.2.2) */",
                f"void {prefix}_robot_reset_straight({TR} *s, long k, {R} y);",
+               "/* Predictor-1 in the original coordinates: z = T^T z~ */",
+               f"void {prefix}_robot_get_state(const {TR} *s, {R} z[{n}]);",
                "/* a packet arrives at sample k: z, q := x_bar, q3 propagated to k (Eq. 4.15-4.16);",
                f"   returns 0, or -1 (ignored) for a packet from the future or older than {P}_HISTORY samples */",
                f"int {prefix}_robot_receive({TR} *s, const {PK} *pkt, long k);",
@@ -184,8 +208,10 @@ def generate_petc(controller: Any, precision: Precision | str = Precision.FLOAT6
                f"{R} {prefix}_robot_step({TR} *s);", "", f"#endif /* {rg} */"]
     consts = _constants(prefix, R, prec, A, b, c, K, H, straight, u_max, None)
     pred = _predictor_functions(f"{prefix}_robot", TR, R, n, hist, True, has_sat)
+    conv = [*convert_function(prefix, R, co, "to_internal", True), "",
+            *convert_function(prefix, R, co, "to_original", False), ""]
     robot_c = [banner(f"PETC, robot side, implementation; see {prefix}_robot.h.", GENERATOR), "",
-               f'#include "{prefix}_robot.h"', "", "#define PETC_PACKET " + PK, "", *names_c, "", *consts, "",
+               f'#include "{prefix}_robot.h"', "", "#define PETC_PACKET " + PK, "", *names_c, "", *consts, "", *conv,
                *[line.replace(f"{R} {prefix}_robot_bounded", f"static {R} {prefix}_robot_bounded") for line in pred],
                "", f"{R} {prefix}_robot_step({TR} *s)", "{", f"    {R} u = {prefix}_robot_bounded(s);",
                f"    {prefix}_robot_advance(s, u);", "    return u;", "}"]
@@ -200,6 +226,8 @@ def generate_petc(controller: Any, precision: Precision | str = Precision.FLOAT6
                 f"void {prefix}_remote_init({TM} *s);",
                 "/* task divider: observer and mirror restart at the straight-swimming state for y, q3 = 0 */",
                 f"void {prefix}_remote_reset({TM} *s, long k, {R} y);",
+                "/* the observer in the original coordinates: x_bar = T^T x~ */",
+                f"void {prefix}_remote_get_state(const {TM} *s, {R} x_bar[{n}]);",
                 "/* Eq. 4.19: returns 1 and fills pkt when ||z_2 - x_bar|| > sigma ||x_bar||, else 0 */",
                 f"int {prefix}_remote_packet({TM} *s, long k, {R} y, {PK} *pkt);",
                 "/* the channel acknowledged pkt at sample k: the mirror receives it as the robot did */",
@@ -212,7 +240,7 @@ def generate_petc(controller: Any, precision: Precision | str = Precision.FLOAT6
     mpred = _predictor_functions("mirror", TR, R, n, hist, False, has_sat)
     remote_c = [banner(f"PETC, remote side, implementation; see {prefix}_remote.h.", GENERATOR), "",
                 "#include <math.h>", f'#include "{prefix}_remote.h"', "", "#define PETC_PACKET " + PK, "",
-                *consts_r, "", *mpred, "",
+                *consts_r, "", *conv, *mpred, "",
                 f"void {prefix}_remote_init({TM} *s)", "{", "    int i;",
                 f"    for (i = 0; i < {n}; ++i) {{ s->x_bar[i] = 0; }}", "    s->q3 = 0;",
                 "    s->error = 0;", "    s->bound = 0;", "    mirror_init(&s->mirror);", "}", "",
@@ -225,8 +253,10 @@ def generate_petc(controller: Any, precision: Precision | str = Precision.FLOAT6
                 "        x2 += s->x_bar[i] * s->x_bar[i];", "    }",
                 f"    s->error = {ct.sqrt}(e2);", f"    s->bound = {ct.lit(sigma)} * {ct.sqrt}(x2);",
                 "    if (!(s->error > s->bound)) { return 0; }",
-                "    pkt->k = k;", f"    for (i = 0; i < {n}; ++i) {{ pkt->x_bar[i] = s->x_bar[i]; }}",
+                "    pkt->k = k;", "    to_original(s->x_bar, pkt->x_bar);",
                 "    pkt->q3 = s->q3;", "    pkt->y = y;", "    return 1;", "}", "",
+                f"void {prefix}_remote_get_state(const {TM} *s, {R} x_bar[{n}])", "{",
+                "    to_original(s->x_bar, x_bar);", "}", "",
                 f"int {prefix}_remote_deliver({TM} *s, const {PK} *pkt, long k)", "{",
                 "    return mirror_receive(&s->mirror, pkt, k);", "}", "",
                 f"{R} {prefix}_remote_mirror_input(const {TM} *s)", "{", "    return mirror_bounded(&s->mirror);", "}",
@@ -242,6 +272,7 @@ def generate_petc(controller: Any, precision: Precision | str = Precision.FLOAT6
                 "    s->q3 += y;  /* Eq. 4.17 */", "}"]
     info = {"n": n, "m": 1, "p": 1, "dt": dt, "sigma": sigma, "history": hist, "u_max": u_max,
             "states": list(sx), "inputs": list(su), "outputs": list(sy),
+            "transform": co.kind.value, "T": co.T.tolist(),
             "robot": f"{prefix}_robot_step", "remote": f"{prefix}_remote_packet"}
     files = {f"{prefix}_types.h": "\n".join(types), f"{prefix}_robot.h": "\n".join(robot_h),
              f"{prefix}_robot.c": "\n".join(robot_c), f"{prefix}_remote.h": "\n".join(remote_h),
