@@ -63,8 +63,67 @@ def test_mpc_plan_matches_osqp_from_python(mpc_problem, mpc_libs, precision):
             d_py.append(np.abs(plan.inputs - star).max())
         active += bool(np.any(np.abs(plan.inputs) > 0.5 - 1e-3))
         u_prev = float(plan.inputs[0])
+    print(f"MPC {precision}: |C - Python| <= {max(d_cpy) / eps:.3g} eps (median {np.median(d_cpy) / eps:.3g}); "
+          f"to the optimum C {max(d_c) / eps:.3g} eps, Python {max(d_py) / eps:.3g} eps")
     assert active > 100                                  # the servo bound is active in many steps
-    assert max(d_cpy) <= 50 * eps                        # measured: ~21 eps at most
+    assert max(d_cpy) <= 50 * eps                        # measured: 29 eps at most (median 1e-3 eps)
+    assert max(d_c) <= 1.5 * max(d_py) + 10 * eps        # C is as close to the optimum as Python's OSQP
+
+
+RATE_MAX = 0.2   # rad per sample
+
+
+@pytest.fixture(scope="module")
+def rate_problem():
+    return EventTriggeredMPC(rate_max=RATE_MAX)  # Table 4.1's MPC with |u_k - u_{k-1}| <= rate_max
+
+
+@pytest.fixture(scope="module")
+def rate_libs(rate_problem, tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("mpc_rate")
+    return {p: compile_library(rate_problem, tmp, p) for p in ("float64", "float32")}
+
+
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+def test_rate_bounded_mpc_matches_osqp_from_python_in_closed_loop(rate_problem, rate_libs, precision):
+    """The rate bound's rows depend on the previous input (parameter ``u_prev``): 1000 closed-loop solves.
+
+    The model Eq. 4.6 runs with the Python plan's first input and process noise; every 50
+    samples the heading error jumps (a new reference), so both bounds are active often.
+    """
+    from fishocp.control.mpc.problem import augmented_model
+
+    lib, so = rate_libs[precision]
+    R = real(precision)
+    assert [name for name, _, _ in lib.info["params"]] == ["x0", "u_prev"]
+    ctrl = rate_problem.compile()
+    qp = affine_qp(rate_problem)
+    Aa, Ba = augmented_model(rate_problem.model)
+    so.mpc_init()
+    rng = np.random.default_rng(0)
+    x, u_prev, N, eps = np.zeros(4), 0.0, rate_problem.horizon, rate_problem.eps
+    d_cpy, d_c, d_py, rate_active, bound_active = [], [], [], 0, 0
+    for k in range(STEPS):
+        if k % 50 == 0:
+            x[:3] += rng.normal(size=3)
+        status, plan = ctrl.solve(x, u_prev)
+        out, it = (R * N)(), ctypes.c_int()
+        st = so.mpc_solve(arr(R, np.r_[x, u_prev]), out, ctypes.byref(it))
+        assert status.has_solution and st == 1, (k, status, st, it.value)
+        c_plan = np.array(out[:])
+        d_cpy.append(np.abs(c_plan - plan.inputs).max())
+        if k % 10 == 0:
+            star = _exact(qp, np.r_[x, u_prev])
+            d_c.append(np.abs(c_plan - star).max())
+            d_py.append(np.abs(plan.inputs - star).max())
+        rate_active += bool(np.any(np.abs(np.diff(np.r_[u_prev, plan.inputs])) > RATE_MAX - 1e-3))
+        bound_active += bool(np.any(np.abs(plan.inputs) > rate_problem.bias_max - 1e-3))
+        u_prev = float(plan.inputs[0])
+        x = Aa @ x + Ba[:, 0] * u_prev + np.r_[rng.normal(size=3) * 0.05, 0.0]
+    print(f"rate-bounded MPC {precision}: |C - Python| <= {max(d_cpy) / eps:.3g} eps (median "
+          f"{np.median(d_cpy) / eps:.3g}); to the optimum C {max(d_c) / eps:.3g} eps, Python {max(d_py) / eps:.3g} eps")
+    assert rate_active > 300 and bound_active > 100
+    assert max(d_cpy) <= 50 * eps                        # measured: 11 eps (float64), 21 eps (float32)
     assert max(d_c) <= 1.5 * max(d_py) + 10 * eps        # C is as close to the optimum as Python's OSQP
 
 

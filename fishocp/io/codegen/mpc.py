@@ -21,9 +21,13 @@ Python solver does -- in embedded mode 1 ``rho`` would stay at its initial 0.1 a
 steering QP then hits the iteration limit), plus ``<prefix>.c``: ``<prefix>_solve(p, out)``
 forms ``q, l, u``, calls ``osqp_update_data_vec`` and ``osqp_solve`` (warm-started from the
 previous solution, as the Python controller is) and returns OSQP's status.  The ``rho``
-adaptation runs every 25 iterations (OSQP's default interval depends on the measured
-setup time, which would make the generated workspace differ from run to run); both
-solvers stop at the same tolerances, after slightly different iteration counts.
+adaptation is pinned to OSQP 1.x's iteration-based default (every 50 iterations), the
+setting the Python controller runs with, so that the workspace never depends on a measured
+setup time and both solvers take the same iterations up to rounding.
+
+An input-rate bound (``EventTriggeredMPC(rate_max=...)``, ``|u_k - u_{k-1}| <= rate_max``)
+adds the rows ``D T`` whose first bound depends on the previous input: it is the
+parameter block ``u_prev`` of ``p``, so the rate-bounded MPC is generated like any other.
 """
 from __future__ import annotations
 
@@ -188,8 +192,10 @@ def _osqp_files(qp: AffineQP, prec: Precision, prefix: str) -> dict[str, str]:
     l0 = np.where(np.isfinite(qp.l0), qp.l0, -OSQP_INFTY)
     u0 = np.where(np.isfinite(qp.u0), qp.u0, OSQP_INFTY)
     settings = {"verbose": False, **dict(qp.settings)}
-    # a fixed adaptation interval (in iterations) keeps the workspace independent of the setup time
-    settings.setdefault("adaptive_rho_interval", 25)
+    # rho adapts every 50 iterations (OSQP 1.x's iteration-based default, which the Python MPC runs
+    # with): pinned, so the workspace never depends on a measured setup time
+    settings.setdefault("adaptive_rho", 1)
+    settings.setdefault("adaptive_rho_interval", 50)
     solver = osqp.OSQP()
     try:
         solver.setup(sp.triu(qp.P, format="csc"), np.asarray(qp.q0, float), qp.A, l0, u0, **settings)
