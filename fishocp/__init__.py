@@ -27,6 +27,7 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 from . import _legacy
+from .core.exporters import register_exporter as _register_exporter
 
 __version__ = "0.1.0"
 
@@ -74,6 +75,10 @@ _EXPORTS: dict[str, str] = {
     # sweeps: the package fishocp.sweep is callable, fishocp.sweep(problem, over=...)
     "sweep": "fishocp.sweep", "read_sweep": "fishocp.sweep.store",
 }
+# exporters reached from solutions and controllers (``solution.export_c``) through the core registry,
+# imported on first use: the layers below io never import it
+_register_exporter("c", "fishocp.io.codegen:export_c")
+
 _SUBPACKAGES = ("core", "plot", "models", "results", "sim", "methods", "problems", "control", "applications", "io",
                 "cli")
 

@@ -105,3 +105,73 @@ def test_cli_scenario_controller_and_model(tmp_path, root):
     res = runner.invoke(app, ["codegen", str(root / "problems" / "bcd_dive_5m_to_6m.toml"), "--prefix", "bcd",
                               "--out", str(tmp_path / "bcd")])
     assert res.exit_code == 0 and (tmp_path / "bcd" / "bcd.h").exists()
+
+
+# ------------------------------------------------------------------ solution.export_c through the core registry
+def _files(directory):
+    return {p.relative_to(directory).as_posix(): p.read_bytes() for p in sorted(directory.rglob("*")) if p.is_file()}
+
+
+def test_solution_export_c_is_export_c(tmp_path, root):
+    """``solution.export_c(dir, precision=, prefix=)`` writes the same bytes as ``fishocp.export_c(solution, dir, ...)``."""
+    from fishocp.io.problem_files import read_problem_file
+
+    spec = read_problem_file(root / "problems" / "gains_osfc_seed.toml")
+    solution = spec.problem.solve(spec.solver, **spec.options).raise_for_status()
+    lib = solution.export_c(tmp_path / "method", precision="float32", prefix="heading")
+    fishocp.export_c(solution, tmp_path / "function", precision="float32", prefix="heading")
+    assert lib.prefix == "heading" and lib.precision == "float32" and lib.info["transform"] == "schur"
+    assert _files(tmp_path / "method") == _files(tmp_path / "function")
+    with pytest.raises(ProblemError, match="exists"):
+        solution.export_c(tmp_path / "method")
+
+
+def test_controllers_export_c_and_refusals_through_the_method(tmp_path):
+    from fishocp.control import AHC, OSFC, EventTriggeredMPC
+    from fishocp.core.status import Status
+    from fishocp.methods.lti.model import seed_steering_model
+    from fishocp.problems.gains import GainAnalysisSolution, GainSolution
+
+    for obj, kind in ((PETC(), "petc"), (PID(), "pid"), (AHC(), "pid"), (OSFC(), "osfc")):
+        assert obj.export_c(tmp_path / type(obj).__name__).kind == kind
+    assert EventTriggeredMPC(rate_max=0.2).export_c(tmp_path / "mpc").info["params"][1][0] == "u_prev"
+    failed = GainSolution(problem=None, status=Status.SOLVER_ERROR, solver="control", message="placement failed",
+                          model=seed_steering_model())
+    with pytest.raises(NoSolution, match="nothing to generate"):
+        failed.export_c(tmp_path / "failed")
+    with pytest.raises(ProblemError, match="several gain sets"):
+        GainAnalysisSolution(problem=None, status=Status.OPTIMAL, solver="control").export_c(tmp_path / "analysis")
+    assert not (tmp_path / "failed").exists() and not (tmp_path / "analysis").exists()
+
+
+def test_export_c_method_loads_io_only_when_called():
+    """The layers below io never import it: the method finds the exporter through fishocp.core.exporters."""
+    import subprocess
+    import sys
+
+    code = ("import sys, tempfile, pathlib; from fishocp.control import PID; "
+            "before = 'fishocp.io.codegen' in sys.modules; "
+            "d = pathlib.Path(tempfile.mkdtemp()) / 'pid'; PID().export_c(d); "
+            "print(before, 'fishocp.io.codegen' in sys.modules, (d / 'pid.h').exists())")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["False", "True", "True"]
+
+
+def test_exporter_registry():
+    from fishocp.core.errors import ConfigError
+    from fishocp.core.exporters import _TARGETS, export, exporter, exporters, register_exporter
+    from fishocp.io.codegen import export_c
+
+    assert exporter("c") is export_c and "c" in exporters()
+    with pytest.raises(ConfigError, match="no exporter 'nope'"):
+        export("nope", PID(), "x")
+    with pytest.raises(ConfigError, match="already registered"):
+        register_exporter("c", "somewhere.else:export_c")
+    with pytest.raises(ConfigError, match="module:function"):
+        register_exporter("broken", "no_colon")
+    register_exporter("missing", "fishocp_no_such_module:f")
+    try:
+        with pytest.raises(ConfigError, match="not installed"):
+            exporter("missing")
+    finally:
+        _TARGETS.pop("missing")

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fishocp.core.errors import ProblemError
+from fishocp.core.exporters import CExport
 from fishocp.core.validation import require_finite
 from fishocp.methods.lti.model import DiscreteLTI, seed_steering_model
 
@@ -48,7 +49,7 @@ class HeldInput:
         return self.mirror_u
 
 
-class OSFC(HeldInput):
+class OSFC(HeldInput, CExport):
     """Observed-state feedback with zero-order hold between packets (Eq. 4.21).
 
     ``u(k) = -K x_bar(k) + H q_3(k)`` when a packet arrives, else the last such value;

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fishocp.core.errors import ProblemError
+from fishocp.core.exporters import CExport
 from fishocp.core.validation import require_bool, require_finite, require_nonnegative
 from fishocp.methods.lti.model import DiscreteLTI, seed_steering_model
 
@@ -247,7 +248,7 @@ class MirroredRemote:
         self.observer.update(u_mirror, y)
 
 
-class PETC(MirroredRemote):
+class PETC(MirroredRemote, CExport):
     """The PETC of Fig. 4.2: remote observer, trigger rule and mirror; robot predictor.
 
     Parameters

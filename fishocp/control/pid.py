@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from fishocp.core.exporters import CExport
 from fishocp.core.validation import require_finite
 from fishocp.models.flow_fish import AHCGains
 
@@ -47,7 +48,7 @@ class PIDGains:
         return cls()
 
 
-class _ErrorFeedback(HeldInput):
+class _ErrorFeedback(HeldInput, CExport):
     """Discrete PID on ``e = sign * (psi - psi_d)``; integral and difference reset per sub-task."""
 
     def __init__(self, kp: float, ki: float, kd: float, sign: float) -> None:

@@ -15,6 +15,7 @@ _EXPORTS = {
     **dict.fromkeys(("Backend", "Profile", "backends_for", "kinds", "problem_kinds", "register_backend", "resolve"),
                     "registry"),
     "jsonable": "serialize",
+    **dict.fromkeys(("register_exporter", "exporter", "exporters"), "exporters"),
 }
 
 __all__ = list(_EXPORTS)

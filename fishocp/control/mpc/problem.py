@@ -48,6 +48,7 @@ import scipy.sparse as sp
 from fishocp.control.petc import PETCGains, siso_matrices
 from fishocp.control.triggers import CostRiseTrigger, InputGapTrigger, PeriodicTrigger, StateErrorTrigger
 from fishocp.core.errors import ProblemError
+from fishocp.core.exporters import CExport
 from fishocp.core.validation import require_int, require_nonnegative, require_positive
 from fishocp.methods.lti.model import DiscreteLTI, as_model, seed_steering_model
 
@@ -81,7 +82,7 @@ def augmented_model(model: DiscreteLTI | None = None) -> tuple[np.ndarray, np.nd
 
 
 @dataclass(frozen=True)
-class EventTriggeredMPC:
+class EventTriggeredMPC(CExport):
     """The MPC of this module: what is wanted (weights, horizon, bounds, trigger).
 
     Parameters

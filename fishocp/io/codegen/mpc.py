@@ -185,17 +185,22 @@ def affine_qp(obj: Any) -> AffineQP:
     raise ProblemError(f"cannot generate a QP controller from {type(obj).__name__}")
 
 
+def _settings(qp: AffineQP) -> dict[str, Any]:
+    """The QP's OSQP settings with the ``rho`` adaptation pinned (unless the QP sets it).
+
+    ``rho`` adapts every 50 iterations: OSQP 1.x's iteration-based default, which the Python
+    MPC runs with, written out so that the workspace never depends on a measured setup time.
+    """
+    return {"adaptive_rho": 1, "adaptive_rho_interval": 50, **dict(qp.settings)}
+
+
 def _osqp_files(qp: AffineQP, prec: Precision, prefix: str) -> dict[str, str]:
     """Run ``osqp.OSQP.codegen`` in a scratch directory; return its sources, made deterministic."""
     import osqp
 
     l0 = np.where(np.isfinite(qp.l0), qp.l0, -OSQP_INFTY)
     u0 = np.where(np.isfinite(qp.u0), qp.u0, OSQP_INFTY)
-    settings = {"verbose": False, **dict(qp.settings)}
-    # rho adapts every 50 iterations (OSQP 1.x's iteration-based default, which the Python MPC runs
-    # with): pinned, so the workspace never depends on a measured setup time
-    settings.setdefault("adaptive_rho", 1)
-    settings.setdefault("adaptive_rho_interval", 50)
+    settings = {"verbose": False, **_settings(qp)}
     solver = osqp.OSQP()
     try:
         solver.setup(sp.triu(qp.P, format="csc"), np.asarray(qp.q0, float), qp.A, l0, u0, **settings)
@@ -256,7 +261,7 @@ def generate_mpc(obj: Any, precision: Precision | str = Precision.FLOAT64, prefi
         offsets.append((name, off, size))
         off += size
     g = guard_name(prefix)
-    settings = dict(qp.settings)
+    settings = _settings(qp)
     h = [banner(f"Linear MPC: {qp.description}, solved by OSQP (generated, embedded mode 2).", GENERATOR,
                 ["", f"Call {prefix}_solve once per sample with the parameter vector p ({npar} entries:",
                  "  " + ", ".join(f"{n} at {o}..{o + s - 1}" for n, o, s in offsets) + ");",

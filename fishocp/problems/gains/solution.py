@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from fishocp.core.errors import ConfigError, NoSolution
+from fishocp.core.exporters import CExport
 from fishocp.core.serialize import jsonable
 from fishocp.core.solution import Solution
 from fishocp.methods.lti.certificates import Certificates
@@ -103,7 +104,7 @@ def _matched_distance(achieved: np.ndarray, requested: np.ndarray) -> float:
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class GainSolution(Solution):
+class GainSolution(Solution, CExport):
     """Gains and their certificates (Sec. 4.1-4.2.1).
 
     Attributes
@@ -363,7 +364,7 @@ class AnalysisResiduals:
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class GainAnalysisSolution(Solution):
+class GainAnalysisSolution(Solution, CExport):
     """The analysis of several gain sets on one model.
 
     Attributes
