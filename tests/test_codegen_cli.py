@@ -81,6 +81,10 @@ def test_cli_writes_refuses_and_forces(tmp_path, root):
     res = runner.invoke(app, ["codegen", str(root / "problems" / "gains_osfc_seed.toml"), "--out", str(out),
                               "--force", "--precision", "float32", "--prefix", "heading"])
     assert res.exit_code == 0 and (out / "heading.h").exists()
+    assert "#define HEADING_HAS_TRANSFORM 1" in (out / "heading.h").read_text()   # float32: the Schur basis
+    res = runner.invoke(app, ["codegen", str(root / "problems" / "gains_osfc_seed.toml"), "--out", str(out),
+                              "--force", "--precision", "float32", "--transform", "original", "--json"])
+    assert res.exit_code == 0 and json.loads(res.output)["info"]["transform"] == "original"
 
 
 @pytest.mark.parametrize("args, match", [
@@ -88,6 +92,8 @@ def test_cli_writes_refuses_and_forces(tmp_path, root):
     (["steering_table_4_1.toml", "--controller", "nope"], "no controller"),
     (["min_time_jerk_seed_bbfbb.toml", "--precision", "float16"], "precision"),
     (["gains_analyse_seed.toml"], "--set"),
+    (["gains_osfc_seed.toml", "--transform", "balanced"], "transform"),
+    (["min_time_jerk_seed_bbfbb.toml", "--transform", "schur"], "unknown code generation options"),
 ])
 def test_cli_bad_input_exits_2(tmp_path, root, args, match):
     res = runner.invoke(app, ["codegen", str(root / "problems" / args[0]), "--out", str(tmp_path / "o"), *args[1:],

@@ -88,6 +88,8 @@ def codegen(
     force: Annotated[bool, typer.Option("--force", help="Replace an existing output directory")] = False,
     controller: Annotated[str | None, typer.Option(help="Scenario controller: name, kind or index")] = None,
     gain_set: Annotated[str | None, typer.Option("--set", help="Gain set of a gain analysis")] = None,
+    transform: Annotated[str, typer.Option(help="OSFC/PETC state coordinates: auto (Schur basis for float32), "
+                                                "schur or original")] = "auto",
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object describing the library")] = False,
 ) -> None:
     """Generate a self-contained C99 library (init/step/reset) for a controller or a model."""
@@ -97,6 +99,8 @@ def codegen(
     with guard(as_json):
         try:
             target, options = codegen_target(file, controller=controller, gain_set=gain_set)
+            if transform != "auto":
+                options["transform"] = transform
             lib = export_c(target, out, precision=precision, prefix=prefix, force=force, **options)
         except (ConfigError, ProblemError, NoSolution, BackendUnavailable) as exc:
             fail(exc, as_json, EXIT_BAD_INPUT)

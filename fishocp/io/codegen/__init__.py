@@ -66,10 +66,12 @@ def generate(obj: Any, precision: Precision | str = Precision.FLOAT64, prefix: s
     if isinstance(obj, PETC):
         from .petc import generate_petc
 
+        _known(generate_petc, options)
         return generate_petc(obj, precision, prefix or "petc", **options)
     if isinstance(obj, (PID, AHC)):
         from .pid import generate_pid
 
+        _known(generate_pid, options)
         return generate_pid(obj, precision, prefix or type(obj).__name__.lower(), **options)
     if isinstance(obj, (EventTriggeredMPC, MPCController, EventTriggeredMPCLoop, AffineQP)) or callable(
             getattr(obj, "affine_qp", None)):
@@ -80,6 +82,7 @@ def generate(obj: Any, precision: Precision | str = Precision.FLOAT64, prefix: s
     if hasattr(obj, "f") and hasattr(obj, "state_names"):
         from .models import generate_model
 
+        _known(generate_model, options)
         return generate_model(obj, precision, prefix or type(obj).__name__.lower(), **options)
     raise ProblemError(f"no C code generator for {type(obj).__name__}; supported: GainSolution, OSFC, PETC, PID, "
                        "AHC, EventTriggeredMPC (or an object with affine_qp()), CasADi models")
@@ -88,6 +91,16 @@ def generate(obj: Any, precision: Precision | str = Precision.FLOAT64, prefix: s
 def _no_more(options: dict[str, Any]) -> None:
     if options:
         raise ProblemError(f"unknown code generation options {sorted(options)}")
+
+
+def _known(generator: Any, options: dict[str, Any]) -> None:
+    """Refuse options that are not keyword-only parameters of ``generator``."""
+    import inspect
+
+    allowed = {n for n, p in inspect.signature(generator).parameters.items() if p.kind is p.KEYWORD_ONLY}
+    unknown = sorted(set(options) - allowed)
+    if unknown:
+        raise ProblemError(f"unknown code generation options {unknown} for this kind; allowed: {sorted(allowed)}")
 
 
 def export_c(obj: Any, directory: str | os.PathLike[str], *, precision: Precision | str = Precision.FLOAT64,
