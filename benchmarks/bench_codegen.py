@@ -84,6 +84,27 @@ def _c_time(lib, tmp: Path, decls: str, setup: str, call: str, sizeof: str, batc
     return float(out[0]), int(out[1])
 
 
+def _solve(ctrl, p) -> None:
+    ctrl.solve(p[:4], float(p[4]))
+
+
+def _closed_loop_params(problem, rng) -> list:
+    """1000 parameter vectors ``[x0', u_prev]`` of a closed loop on Eq. 4.6 (heading jumps every 50 samples)."""
+    from fishocp.control.mpc.problem import augmented_model
+
+    Aa, Ba = augmented_model(problem.model)
+    ctrl = problem.compile()
+    x, u_prev, out = np.zeros(4), 0.0, []
+    for k in range(1000):
+        if k % 50 == 0:
+            x[:3] += rng.normal(size=3)
+        out.append(np.r_[x, u_prev])
+        _, plan = ctrl.solve(x, u_prev)
+        u_prev = float(plan.inputs[0])
+        x = Aa @ x + Ba[:, 0] * u_prev + np.r_[rng.normal(size=3) * 0.05, 0.0]
+    return out
+
+
 def main() -> None:
     if find_c_compiler() is None:
         sys.exit("no C compiler")
@@ -93,6 +114,9 @@ def main() -> None:
     mpc = EventTriggeredMPC()
     ctrl = mpc.compile()
     X = [np.r_[0.8 * rng.normal(size=4) * np.array([8.0, 16.0, 8.0, 1.0]), 0.0] for _ in range(1000)]
+    rate_mpc = EventTriggeredMPC(rate_max=0.2)
+    rate_ctrl = rate_mpc.compile()
+    XR = _closed_loop_params(rate_mpc, rng)
     for prec in ("float64", "float32"):
         R = "double" if prec == "float64" else "float"
         cases = []
@@ -125,6 +149,11 @@ def main() -> None:
                       f"static const mpc_real P_[1000][5] = {{{params}}}; mpc_real out[20]; int it; int j = 0;",
                       "mpc_init();", "mpc_solve(P_[j], out, &it); j = (j + 1) % 1000;", "0",
                       None))
+        params = ",".join(f"{{{','.join(repr(float(v)) for v in x)}}}" for x in XR)
+        cases.append(("MPC with rate_max = 0.2, N = 20 (OSQP)", rate_ctrl, {"mpc": True, "params": XR},
+                      f"static const mpc_real P_[1000][5] = {{{params}}}; mpc_real out[20]; int it; int j = 0;",
+                      "mpc_init();", "mpc_solve(P_[j], out, &it); j = (j + 1) % 1000;", "0",
+                      None))
         bcd = BCD()
         x0 = bcd.equilibrium(5.0)[0]
         import casadi as ca
@@ -150,8 +179,8 @@ def main() -> None:
             batches, per = (10000, 1) if mpc_case else (1000, 100)
             t_c, nbytes = _c_time(lib, d, decls, setup, call, sizeof, batches, per)
             if mpc_case:
-                it = iter(X * 20)
-                t_py = _median_py(lambda: ctrl.solve(next(it)[:4], 0.0), n=10000)
+                it = iter((flags.get("params") or X) * 20)
+                t_py = _median_py(lambda: _solve(obj, next(it)), n=10000)
             else:
                 t_py = _median_py(py)
             rows.append((name, prec, total, text, data, bss, nbytes, t_c, t_py))
