@@ -305,3 +305,39 @@ def test_petc_robot_refuses_packets_from_the_future_or_too_old(petc_libs):
     assert so.petc_robot_receive(ctypes.byref(robot), ctypes.byref(Packet(k=5)), ctypes.c_long(4)) == -1
     assert so.petc_robot_receive(ctypes.byref(robot), ctypes.byref(Packet(k=0)), ctypes.c_long(65)) == -1
     assert so.petc_robot_receive(ctypes.byref(robot), ctypes.byref(Packet(k=0)), ctypes.c_long(64)) == 0
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_reset_takes_and_get_state_returns_the_original_coordinates(petc_libs, osfc_held_libs, precision):
+    """``reset(x0)`` then ``get_state`` gives ``x0`` back whatever coordinates the library computes in."""
+    R = real(precision)
+    x0 = np.array([0.3, -1.2, 2.5])
+    tol = 4 * np.finfo(np.float32 if precision == "float32" else np.float64).eps * np.abs(x0).max()
+    _, so = petc_libs[precision]
+    _, Robot, _ = _petc_structs(R)
+    robot = Robot()
+    so.petc_robot_init(ctypes.byref(robot))
+    so.petc_robot_reset(ctypes.byref(robot), ctypes.c_long(7), arr(R, x0), R(0.25))
+    assert np.abs(np.array(_get_state(so, "petc_robot_get_state", R, 3, robot)) - x0).max() <= tol
+    assert robot.q == 0.25 and robot.k == 7
+    _, so = osfc_held_libs[precision, "auto"]
+    st = _osfc_struct(R, 3, 1, 1)()
+    so.osfc_init(ctypes.byref(st))
+    so.osfc_reset(ctypes.byref(st), arr(R, x0))
+    assert np.abs(np.array(_get_state(so, "osfc_get_state", R, 3, st)) - x0).max() <= tol
+
+
+def test_the_float32_header_documents_the_orthogonal_transform(petc_libs):
+    """``P_T`` / ``P_T_INV`` in the header; ``T`` orthogonal; the transformed model has the same eigenvalues."""
+    from fishocp.control.petc import siso_matrices
+
+    lib, _ = petc_libs["float32"]
+    types = (lib.directory / "petc_types.h").read_text()
+    assert "#define PETC_HAS_TRANSFORM 1" in types and "petc_T[9]" in types and "petc_T_INV[9]" in types
+    T = np.array(lib.info["T"])
+    assert np.abs(T @ T.T - np.eye(3)).max() < 1e-14
+    A, _, _ = siso_matrices(PETC().model)
+    S = T @ A @ T.T
+    assert np.abs(np.tril(S, -2)).max() < 1e-12        # quasi-upper-triangular: the real Schur form
+    assert np.allclose(np.sort_complex(np.linalg.eigvals(S)), np.sort_complex(np.linalg.eigvals(A)), atol=1e-12)
+    assert "#define PETC_HAS_TRANSFORM 0" in (petc_libs["float64"][0].directory / "petc_types.h").read_text()

@@ -11,7 +11,12 @@ of ``A`` moves it by 7e-7.
 
 The Schur basis ``A = Z S Z^T`` (``Z`` orthogonal, ``S`` quasi-upper-triangular) carries
 the eigenvalues on the diagonal of ``S``, where rounding perturbs them by float32's
-relative epsilon only.  The generated code keeps ``x~ = T x`` with ``T = Z^T``, and every
+relative epsilon only.  Measured for Eq. 4.1 with the gains Eq. 4.20: rounding the matrices
+to float32 moves the eigenvalues of ``A`` by 2.1e-5 in the original coordinates and by
+4e-8 in the Schur basis, and the observer's steady-state gain ``(I - A + L C)^-1 L`` by
+5.9e-5 and 1.8e-7 of its size.  ``cond(I - A + L C)`` is 5.7e4 in both (an orthogonal
+change of coordinates leaves it unchanged): it is the realization's sensitivity to its
+coefficients, not that condition number, that the transform removes.  The generated code keeps ``x~ = T x`` with ``T = Z^T``, and every
 matrix is transformed in float64 before it is rounded:
 
 * ``A~ = T A T^T``, ``B~ = T B``, ``C~ = C T^T``, ``L~ = T L``, ``K~ = K T^T``;
