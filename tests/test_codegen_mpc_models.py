@@ -14,6 +14,7 @@ import pytest
 import scipy.sparse as sp
 from codegen_support import RTOL, arr, compile_library, real, scaled_error
 
+from fishocp.control.linear_mpc import LinearMPC
 from fishocp.control.mpc import EventTriggeredMPC
 from fishocp.io.codegen.mpc import AffineQP, affine_qp
 from fishocp.methods.qp import solve_qp
@@ -125,6 +126,73 @@ def test_rate_bounded_mpc_matches_osqp_from_python_in_closed_loop(rate_problem, 
     assert rate_active > 300 and bound_active > 100
     assert max(d_cpy) <= 50 * eps                        # measured: 11 eps (float64), 21 eps (float32)
     assert max(d_c) <= 1.5 * max(d_py) + 10 * eps        # C is as close to the optimum as Python's OSQP
+
+
+# ------------------------------------------------------------------ the generic LinearMPC (any LTI model)
+_DI = {"A": [[1.0, 0.1], [0.0, 1.0]], "B": [[0.005], [0.1]], "C": [[1.0, 0.0]], "dt": 0.1}  # double integrator
+LINEAR_CASES = [("sparse", "float64"), ("condensed", "float64"), ("sparse", "float32"), ("condensed", "float32")]
+
+
+def _linear_mpc(formulation, precision):
+    # float32 OSQP meets 1e-4 on this QP, not 1e-5 (11 of 1000 sparse solves hit the iteration limit)
+    return LinearMPC(_DI, 15, Q=np.diag([10.0, 1.0]), R=0.1, u_bounds=1.0, du_bounds=0.2, formulation=formulation,
+                     eps=1e-5 if precision == "float64" else 1e-4)
+
+
+@pytest.mark.parametrize(("formulation", "precision"), LINEAR_CASES)
+def test_linear_mpc_with_rate_bound_and_reference_matches_its_python_steps(formulation, precision, tmp_path):
+    """``LinearMPC.affine_qp()``: x0, u_prev and the constant references r, u_ref as parameters; 1000 closed-loop steps."""
+    mpc = _linear_mpc(formulation, precision)
+    lib, so = compile_library(mpc, tmp_path, precision, prefix="lmpc")
+    assert [name for name, _, _ in lib.info["params"]] == ["x0", "u_prev", "r", "u_ref"]
+    R = real(precision)
+    py = _linear_mpc(formulation, precision)
+    qp = affine_qp(mpc)
+    A, B = np.array(_DI["A"]), np.array(_DI["B"])
+    so.lmpc_init()
+    rng = np.random.default_rng(0)
+    x, u_prev, N, eps = np.zeros(2), 0.0, 15, mpc.eps
+    d_cpy, d_c, d_py, rate_active = [], [], [], 0
+    for k in range(STEPS):
+        if k % 100 == 0:
+            r = np.array([rng.uniform(-2.0, 2.0), 0.0])
+        step = py.step(x, r, u_prev=np.array([u_prev]))
+        p = np.r_[x, u_prev, r, 0.0]
+        out, it = (R * N)(), ctypes.c_int()
+        st = so.lmpc_solve(arr(R, p), out, ctypes.byref(it))
+        assert step.status.has_solution and st == 1, (k, step.status, st, it.value)
+        plan, c_plan = step.plan.inputs.ravel(), np.array(out[:])
+        d_cpy.append(np.abs(c_plan - plan).max())
+        if k % 20 == 0:
+            star = _exact(qp, p)
+            d_c.append(np.abs(c_plan - star).max())
+            d_py.append(np.abs(plan - star).max())
+        rate_active += bool(abs(plan[0] - u_prev) > 0.2 - 1e-4)
+        u_prev = float(plan[0])
+        x = A @ x + B[:, 0] * u_prev
+    print(f"LinearMPC {formulation} {precision}: |C - Python| <= {max(d_cpy):.3g} (median {np.median(d_cpy):.3g}); "
+          f"to the optimum C {max(d_c):.3g}, Python {max(d_py):.3g}")
+    assert rate_active > 100
+    assert max(d_c) <= 1.5 * max(d_py) + 10 * eps        # C is as close to the optimum as Python's OSQP
+    if precision == "float64":                          # the same OSQP iterations: equal up to rounding
+        assert np.median(d_cpy) <= 1e-8                 # measured: 0 (sparse), 3e-12 (condensed)
+
+
+def test_linear_mpc_affine_qp_of_the_event_triggered_configuration(rate_problem):
+    """The condensed LinearMPC with the PETC feedback (Eq. 4.18) describes the same QP as the event-triggered MPC."""
+    from fishocp.control.mpc.controller import linear_mpc
+
+    a, b = affine_qp(rate_problem), affine_qp(linear_mpc(rate_problem))
+    assert [n for n, _ in b.params] == ["x0", "u_prev", "r", "u_ref"]
+    assert abs(a.P - b.P).max() < 1e-12 and abs(a.A - b.A).max() < 1e-12
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        x0, u_prev = rng.normal(size=4), float(rng.normal()) * 0.3
+        pa, pb = np.r_[x0, u_prev], np.r_[x0, u_prev, np.zeros(4), 0.0]
+        for va, vb in zip(a.vectors(pa), b.vectors(pb), strict=True):
+            assert np.allclose(va, vb, atol=1e-12)
+        w = rng.normal(size=a.P.shape[0])
+        assert np.allclose(a.Ow @ w + a.Op @ pa, b.Ow @ w + b.Op @ pb, atol=1e-12)
 
 
 @pytest.fixture(scope="module")

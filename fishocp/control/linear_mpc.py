@@ -31,6 +31,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from fishocp.core.errors import ProblemError
+from fishocp.core.exporters import CExport
 from fishocp.core.status import Status
 from fishocp.core.validation import require_int, require_positive
 from fishocp.methods.lti.model import DiscreteLTI, as_model, weight_matrix
@@ -100,7 +101,7 @@ def _box(name: str, value: Any, n: int) -> tuple[np.ndarray, np.ndarray] | None:
     return lb, ub
 
 
-class LinearMPC:
+class LinearMPC(CExport):
     """Linear MPC on a discrete LTI model (see the module docstring).
 
     Parameters
@@ -164,7 +165,7 @@ class LinearMPC:
         self.x_box = _box("x_bounds", x_bounds, nx)
         self.soft_weight = require_positive("soft_weight", soft_weight)
         self.eps = require_positive("eps", eps)
-        require_int("max_iter", max_iter, minimum=1)
+        self.max_iter = require_int("max_iter", max_iter, minimum=1)
         self._build()
         self.qp = QPSolver(self._H, self._q0, self._Acon, self._l0, self._u0, eps_abs=eps, eps_rel=eps,
                            max_iter=max_iter)
@@ -442,6 +443,60 @@ class LinearMPC:
         if U_ is not None:
             c += sum(float(U_[k] @ self.R @ U_[k]) for k in range(N))
         return c
+
+    # ------------------------------------------------------------------ the QP as data
+    def affine_qp(self) -> dict[str, Any]:
+        """The QP with its vectors affine in the parameters, for code generation (:func:`fishocp.export_c`).
+
+        The parameter vector stacks ``x0`` (nx), ``u_prev`` (nu, with a rate bound), and the
+        constant references ``r`` (nx) and ``u_ref`` (nu) -- :meth:`step` with ``r`` and
+        ``u_ref`` of shape (nx,) / (nu,) and ``u_prev`` given.  ``q = q0 + Gq p``,
+        ``l = l0 + Gl p``, ``u = u0 + Gu p``; the outputs are the planned inputs
+        ``u_0..u_{N-1}`` (``N nu`` entries, ``Ow w + Op p``).
+
+        Returns
+        -------
+        dict
+            The fields of :class:`fishocp.io.codegen.mpc.AffineQP`.
+        """
+        N, nx, nu = self.N, self.nx, self.nu
+        n_var = self._H.shape[0]
+        blocks = [("x0", nx)] + ([("u_prev", nu)] if self._rate_first is not None else []) + [("r", nx), ("u_ref", nu)]
+        npar = sum(s for _, s in blocks)
+        col = {}
+        off = 0
+        for name, size in blocks:
+            col[name] = slice(off, off + size)
+            off += size
+        Gb = np.zeros((self._Acon.shape[0], npar))
+        Gb[:, col["x0"]] = -self._E
+        if "u_prev" in col:
+            Gb[:, col["u_prev"]] = -self._F
+        Gq = np.zeros((n_var, npar))
+        tile_x = np.kron(np.ones((N, 1)), np.eye(nx))            # constant r over x_1..x_N
+        tile_u = np.kron(np.ones((N, 1)), np.eye(nu))
+        Rb = np.kron(np.eye(N), self.R)
+        Ow = np.zeros((N * nu, n_var))
+        Op = np.zeros((N * nu, npar))
+        if self.formulation == "condensed":
+            G1, Qbar = self._Gam[nx:], self._Qbar
+            Gq[:N * nu, col["x0"]] = 2.0 * G1.T @ Qbar @ self._Phi[nx:]
+            Gq[:N * nu, col["r"]] = -2.0 * G1.T @ Qbar @ tile_x
+            Gq[:N * nu, col["u_ref"]] = -2.0 * Rb @ tile_u
+            Ow[:, :N * nu] = self._T
+            Op[:, col["x0"]] = self._S
+        else:
+            Gq[:N * nu, col["u_ref"]] = -2.0 * Rb @ tile_u
+            W = sp.block_diag([self.Q] * (N - 1) + [self.P]).toarray()     # weights of x_1..x_N
+            Gq[N * nu:N * nu + N * nx, col["r"]] = -2.0 * W @ tile_x
+            Ow[:, :N * nu] = np.eye(N * nu)
+        outputs = tuple(f"u{k}" if nu == 1 else f"u{k}_{i}" for k in range(N) for i in range(nu))
+        return {"P": self._H, "A": self._Acon, "q0": self._q_lin.copy(), "l0": self._l0.copy(),
+                "u0": self._u0.copy(), "Gq": Gq, "Gl": Gb, "Gu": Gb.copy(), "Ow": Ow, "Op": Op,
+                "params": tuple(blocks), "outputs": outputs,
+                "settings": {"eps_abs": self.eps, "eps_rel": self.eps, "max_iter": self.max_iter,
+                             "polishing": False, "warm_starting": True},
+                "description": f"LinearMPC ({self.formulation}, horizon {N}, {nx} states, {nu} inputs)"}
 
     def __repr__(self) -> str:
         return (f"LinearMPC(nx={self.nx}, nu={self.nu}, horizon={self.N}, formulation={self.formulation!r}, "
