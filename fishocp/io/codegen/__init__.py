@@ -112,7 +112,9 @@ def export_c(obj: Any, directory: str | os.PathLike[str], *, precision: Precisio
     obj
         A :class:`fishocp.GainSolution` (OSFC with its integrator and reference gain), a
         :class:`fishocp.OSFC`, :class:`fishocp.PETC`, :class:`fishocp.PID`, :class:`fishocp.AHC`,
-        an :class:`fishocp.EventTriggeredMPC` (or its compiled controller), or a CasADi model.
+        an :class:`fishocp.EventTriggeredMPC` (or its compiled controller), a :class:`fishocp.LinearMPC`
+        (or any object whose ``affine_qp()`` describes its QP), or a CasADi model.  The same as
+        ``obj.export_c(directory, ...)`` on the classes that have the method.
     directory
         Output directory; written atomically (a temporary sibling renamed into place).
     precision
