@@ -26,8 +26,9 @@ def test_export_c_writes_the_library_and_its_manifest(tmp_path):
     assert lib.sources[0].name == "heading.c"
 
 
-def test_generation_is_deterministic():
-    a, b = generate(PETC(), "float64"), generate(PETC(), "float64")
+@pytest.mark.parametrize("precision", ["float64", "float32"])   # float32: the Schur basis, computed each time
+def test_generation_is_deterministic(precision):
+    a, b = generate(PETC(), precision), generate(PETC(), precision)
     assert dict(a.files) == dict(b.files)
 
 
