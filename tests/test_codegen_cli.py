@@ -26,8 +26,9 @@ def test_export_c_writes_the_library_and_its_manifest(tmp_path):
     assert lib.sources[0].name == "heading.c"
 
 
-def test_generation_is_deterministic():
-    a, b = generate(PETC(), "float64"), generate(PETC(), "float64")
+@pytest.mark.parametrize("precision", ["float64", "float32"])   # float32: the Schur basis, computed each time
+def test_generation_is_deterministic(precision):
+    a, b = generate(PETC(), precision), generate(PETC(), precision)
     assert dict(a.files) == dict(b.files)
 
 
@@ -81,6 +82,10 @@ def test_cli_writes_refuses_and_forces(tmp_path, root):
     res = runner.invoke(app, ["codegen", str(root / "problems" / "gains_osfc_seed.toml"), "--out", str(out),
                               "--force", "--precision", "float32", "--prefix", "heading"])
     assert res.exit_code == 0 and (out / "heading.h").exists()
+    assert "#define HEADING_HAS_TRANSFORM 1" in (out / "heading.h").read_text()   # float32: the Schur basis
+    res = runner.invoke(app, ["codegen", str(root / "problems" / "gains_osfc_seed.toml"), "--out", str(out),
+                              "--force", "--precision", "float32", "--transform", "original", "--json"])
+    assert res.exit_code == 0 and json.loads(res.output)["info"]["transform"] == "original"
 
 
 @pytest.mark.parametrize("args, match", [
@@ -88,6 +93,8 @@ def test_cli_writes_refuses_and_forces(tmp_path, root):
     (["steering_table_4_1.toml", "--controller", "nope"], "no controller"),
     (["min_time_jerk_seed_bbfbb.toml", "--precision", "float16"], "precision"),
     (["gains_analyse_seed.toml"], "--set"),
+    (["gains_osfc_seed.toml", "--transform", "balanced"], "transform"),
+    (["min_time_jerk_seed_bbfbb.toml", "--transform", "schur"], "unknown code generation options"),
 ])
 def test_cli_bad_input_exits_2(tmp_path, root, args, match):
     res = runner.invoke(app, ["codegen", str(root / "problems" / args[0]), "--out", str(tmp_path / "o"), *args[1:],
@@ -105,3 +112,73 @@ def test_cli_scenario_controller_and_model(tmp_path, root):
     res = runner.invoke(app, ["codegen", str(root / "problems" / "bcd_dive_5m_to_6m.toml"), "--prefix", "bcd",
                               "--out", str(tmp_path / "bcd")])
     assert res.exit_code == 0 and (tmp_path / "bcd" / "bcd.h").exists()
+
+
+# ------------------------------------------------------------------ solution.export_c through the core registry
+def _files(directory):
+    return {p.relative_to(directory).as_posix(): p.read_bytes() for p in sorted(directory.rglob("*")) if p.is_file()}
+
+
+def test_solution_export_c_is_export_c(tmp_path, root):
+    """``solution.export_c(dir, precision=, prefix=)`` writes the same bytes as ``fishocp.export_c(solution, dir, ...)``."""
+    from fishocp.io.problem_files import read_problem_file
+
+    spec = read_problem_file(root / "problems" / "gains_osfc_seed.toml")
+    solution = spec.problem.solve(spec.solver, **spec.options).raise_for_status()
+    lib = solution.export_c(tmp_path / "method", precision="float32", prefix="heading")
+    fishocp.export_c(solution, tmp_path / "function", precision="float32", prefix="heading")
+    assert lib.prefix == "heading" and lib.precision == "float32" and lib.info["transform"] == "schur"
+    assert _files(tmp_path / "method") == _files(tmp_path / "function")
+    with pytest.raises(ProblemError, match="exists"):
+        solution.export_c(tmp_path / "method")
+
+
+def test_controllers_export_c_and_refusals_through_the_method(tmp_path):
+    from fishocp.control import AHC, OSFC, EventTriggeredMPC
+    from fishocp.core.status import Status
+    from fishocp.methods.lti.model import seed_steering_model
+    from fishocp.problems.gains import GainAnalysisSolution, GainSolution
+
+    for obj, kind in ((PETC(), "petc"), (PID(), "pid"), (AHC(), "pid"), (OSFC(), "osfc")):
+        assert obj.export_c(tmp_path / type(obj).__name__).kind == kind
+    assert EventTriggeredMPC(rate_max=0.2).export_c(tmp_path / "mpc").info["params"][1][0] == "u_prev"
+    failed = GainSolution(problem=None, status=Status.SOLVER_ERROR, solver="control", message="placement failed",
+                          model=seed_steering_model())
+    with pytest.raises(NoSolution, match="nothing to generate"):
+        failed.export_c(tmp_path / "failed")
+    with pytest.raises(ProblemError, match="several gain sets"):
+        GainAnalysisSolution(problem=None, status=Status.OPTIMAL, solver="control").export_c(tmp_path / "analysis")
+    assert not (tmp_path / "failed").exists() and not (tmp_path / "analysis").exists()
+
+
+def test_export_c_method_loads_io_only_when_called():
+    """The layers below io never import it: the method finds the exporter through fishocp.core.exporters."""
+    import subprocess
+    import sys
+
+    code = ("import sys, tempfile, pathlib; from fishocp.control import PID; "
+            "before = 'fishocp.io.codegen' in sys.modules; "
+            "d = pathlib.Path(tempfile.mkdtemp()) / 'pid'; PID().export_c(d); "
+            "print(before, 'fishocp.io.codegen' in sys.modules, (d / 'pid.h').exists())")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["False", "True", "True"]
+
+
+def test_exporter_registry():
+    from fishocp.core.errors import ConfigError
+    from fishocp.core.exporters import _TARGETS, export, exporter, exporters, register_exporter
+    from fishocp.io.codegen import export_c
+
+    assert exporter("c") is export_c and "c" in exporters()
+    with pytest.raises(ConfigError, match="no exporter 'nope'"):
+        export("nope", PID(), "x")
+    with pytest.raises(ConfigError, match="already registered"):
+        register_exporter("c", "somewhere.else:export_c")
+    with pytest.raises(ConfigError, match="module:function"):
+        register_exporter("broken", "no_colon")
+    register_exporter("missing", "fishocp_no_such_module:f")
+    try:
+        with pytest.raises(ConfigError, match="not installed"):
+            exporter("missing")
+    finally:
+        _TARGETS.pop("missing")

@@ -53,21 +53,25 @@ def generate(obj: Any, precision: Precision | str = Precision.FLOAT64, prefix: s
             raise NoSolution(f"gain set {obj.name or '(unnamed)'} failed ({obj.status.value}: {obj.message}); "
                              "there is nothing to generate")
         spec = ObserverFeedback.from_solution(obj, u_max=options.pop("u_max", None), names=options.pop("names", ()))
+        transform = options.pop("transform", "auto")
         _no_more(options)
-        return generate_osfc(spec, precision, prefix or obj.name or "osfc")
+        return generate_osfc(spec, precision, prefix or obj.name or "osfc", transform)
     if isinstance(obj, OSFC):
         from .osfc import ObserverFeedback, generate_osfc
 
         spec = ObserverFeedback.from_osfc(obj, u_max=options.pop("u_max", 0.5), names=options.pop("names", ()))
+        transform = options.pop("transform", "auto")
         _no_more(options)
-        return generate_osfc(spec, precision, prefix or "osfc")
+        return generate_osfc(spec, precision, prefix or "osfc", transform)
     if isinstance(obj, PETC):
         from .petc import generate_petc
 
+        _known(generate_petc, options)
         return generate_petc(obj, precision, prefix or "petc", **options)
     if isinstance(obj, (PID, AHC)):
         from .pid import generate_pid
 
+        _known(generate_pid, options)
         return generate_pid(obj, precision, prefix or type(obj).__name__.lower(), **options)
     if isinstance(obj, (EventTriggeredMPC, MPCController, EventTriggeredMPCLoop, AffineQP)) or callable(
             getattr(obj, "affine_qp", None)):
@@ -78,6 +82,7 @@ def generate(obj: Any, precision: Precision | str = Precision.FLOAT64, prefix: s
     if hasattr(obj, "f") and hasattr(obj, "state_names"):
         from .models import generate_model
 
+        _known(generate_model, options)
         return generate_model(obj, precision, prefix or type(obj).__name__.lower(), **options)
     raise ProblemError(f"no C code generator for {type(obj).__name__}; supported: GainSolution, OSFC, PETC, PID, "
                        "AHC, EventTriggeredMPC (or an object with affine_qp()), CasADi models")
@@ -86,6 +91,16 @@ def generate(obj: Any, precision: Precision | str = Precision.FLOAT64, prefix: s
 def _no_more(options: dict[str, Any]) -> None:
     if options:
         raise ProblemError(f"unknown code generation options {sorted(options)}")
+
+
+def _known(generator: Any, options: dict[str, Any]) -> None:
+    """Refuse options that are not keyword-only parameters of ``generator``."""
+    import inspect
+
+    allowed = {n for n, p in inspect.signature(generator).parameters.items() if p.kind is p.KEYWORD_ONLY}
+    unknown = sorted(set(options) - allowed)
+    if unknown:
+        raise ProblemError(f"unknown code generation options {unknown} for this kind; allowed: {sorted(allowed)}")
 
 
 def export_c(obj: Any, directory: str | os.PathLike[str], *, precision: Precision | str = Precision.FLOAT64,
@@ -97,7 +112,9 @@ def export_c(obj: Any, directory: str | os.PathLike[str], *, precision: Precisio
     obj
         A :class:`fishocp.GainSolution` (OSFC with its integrator and reference gain), a
         :class:`fishocp.OSFC`, :class:`fishocp.PETC`, :class:`fishocp.PID`, :class:`fishocp.AHC`,
-        an :class:`fishocp.EventTriggeredMPC` (or its compiled controller), or a CasADi model.
+        an :class:`fishocp.EventTriggeredMPC` (or its compiled controller), a :class:`fishocp.LinearMPC`
+        (or any object whose ``affine_qp()`` describes its QP), or a CasADi model.  The same as
+        ``obj.export_c(directory, ...)`` on the classes that have the method.
     directory
         Output directory; written atomically (a temporary sibling renamed into place).
     precision
@@ -108,7 +125,10 @@ def export_c(obj: Any, directory: str | os.PathLike[str], *, precision: Precisio
         Replace an existing ``directory``.
     **options
         Per kind: ``u_max`` (input bound, rad; OSFC/PETC/PID), ``anti_windup`` (PID),
-        ``history`` (PETC), ``steps`` (model RK4 sub-steps), ``names``.
+        ``history`` (PETC), ``steps`` (model RK4 sub-steps), ``names``, ``transform``
+        (OSFC/PETC state coordinates: ``"auto"`` -- the orthogonal Schur basis of ``A`` for
+        float32, the original coordinates for float64 --, ``"schur"`` or ``"original"``;
+        see :mod:`fishocp.io.codegen.coordinates`).
 
     Returns
     -------
