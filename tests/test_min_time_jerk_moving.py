@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import ruckig
-from hypothesis import HealthCheck, example, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 import fishocp
@@ -133,6 +133,12 @@ def check_solution(sol, ax, tol=1e-12):
 @example((0.0, 0.0, 0.0, 1e-4, 0.0, 5e-9, 1e-10, 3.162277660168379e-07, -3.162277660168379e-07, 1e-8, -1e-8))
 # ^ ruckig's 392.7 s trajectory reaches 6.7e-7 m/s, twice the velocity bound; the bounded optimum takes 528.3 s
 def test_solve_matches_ruckig_or_names_the_error(ax):
+    compare_with_ruckig(ax)
+
+
+def compare_with_ruckig(ax):
+    """Durations equal to ruckig's to 1e-9 (unless ruckig's own trajectory misses), exact end state and bounds,
+    or a ``ProblemError`` naming a field where ruckig has no answer either."""
     rk = ruckig_duration([ax], end_state=True)
     T_r = None if rk is None else rk[0]
     try:
@@ -299,11 +305,42 @@ def test_cli_solves_the_moving_problem_file():
     assert num["comparison"]["relative_final_time_difference"] < 1e-6
 
 
-@pytest.mark.xfail(strict=True, raises=ProblemError,
-                   reason="known defect: with start and target in the same motion state (v0 = vf, a0 = af != 0) "
-                          "the sign test of the extremal-chain solver picks the frame without the first feasible "
-                          "component, and no profile is found; ruckig finds the 12.9477 s one")
 def test_same_moving_state_at_start_and_target():
+    # v0 = vf, a0 = af != 0: the +J-first frame has an extra first component (the zero-length move)
+    # the -J-first frame lacks, so the components of the two frames must be matched
     ax = (0.0, 0.25, 0.25, 0.5, 0.25, 0.25, 0.1, 1.0, -1.0, 1.0, -1.0)
     sol = problem(ax).solve()
+    assert sol.final_time == pytest.approx(12.947686271705797, rel=1e-9)  # ruckig 0.19.4
     assert sol.final_time == pytest.approx(ruckig_duration([ax]), rel=1e-9)
+    check_solution(sol, ax)
+
+
+@st.composite
+def on_one_arc(draw):
+    """Axes whose target lies on (or next to) a single constant-jerk arc from the start: the same
+    moving state shifted in position, or the state ``+-J`` reaches after a time ``t`` (rounded, so
+    a hair off the arc).  There one frame of the extremal chain has a single-point component."""
+    ax = list(draw(axes(brake=False)))
+    p0, v0, a0, J = ax[0], ax[1], ax[2], ax[6]
+    vmax, vmin, amax, amin = ax[7:11]
+    if v0 == 0.0 and a0 == 0.0:
+        v0, a0 = 0.5 * (vmax if draw(st.booleans()) else vmin), 0.5 * (amax if draw(st.booleans()) else amin)
+        ax[1], ax[2] = v0, a0
+    if draw(st.booleans()):  # the same moving state
+        ax[4], ax[5] = v0, a0
+        if ax[3] == p0:
+            ax[3] = p0 + (amax - amin) ** 3 / J**2
+        return tuple(ax)
+    j = J if draw(st.booleans()) else -J
+    t = draw(st.floats(0.05, 2.0)) * (amax - amin) / J
+    af = a0 + j * t
+    vf = v0 + a0 * t + 0.5 * j * t * t
+    assume(amin < af < amax and vmin < vf < vmax and min(v0 + (a0 * a0 / (2 * J) if a0 > 0 else 0), vf) < vmax)
+    pf = p0 + (v0 + (0.5 * a0 + j * t / 6.0) * t) * t
+    return (p0, v0, a0, pf, vf, af, *ax[6:])
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+@given(on_one_arc())
+def test_target_on_one_arc_from_the_start_matches_ruckig(ax):
+    compare_with_ruckig(ax)

@@ -17,7 +17,14 @@ single reachable position.
 The minimum time is the first ``T`` at which the target enters ``[P_D, P_U]``.  At the start
 of a component the interval is one point ``P_c``: if ``pd > P_c`` it is entered through
 ``P_U`` (sign +1), else through ``P_D`` (sign -1), and for that sign it is the first ``T`` on the
-curve where ``P - pd`` reaches 0 from below.  ``P - pd`` is evaluated at checkpoints along the
+curve where ``P - pd`` reaches 0 from below.  The two frames need not list the same components:
+when the target lies on the ``-J`` arc through the start (for example the same moving state
+shifted in position) the isolated duration of that arc is a component of the ``+1`` frame
+only, so its component 2 is the ``-1`` frame's component 1.  Components are therefore not
+matched by number: every component of either frame whose start ``P_c`` lies on the side the
+frame's curve rises towards (or level with ``pd`` to rounding) is searched, and the earliest
+root wins.  A target on one arc from the start is settled before (:func:`_single_arc`): there
+the component start depends on the square root of a rounding-size number.  ``P - pd`` is evaluated at checkpoints along the
 curve -- the family boundaries and the local maxima of each family's position polynomial
 (closed form: roots of quadratics) -- so between consecutive checkpoints it has no local
 maximum; the first checkpoint where it is ``>= 0`` brackets a unique root, found by
@@ -62,8 +69,11 @@ class _Chain:
         # a0 < 0 < a1 passes a = 0 at v = c0 (every profile of the frame has a1 >= 0)
         dead = (a0 < 0.0) & (c0 < vm - tolv)
         self.Rb = np.sqrt(np.maximum(aM * aM - J * dc, 0.0))  # acc0 where |a2| > Rb
-        gap = (a0 > 0.0) & (a0 * a0 > J * dc)  # a1 >= a0 fails for |a2| < rg
-        rg = np.where(gap, np.sqrt(np.maximum(a0 * a0 - J * dc, 0.0)), 0.0)
+        # a1 >= a0 fails for |a2| < rg.  A rounding-size a0^2 - J dc (start and target on one +J arc) is
+        # no gap: its square root would move the component start by sqrt(eps) of the scale
+        g = a0 * a0 - J * dc
+        gap = (a0 > 0.0) & (g > 16.0 * _EPS * (a0 * a0 + J * (np.abs(f.v0) + np.abs(f.vf)) + af * af))
+        rg = np.where(gap, np.sqrt(np.maximum(g, 0.0)), 0.0)
         S = np.sqrt(J * (vM - cf))  # a2 = -S: the crossing velocity w reaches vM
         # a2 < 0 passes a = 0 on the last arc at v = cf, and peaks at w >= c0 + a0^2/J when a0 > 0
         restrict = ((af > 0.0) & (cf < vm - tolv)) | ((a0 > 0.0) & (c0 + a0 * a0 / J > vM + tolv))
@@ -212,7 +222,9 @@ def _bracketed_root(c4, c3, c2, c1, c0, xa, xb, pa, pb) -> np.ndarray:
         xn = xs - step
         inside = (xn >= lo) & (xn <= hi)
         tiny = 4.0 * _EPS * np.maximum(np.abs(lo), np.abs(hi))
-        done = (p == 0.0) | (np.abs(step) <= tiny) | (hi - lo <= tiny)
+        # a tiny Newton step counts as converged only if it stays in the bracket: next to a zero of the
+        # linearisation outside it (a root of rounding size at 0 when dc ~ 0) Newton stalls at the bracket end
+        done = (p == 0.0) | (inside & (np.abs(step) <= tiny)) | (hi - lo <= tiny)
         x[active] = np.where(done, np.where(inside & (p != 0.0), xn, xs),
                              np.where(inside & (xn > lo) & (xn < hi), xn, 0.5 * (lo + hi)))
         xa[active], xb[active] = lo, hi
@@ -346,15 +358,64 @@ def _search(f: Frame, ch: _Chain, comp: int, rows: np.ndarray, out: tuple, cp=No
     d[rev] = d[rev, ::-1]
     T, sign, dur, family = out
     r = rows[i]
-    dur[r] = d
-    T[r] = d.sum(axis=1)
-    sign[r] = f.s
-    family[r] = fam
+    Tn = d.sum(axis=1)
+    better = Tn < T[r]  # another frame's component may already hold an earlier root
+    rb = r[better]
+    dur[rb] = d[better]
+    T[rb] = Tn[better]
+    sign[rb] = f.s
+    family[rb] = fam[better]
     return r
 
 
-def time_optimal(pd, v0, a0, vf, af, J, vmax, vmin, amax, amin):
+def _start_residual(f: Frame, ch: _Chain, cp) -> tuple[np.ndarray, np.ndarray]:
+    """``P_c - pd`` (m) at the first checkpoint of a component -- its single reachable position -- and
+    the rounding tolerance of that difference (m)."""
+    coords, valid, signs, exists = cp
+    rows = np.arange(f.J.shape[0])
+    first = np.argmax(np.stack(valid, axis=1), axis=1)
+    r = np.stack(signs, axis=1)[rows, first]
+    x = np.stack(coords, axis=1)[rows, first]
+    J, aM, am = f.J, f.aM, np.abs(f.am)
+    phase2 = first >= 7
+    # the sign functions are P - pd times a family factor (see jerk_families)
+    scale = np.select([first >= 10, phase2 & (x >= ch.wsat), phase2, np.abs(x) >= ch.Rb],
+                      [1.0, 1.0 / (24.0 * J * J * aM * am), 1.0 / (2.0 * J * J * am), 1.0 / (2.0 * J * J * aM)],
+                      0.25 * J)
+    ts = (np.abs(f.a0) + np.abs(f.af)) / J + np.sqrt(np.abs(f.vf - f.v0) / J)
+    tol = 1e-14 * (np.abs(f.pd) + (np.abs(f.v0) + np.abs(f.vf)) * ts + (f.a0 * f.a0 + f.af * f.af) * ts * ts / J
+                   + J * ts * ts * ts)
+    return r * scale, tol
+
+
+def _single_arc(pd, v0, a0, vf, af, J, vmax, vmin, pscale) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rows whose target lies on one arc of jerk ``+-J`` from the start (to ``1e-13`` of the scale;
+    ``pscale`` (m) is the magnitude of the positions ``pd`` was taken between), inside the velocity
+    bounds: ``(on_arc, sign, t)``.
+
+    Such an arc is an extremal of the unconstrained problem (the switching function keeps its
+    sign), hence time-optimal for it and -- as it stays inside the bounds -- for the bounded one.
+    Near these targets the component start of the chain is ill-conditioned (a square root of a
+    rounding-size number), so they are settled here.
+    """
+    s = np.where(af >= a0, 1.0, -1.0)
+    j = s * J
+    t = (af - a0) / j
+    v = v0 + t * (a0 + 0.5 * j * t)
+    p = t * (v0 + t * (0.5 * a0 + j * t / 6.0))
+    vs = np.abs(v0) + np.abs(vf) + np.abs(a0) * t + J * t * t
+    on = (t > 0.0) & (np.abs(v - vf) <= 1e-13 * vs) & (np.abs(p - pd) <= 1e-13 * (np.abs(pd) + pscale + vs * t))
+    # the velocity extremum of the arc, where a passes 0 inside it
+    vext = np.where(a0 * af < 0.0, v0 - a0 * a0 / (2.0 * j), v0)
+    on &= (vext <= vmax) & (vext >= vmin)
+    return on, s, t
+
+
+def time_optimal(pd, v0, a0, vf, af, J, vmax, vmin, amax, amin, pscale=None):
     """Time-optimal profiles of rows whose start needs no brake (1-D float arrays).
+
+    ``pscale`` (m, optional) is the magnitude of the positions the displacements ``pd`` were
+    taken between (``|p0| + |pf|``): a target that close to one arc from the start counts as on it.
 
     Returns
     -------
@@ -371,26 +432,34 @@ def time_optimal(pd, v0, a0, vf, af, J, vmax, vmin, amax, amin):
     out = (np.full(n, np.inf), np.ones(n), np.zeros((n, 7)), np.full(n, -1, dtype=np.int8))
     args = (pd, v0, a0, vf, af, J, vmax, vmin, amax, amin)
     with np.errstate(all="ignore"):
-        fp = Frame.build(1.0, *args)
-        chp = _Chain(fp)
-        todo = np.arange(n)
+        frames = [Frame.build(1.0, *args), Frame.build(-1.0, *args)]
+        chains = [_Chain(f) for f in frames]
+        on, s1, t1 = _single_arc(pd, v0, a0, vf, af, J, vmax, vmin, 0.0 if pscale is None else pscale)
+        T, sign, dur, family = out
+        T[on], sign[on], dur[on, 0], family[on] = t1[on], s1[on], t1[on], NONE
+        solved = on
         for comp in (1, 2):
-            if todo.size == 0:
-                break
-            fpc, chpc = (fp, chp) if todo.size == n else (fp.take(todo), chp.take(todo))
-            cp = _checkpoints(fpc, chpc, comp, _polys(fpc))
-            coords, valid, signs, exists = cp
-            first = np.argmax(np.stack(valid, axis=1), axis=1)
-            r_start = np.stack(signs, axis=1)[np.arange(first.size), first]
-            plus = exists & (r_start <= 0.0)  # the target is above the start's single reachable position
-            solved = [_search(fpc.take(np.flatnonzero(plus)), chpc.take(np.flatnonzero(plus)), comp, todo[plus], out,
-                              cp=tuple([x[plus] for x in part] if isinstance(part, list) else part[plus]
-                                       for part in cp))]
-            minus = todo[~plus]
-            if minus.size:
-                fm = Frame.build(-1.0, *(a[minus] for a in args))
-                solved.append(_search(fm, _Chain(fm), comp, minus, out))
-            done = np.zeros(n, dtype=bool)
-            done[np.concatenate(solved)] = True
-            todo = todo[~done[todo]]
+            todo = np.flatnonzero(~solved)
+            found = np.zeros(n, dtype=bool)
+            for side, (f, ch) in enumerate(zip(frames, chains)):
+                rows = todo
+                if comp == 1 and side == 1:
+                    # a row whose root the +1 frame found needs the -1 frame only if that frame has an
+                    # extra first component (a single reachable point the +1 frame lacks)
+                    rows = todo[~found[todo] | ch.has_upper[todo]]
+                if rows.size == 0:
+                    continue
+                fc, chc = (f, ch) if rows.size == n else (f.take(rows), ch.take(rows))
+                cp = _checkpoints(fc, chc, comp, _polys(fc))
+                # the frame's curve rises from the component's single reachable position P_c: it can
+                # reach the target only if the target is not below P_c (in the frame)
+                # (or level with it: rounding may put the same P_c on either side of pd in the two frames)
+                r_start, tol = _start_residual(fc, chc, cp)
+                eligible = np.flatnonzero(cp[3] & (r_start <= tol))
+                if eligible.size == 0:
+                    continue
+                sub = tuple([x[eligible] for x in part] if isinstance(part, list) else part[eligible] for part in cp)
+                r = _search(fc.take(eligible), chc.take(eligible), comp, rows[eligible], out, cp=sub)
+                found[r] = True
+            solved |= found
     return out

@@ -53,6 +53,9 @@ NONE, ACC0, ACC1, ACC01, CRUISE = range(5)
 """Family ids."""
 
 
+_EPS = np.finfo(float).eps
+
+
 def _fin(x: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(x), np.abs(x), 0.0)
 
@@ -82,6 +85,10 @@ class Frame:
             vM, vm, aM, am = vmax, vmin, amax, amin
         c0 = v0 - a0 * a0 / (2.0 * J)
         cf = vf - af * af / (2.0 * J)
+        # start and target on one +J arc up to rounding: dc = 0 exactly (the chain's profiles depend on
+        # sqrt(J dc), which would turn a rounding-size dc into a sqrt(eps)-size error)
+        cf = np.where(np.abs(cf - c0) <= 16.0 * _EPS * (np.abs(v0) + np.abs(vf) + (a0 * a0 + af * af) / (2.0 * J)),
+                      c0, cf)
         rev = cf < c0
         if rev.any():
             v0, a0, vf, af = np.where(rev, vf, v0), np.where(rev, -af, a0), np.where(rev, v0, vf), np.where(rev, -a0, af)
@@ -142,8 +149,10 @@ def durations_none(f: Frame, tau: np.ndarray) -> list[np.ndarray]:
     """Phases of the ``none`` family at middle-arc length ``tau > 0`` (s)."""
     J = f.J
     s = np.where(f.dc == 0.0, 0.0, f.dc / tau)
-    a1 = 0.5 * (s + J * tau)
-    a2 = 0.5 * (s - J * tau)
+    # tau = 0 (then dc = 0): a1 = a2 anywhere between a0 and af, one +J arc; take a1 = a2 = af
+    flat = tau == 0.0
+    a1 = np.where(flat, f.af, 0.5 * (s + J * tau))
+    a2 = np.where(flat, f.af, 0.5 * (s - J * tau))
     cross = (a1 > 0.0) & (a2 < 0.0)
     z = np.zeros_like(tau)
     return [(a1 - f.a0) / J, z, np.where(cross, a1 / J, tau), z, np.where(cross, -a2 / J, 0.0), z, (f.af - a2) / J]

@@ -370,7 +370,8 @@ def solve_general_batch(p0, v0, a0, pf, vf, af, jerk_max, v_max=math.inf, v_min=
             T[i] = 4.0 * tj + 2.0 * ta + tv
         gen = np.flatnonzero(~rest & ~r2r)
         if gen.size:
-            Tg, sg, dg, _ = time_optimal(*(x[gen] for x in (pd, vs, as_, VF, AF, J, VMAX, VMIN, AMAX, AMIN)))
+            Tg, sg, dg, _ = time_optimal(*(x[gen] for x in (pd, vs, as_, VF, AF, J, VMAX, VMIN, AMAX, AMIN)),
+                                         pscale=np.abs(P0[gen]) + np.abs(PF[gen]))
             T[gen], sign[gen], durations[gen] = Tg, sg, dg
     ok = np.isfinite(T)
     jerks = (sign * J)[:, None] * UNIT_JERK + 0.0
