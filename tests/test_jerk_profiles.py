@@ -268,7 +268,8 @@ def test_batch_broadcasts() -> None:
     assert t0.tolist() == [0.0] and c0.tolist() == [0] and not s0.any()
 
 
-def test_batch_blocks_equal_whole_batch_formulas() -> None:
+@pytest.mark.parametrize("compiled", [None, False], ids=["default", "numpy"])
+def test_batch_blocks_equal_whole_batch_formulas(compiled) -> None:
     """solve_batch works in blocks and skips the plateau formulas where every A is inf; the
     numbers must be exactly those of the formulas evaluated on the whole batch at once, for
     blocks of either kind, a block that mixes them, the short last block, and rows with
@@ -289,7 +290,7 @@ def test_batch_blocks_equal_whole_batch_formulas() -> None:
     acc[rng.random(n) < 0.01] = math.nan
     vel = np.where(rng.random(n) < 0.3, INF, v_free * 10 ** rng.uniform(-3, 0.5, n))
     vel[rng.random(n) < 0.01] = math.nan
-    final_time, code, slots = solve_batch(start, target, jerk, acc, vel)
+    final_time, code, slots = solve_batch(start, target, jerk, acc, vel, compiled=compiled)
 
     tj, ta, tv = jp._phase_times(np.abs(target - start), jerk, acc, vel)
     np.testing.assert_array_equal(final_time, 4.0 * tj + 2.0 * ta + tv)
@@ -298,11 +299,60 @@ def test_batch_blocks_equal_whole_batch_formulas() -> None:
     assert not np.signbit(slots[slots == 0.0]).any()  # empty slots are +0.0, never -0.0
     assert slots.flags.c_contiguous and final_time.dtype == slots.dtype == np.float64
     # Scalar (broadcast) bounds and an empty batch.
-    ft_scalar, _, _ = solve_batch(start, target, jerk, INF, 0.02)
+    ft_scalar, _, _ = solve_batch(start, target, jerk, INF, 0.02, compiled=compiled)
     tj, ta, tv = jp._phase_times(np.abs(target - start), jerk, np.full(n, INF), np.full(n, 0.02))
     np.testing.assert_array_equal(ft_scalar, 4.0 * tj + 2.0 * ta + tv)
-    empty = solve_batch(np.zeros(0), np.zeros(0), 1.0)
+    empty = solve_batch(np.zeros(0), np.zeros(0), 1.0, compiled=compiled)
     assert [a.shape for a in empty] == [(0,), (0,), (0, 7)]
+
+
+def _bits(x: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(x).view(np.int64 if x.dtype == np.float64 else np.int8)
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 3 * jp._BLOCK + 5])
+def test_compiled_kernel_is_the_numpy_path_bit_for_bit(n) -> None:
+    """The compiled kernel (built by the package's install) against the numpy path: every output
+    bit for bit, with A = inf throughout (its two-rows-per-step loop and the odd tail), with
+    finite, inf, NaN and negative bounds mixed, broadcast scalars and a partial broadcast."""
+    pytest.importorskip("fishocp.methods._jerk_rest_c")
+    rng = np.random.default_rng(n)
+    dist = 10 ** rng.uniform(-3, 2, n)
+    dist[::5] = 0.0
+    jerk = 10 ** rng.uniform(-4, 1, n)
+    start = rng.uniform(-10, 10, n)
+    target = start + rng.choice([-1.0, 1.0], n) * dist
+    v_free, a_free = _free_peaks(np.abs(target - start), jerk)
+    vel = np.where(rng.random(n) < 0.3, INF, v_free * 10 ** rng.uniform(-3, 0.5, n))
+    acc = np.where(rng.random(n) < 0.3, INF, a_free * 10 ** rng.uniform(-3, 0.5, n))
+    odd = acc.copy()
+    odd[rng.random(n) < 0.05] = math.nan
+    odd[rng.random(n) < 0.05] = -1.0
+    cases = [(start, target, jerk, INF, vel), (start, target, jerk, acc, vel), (start, target, jerk, odd, vel),
+             (start, target, jerk, np.full(n, INF), vel), (0.0, target, 0.01, INF, 0.02),
+             (start, target, jerk, acc, INF)]
+    if n == 7:  # a partial broadcast: (7, 1) against (1, 3)
+        cases.append((start[:, None], target[:, None], jerk[:, None], [INF, 1.0, 0.1], [[0.02, INF, 1.0]]))
+    for args in cases:
+        ours = solve_batch(*args, checks=True, compiled=True)
+        ref = solve_batch(*args, checks=True, compiled=False)
+        for x, y in zip(ours[:4], ref[:4]):
+            assert x.shape == y.shape and x.dtype == y.dtype
+            np.testing.assert_array_equal(_bits(x), _bits(y))
+        assert ours[4] == ref[4]
+
+
+def test_batch_flags_name_each_rule() -> None:
+    """``checks=True`` flags each broken rule (the bits of KERNEL_FLAGS), on either path."""
+    ok = dict(start=[0.0, 1.0, 2.0], target=[1.0, 0.0, 3.0], jerk_max=[1.0, 2.0, 3.0], acceleration_max=INF,
+              velocity_max=[1.0, INF, 0.5])
+    bad = [("start", [0.0, math.nan, 2.0]), ("jerk_max", [1.0, 0.0, 3.0]), ("acceleration_max", [1.0, -1.0, INF]),
+           ("velocity_max", [1.0, math.nan, 1.0]), ("target", [1.0, 1.0, 3.0])]
+    for compiled in ([None, False] if jp._rest_kernel is not None else [False]):
+        assert solve_batch(*ok.values(), checks=True, compiled=compiled)[4] == 0
+        for k, (name, value) in enumerate(bad):
+            args = dict(ok, **{name: value})
+            assert solve_batch(*args.values(), checks=True, compiled=compiled)[4] == 1 << k, (name, compiled)
 
 
 # --------------------------------------------------------------------------- evaluate
@@ -369,3 +419,26 @@ def test_profile_is_read_only() -> None:
         prof.durations[0] = 1.0
     with pytest.raises(AttributeError):
         prof.start = 2.0  # type: ignore[misc]
+
+
+def test_min_time_jerk_batch_is_the_same_without_the_compiled_kernel(monkeypatch) -> None:
+    """``MinTimeJerk.batch`` rest to rest with the kernel and with the numpy fallback (as on an
+    install without a C compiler): identical outputs and the same error for a bad row."""
+    from fishocp import MinTimeJerk, ProblemError
+
+    rng = np.random.default_rng(3)
+    n = 2 * jp._BLOCK + 3
+    start = rng.uniform(0.0, 10.0, n)
+    target = start + rng.choice([-1.0, 1.0], n) * 10 ** rng.uniform(-2, 0.3, n)
+    args = (start, target, 10 ** rng.uniform(-3, -2, n), np.where(rng.random(n) < 0.5, 0.02, INF))
+    runs, errors = [], []
+    for kernel in (jp._rest_kernel, None):
+        monkeypatch.setattr(jp, "_rest_kernel", kernel)
+        res = MinTimeJerk.batch(*args)
+        runs.append((res.final_time, res.code, res.durations, res.brake_durations, res.ok, res.phase_jerks))
+        with pytest.raises(ProblemError) as err:
+            MinTimeJerk.batch(start, np.where(np.arange(n) == 5, start, target), *args[2:])
+        errors.append(str(err.value))
+    for x, y in zip(*runs):
+        np.testing.assert_array_equal(_bits(x) if x.dtype != bool else x, _bits(y) if y.dtype != bool else y)
+    assert errors[0] == errors[1] and "index 5" in errors[0] and "`target`" in errors[0]

@@ -190,6 +190,16 @@ def solve_profile(
 # memory; the Python-level loop costs ~2 ms per 10^6 rows.
 _BLOCK = 8192
 
+try:  # the compiled kernel, built by the package's install; the numpy path below gives the same numbers
+    from ._jerk_rest_c import cbrt_arg as _cbrt_arg
+    from ._jerk_rest_c import rest_batch as _rest_kernel
+except ImportError:  # pragma: no cover - a build without a C compiler
+    _rest_kernel = _cbrt_arg = None
+
+KERNEL_FLAGS = ("start/target not finite", "jerk_max not finite and > 0", "acceleration_max not > 0",
+                "velocity_max not > 0", "target == start")
+"""Meaning of the bits of the ``flags`` :func:`solve_batch` returns with ``checks=True``."""
+
 
 def solve_batch(
     start: ArrayLike,
@@ -197,18 +207,23 @@ def solve_batch(
     jerk_max: ArrayLike,
     acceleration_max: ArrayLike = math.inf,
     velocity_max: ArrayLike = math.inf,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    *,
+    checks: bool = False,
+    compiled: bool | None = None,
+) -> tuple[np.ndarray, ...]:
     """Vectorised :func:`solve_profile` for many instances (no Python loop per instance).
 
     The inputs are broadcast together and flattened to ``n`` instances.  Nothing is
     validated: callers check the bounds (finite ``J > 0``, ``A, V > 0``) first.  A
     row with ``start == target`` gets ``final_time`` 0, code 0 and zero durations.
 
-    The rows are processed in blocks of a few thousand with preallocated work arrays.
-    A block whose acceleration bounds are all ``inf`` (the buoyancy device has none)
-    skips the plateau formulas, which cannot apply there; any other block is evaluated
-    by the same expressions as :func:`solve_profile`.  Both give bit-for-bit the
-    numbers of evaluating those expressions on the whole batch.
+    The rows are processed in blocks of a few thousand.  With the compiled kernel
+    (``fishocp.methods._jerk_rest_c``, built by the package's install) each block is one pass
+    in C after numpy's cube root; without it, numpy with preallocated work arrays: a block
+    whose acceleration bounds are all ``inf`` (the buoyancy device has none) skips the
+    plateau formulas, which cannot apply there, and any other block is evaluated by the same
+    expressions as :func:`solve_profile`.  Every path gives bit for bit the numbers of
+    evaluating those expressions on the whole batch.
 
     Parameters
     ----------
@@ -218,6 +233,11 @@ def solve_batch(
         Jerk bounds ``J``, m/s^3.
     acceleration_max, velocity_max : array_like, optional
         Bounds ``A`` (m/s^2) and ``V`` (m/s); ``inf`` (default) for none.
+    checks : bool, optional
+        Also return the signed jerks and the rule flags (see Returns).
+    compiled : bool or None, optional
+        ``None`` (default): the compiled kernel when it is built; ``False``: the numpy path;
+        ``True``: the kernel (``ImportError`` when it is not built).
 
     Returns
     -------
@@ -228,15 +248,26 @@ def solve_batch(
     durations : numpy.ndarray
         ``(n, 7)`` slot lengths ``[Tj, Ta, Tj, Tv, Tj, Ta, Tj]``, s; the slot jerks are
         ``[+J, 0, -J, 0, -J, 0, +J]`` times ``sign(target - start)``.
+    phase_jerk : numpy.ndarray
+        Only with ``checks``: ``(n,)`` ``copysign(J, target - start)``, m/s^3.
+    flags : int
+        Only with ``checks``: bit ``k`` set when some row breaks the rule
+        :data:`KERNEL_FLAGS` ``[k]`` (0: every row is valid and moves).
     """
+    if compiled and _rest_kernel is None:
+        raise ImportError("the compiled kernel fishocp.methods._jerk_rest_c is not built")
     arrays = [np.asarray(x, dtype=float) for x in (start, target, jerk_max, acceleration_max, velocity_max)]
     shape = np.broadcast_shapes(*(a.shape for a in arrays))
     n = math.prod(shape)
-    # Broadcast views, not copies: a scalar bound stays a stride-0 array.
-    p0, p1, jm, am, vm = (np.broadcast_to(a, shape).reshape(n) for a in arrays)
     final_time = np.empty(n)
     code = np.empty(n, dtype=np.int8)
     durations = np.empty((n, 7))
+    if _rest_kernel is not None and compiled is not False and n > 0:
+        phase_jerk = np.empty(n)
+        flags = _kernel_batch(arrays, shape, n, final_time, code, durations, phase_jerk)
+        return (final_time, code, durations, phase_jerk, flags) if checks else (final_time, code, durations)
+    # Broadcast views, not copies: a scalar bound stays a stride-0 array.
+    p0, p1, jm, am, vm = (np.broadcast_to(a, shape).reshape(n) for a in arrays)
     size = min(_BLOCK, n)
     work = [np.empty(size) for _ in range(5)]
     mask = np.empty(size, dtype=bool)
@@ -250,7 +281,50 @@ def solve_batch(
             rows = slice(lo, hi)
             _solve_block(p0[rows], p1[rows], jm[rows], am[rows], vm[rows],
                          final_time[rows], code[rows], durations[rows], work, mask)
-    return final_time, code, durations
+    if not checks:
+        return final_time, code, durations
+    phase_jerk = np.copysign(np.broadcast_to(arrays[2], shape).reshape(n), p1 - p0)
+    return final_time, code, durations, phase_jerk, _flags(p0, p1, jm, am, vm)
+
+
+def _flags(p0, p1, jm, am, vm) -> int:
+    """The rule flags of :func:`solve_batch` (numpy path)."""
+    with np.errstate(invalid="ignore"):
+        bad = (not (np.isfinite(p0).all() and np.isfinite(p1).all()), not (np.isfinite(jm) & (jm > 0.0)).all(),
+               not (am > 0.0).all(), not (vm > 0.0).all(), bool((p1 == p0).any()))
+    return sum(int(b) << k for k, b in enumerate(bad))
+
+
+def _kernel_batch(arrays, shape, n, final_time, code, durations, phase_jerk) -> int:
+    """:func:`solve_batch` through the compiled kernel, block by block; returns the rule flags."""
+    flat = []
+    for a in arrays:
+        if a.size == 1:  # a scalar: the kernel broadcasts it
+            flat.append(np.ascontiguousarray(a).reshape(1))
+        elif a.shape == shape:
+            flat.append(np.ascontiguousarray(a).reshape(n))
+        else:  # a partial broadcast: materialised
+            flat.append(np.ascontiguousarray(np.broadcast_to(a, shape)).reshape(n))
+    p0, p1, jm, am, vm = flat
+    size = min(_BLOCK, n)
+    tj = np.empty(size)
+    flags = 0
+    part = lambda x, rows: x if x.size == 1 else x[rows]  # noqa: E731
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for lo in range(0, n, _BLOCK):
+            hi = min(lo + _BLOCK, n)
+            if hi - lo != size:
+                size = hi - lo
+                tj = tj[:size]
+            rows = slice(lo, hi)
+            a0, a1, aj = part(p0, rows), part(p1, rows), part(jm, rows)
+            # tj_free = cbrt(D / 2J) by numpy's own cube root (it may be a SIMD one that differs from
+            # the C library's in the last bits), so that the kernel's numbers are the numpy path's
+            _cbrt_arg(a0, a1, aj, tj)
+            np.cbrt(tj, out=tj)
+            flags |= _rest_kernel(a0, a1, aj, part(am, rows), part(vm, rows), tj, final_time[rows], code[rows],
+                                  durations[rows], phase_jerk[rows])
+    return flags
 
 
 def _solve_block(

@@ -76,13 +76,33 @@ class MinTimeBatch:
         return int(self.final_time.size)
 
 
-def _broadcast(named: dict[str, Any]) -> list[np.ndarray]:
+def _as_float(named: dict[str, Any]) -> list[np.ndarray]:
     arrays = []
     for name, value in named.items():
         try:
             arrays.append(np.asarray(value, dtype=float))
         except (TypeError, ValueError) as exc:
             raise ProblemError(f"`{name}` must be a number or an array of numbers ({exc})") from exc
+    return arrays
+
+
+def _check_rest(s: np.ndarray, g: np.ndarray, j: np.ndarray, v: np.ndarray, a: np.ndarray) -> None:
+    """The rules of a rest-to-rest batch, in order; raises naming the field and the first offending index."""
+    for name, arr, rule, bad in (
+        ("start", s, "finite", ~np.isfinite(s)),
+        ("target", g, "finite", ~np.isfinite(g)),
+        ("jerk_max", j, "finite and > 0", ~(np.isfinite(j) & (j > 0))),
+        ("velocity_max", v, "> 0 (inf allowed)", ~(v > 0)),
+        ("acceleration_max", a, "> 0 (inf allowed)", ~(a > 0)),
+        ("target", g, "different from start", g == s),
+    ):
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise ProblemError(f"`{name}` must be {rule} (index {i}: got {arr[i]!r})")
+
+
+def _broadcast(named: dict[str, Any]) -> list[np.ndarray]:
+    arrays = _as_float(named)
     try:
         out = np.broadcast_arrays(*arrays)
     except ValueError:
@@ -126,23 +146,22 @@ def batch(cls: type, start: ArrayLike, target: ArrayLike, jerk_max: ArrayLike, v
     simple = (velocity_min is None and acceleration_min is None
               and all(isinstance(v, (int, float)) and v == 0 for v in moving.values()))
     if simple:
-        s, g, j, v, a = _broadcast({"start": start, "target": target, "jerk_max": jerk_max,
-                                    "velocity_max": velocity_max, "acceleration_max": acceleration_max})
-        for name, arr, rule, bad in (
-            ("start", s, "finite", ~np.isfinite(s)),
-            ("target", g, "finite", ~np.isfinite(g)),
-            ("jerk_max", j, "finite and > 0", ~(np.isfinite(j) & (j > 0))),
-            ("velocity_max", v, "> 0 (inf allowed)", ~(v > 0)),
-            ("acceleration_max", a, "> 0 (inf allowed)", ~(a > 0)),
-            ("target", g, "different from start", g == s),
-        ):
-            if bad.any():
-                i = int(np.flatnonzero(bad)[0])
-                raise ProblemError(f"`{name}` must be {rule} (index {i}: got {arr[i]!r})")
-        final_time, code, durations = solve_batch(s, g, j, a, v)
+        rest = {"start": start, "target": target, "jerk_max": jerk_max, "velocity_max": velocity_max,
+                "acceleration_max": acceleration_max}
+        s, g, j, v, a = arrays = _as_float(rest)
+        try:
+            n = math.prod(np.broadcast_shapes(*(x.shape for x in arrays)))
+        except ValueError:
+            n = 0
+        if n == 0:
+            _broadcast(rest)  # raises, naming the shapes or the emptiness
+        # the solver checks the rules in its pass over the rows (broadcast scalars stay scalars); only a
+        # batch that breaks one is checked again, rule by rule, to name the field and the first bad index
+        final_time, code, durations, phase_jerk, flags = solve_batch(s, g, j, a, v, checks=True)
+        if flags:
+            _check_rest(*_broadcast(rest))
         return MinTimeBatch(final_time=final_time, code=code, durations=durations,
-                            brake_durations=np.zeros((s.size, 2)), ok=np.ones(s.size, dtype=bool),
-                            phase_jerks=np.copysign(j, g - s))
+                            brake_durations=np.zeros((n, 2)), ok=np.ones(n, dtype=bool), phase_jerks=phase_jerk)
     named = {"start": start, "start_velocity": start_velocity, "start_acceleration": start_acceleration,
              "target": target, "target_velocity": target_velocity, "target_acceleration": target_acceleration,
              "jerk_max": jerk_max, "velocity_max": velocity_max,
