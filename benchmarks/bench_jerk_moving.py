@@ -15,7 +15,9 @@ Run from the repository root::
    per-instance throughputs.
 2. Rest-to-rest set (that of bench_jerk_batch.py: D 0.01..2 m, J 1e-3..1e-2 m/s^3, V finite for
    half, A = inf): ``MinTimeJerk.batch`` against the memory-write bound, allocating and filling
-   the ``(n, 7)`` float64 phase array the result must at least hold.
+   the ``(n, 7)`` float64 phase array the result must at least hold.  ``MinTimeJerk.batch`` uses
+   the compiled rest-to-rest kernel when the install built it (the header line says which);
+   ``--numpy`` times the numpy fallback instead.
 
 Medians of ``--repeats`` runs are printed with all runs; timings are never asserted.  Exit
 status 1 only if durations disagree with ruckig by more than 1e-9 relative.
@@ -108,9 +110,14 @@ def main() -> int:
     ap.add_argument("--n-rest", type=int, default=1_000_000, help="rows of the rest-to-rest set")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--seed", type=int, default=2026)
+    ap.add_argument("--numpy", action="store_true", help="rest to rest: the numpy path, not the compiled kernel")
     a = ap.parse_args()
+    from fishocp.methods import jerk_profiles
+    if a.numpy:
+        jerk_profiles._rest_kernel = None
+    rest_path = "numpy" if jerk_profiles._rest_kernel is None else "compiled kernel"
     print(f"python {platform.python_version()}, numpy {np.__version__}, ruckig {ruckig.__version__ if hasattr(ruckig, '__version__') else '?'}, "
-          f"{os.cpu_count()} cpus, load average {os.getloadavg()[0]:.1f}")
+          f"{os.cpu_count()} cpus, load average {os.getloadavg()[0]:.1f}, rest-to-rest path: {rest_path}")
 
     # ---- mixed set
     c = mixed_set(a.n_mixed, a.seed)
@@ -154,7 +161,7 @@ def main() -> int:
         bound.append(time.perf_counter() - t0)
     m_ours, m_bound = statistics.median(ours) / a.n_rest, statistics.median(bound) / a.n_rest
     print(f"rest-to-rest set: n = {a.n_rest}")
-    print(f"  MinTimeJerk.batch (numpy)        : {m_ours * 1e9:7.1f} ns/row {fmt(ours, 1e3, 'ms')}")
+    print(f"  MinTimeJerk.batch ({rest_path})  : {m_ours * 1e9:7.1f} ns/row {fmt(ours, 1e3, 'ms')}")
     print(f"  write bound (empty + fill (n, 7)): {m_bound * 1e9:7.1f} ns/row {fmt(bound, 1e3, 'ms')}")
     print(f"  -> ratio batch / write bound: {m_ours / m_bound:.2f}x  (target <= 3x)")
     return 1 if np.max(rel) > RTOL else 0
