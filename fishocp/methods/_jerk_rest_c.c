@@ -106,7 +106,10 @@ static PyObject *rest_batch(PyObject *Py_UNUSED(self), PyObject *args)
         double *T = (double *)tview.buf, *D = (double *)dview.buf, *PJ = (double *)jview.buf;
         int8_t *C = (int8_t *)cview.buf;
         Py_BEGIN_ALLOW_THREADS
-        if (sa == 0 && AA[0] == INFINITY && s0 == 1 && s1 == 1 && sj == 1 && sv == 1 && sf == 1) {
+        int a_inf = n > 0 && AA[0] == INFINITY;  /* A = inf on every row (a scalar, or an array of inf) */
+        for (Py_ssize_t i = 1; a_inf && sa == 1 && i < n; i++)
+            a_inf = AA[i] == INFINITY;
+        if (a_inf && s0 == 1 && s1 == 1 && sj == 1 && sv == 1 && sf == 1) {
             /* A = inf throughout (the buoyancy device has none): no plateau is ever selected and
              * reaching V never needs one, so Ta = 0 and tj_vel = sqrt(V / J) (the values the general
              * formulas select for A = inf, by the same operations) */
