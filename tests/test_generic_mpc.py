@@ -63,6 +63,34 @@ def test_soft_state_bounds_never_make_the_qp_infeasible():
     assert np.all(np.abs(step.plan.states[-10:, 1]) <= 0.5 + 1e-3)
 
 
+def _double_integrator_outside_its_box(**kw):
+    model = {"A": [[1.0, 0.1], [0.0, 1.0]], "B": [[0.005], [0.1]], "C": [[1.0, 0.0]], "dt": 0.1}
+    return LinearMPC(model, 20, np.diag([1.0, 0.1]), 0.01, u_bounds=1.0,
+                     x_bounds=([-np.inf, -0.5], [np.inf, 0.5]), formulation="condensed", **kw)
+
+
+def test_soft_box_that_must_be_violated_still_converges():
+    """Started up to 2x beyond its velocity box, the condensed QP converges (L1 + quadratic slack penalty:
+    197 of 200 within 4000 iterations, 30 with the L1 penalty alone) and its first input is the tightly
+    solved one; where the box can be met the quadratic term changes nothing."""
+    mpc, tight = _double_integrator_outside_its_box(), _double_integrator_outside_its_box(eps=1e-10, max_iter=200_000)
+    l1_only = _double_integrator_outside_its_box(soft_quadratic_weight=0.0, eps=1e-9, max_iter=200_000)
+    rng = np.random.default_rng(0)
+    states = rng.uniform([-3.0, -1.0], [3.0, 1.0], size=(200, 2))
+    steps = [mpc.step(x) for x in states]
+    assert sum(s.status is Status.OPTIMAL for s in steps) >= 195
+    outside = np.abs(states[:, 1]) > 0.5
+    assert outside.sum() > 80
+    for x, s in zip(states[outside][:20], [s for s, o in zip(steps, outside) if o][:20]):
+        ref = tight.step(x)
+        if s.status is Status.OPTIMAL and ref.status is Status.OPTIMAL:
+            assert s.u[0] == pytest.approx(ref.u[0], abs=1e-3)
+    for x in states[~outside][:10]:                        # the box can be met: same plan as the L1 penalty alone
+        a, b = tight.step(x), l1_only.step(x)
+        np.testing.assert_allclose(a.plan.inputs, b.plan.inputs, atol=1e-5)
+        assert np.max(np.abs(a.plan.states[1:, 1])) <= 0.5 + 1e-5
+
+
 def test_step_time_and_warm_start():
     """Warm-started steps along a closed loop take no more ADMM iterations than the cold first one."""
     sys = steering()
@@ -105,6 +133,7 @@ def test_linear_mpc_equals_a_hand_written_osqp_qp():
     (dict(u_bounds=(1.0, -1.0)), "u_bounds"),
     (dict(feedback=np.ones((1, 3))), "condensed"),
     (dict(formulation="dense"), "formulation"),
+    (dict(soft_quadratic_weight=-1.0), "soft_quadratic_weight"),
 ])
 def test_linear_mpc_bad_input(kw, match):
     args = dict(model=steering(), horizon=10, Q=np.eye(3), R=1.0) | kw

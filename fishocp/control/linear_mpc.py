@@ -3,11 +3,13 @@
 .. math::
 
     \\min \\sum_{k=0}^{N-1} \\|x_k - r_k\\|^2_Q + \\|v_k - v^r_k\\|^2_R + \\|x_N - r_N\\|^2_P
-    + \\rho \\sum_k \\|s_k\\|_1
+    + \\rho \\sum_k \\|s_k\\|_1 + \\rho_2 \\sum_k \\|s_k\\|^2
 
 subject to ``x_{k+1} = A x_k + B u_k``, ``u_lb <= u_k <= u_ub``, ``du_lb <= u_k - u_{k-1} <=
 du_ub`` and the soft state box ``x_lb - s_k <= x_k <= x_ub + s_k``, ``s_k >= 0`` (an exact
-L1 penalty: a measured state outside the box never makes the QP infeasible).  ``v_k``
+L1 penalty: a measured state outside the box never makes the QP infeasible; the quadratic
+term ``rho_2`` changes nothing while the box can be met and makes the QP strongly convex in the
+slacks where it cannot, which OSQP needs to converge there).  ``v_k``
 is the input ``u_k``, or -- with a pre-stabilising ``feedback`` gain ``K`` (the
 closed-loop paradigm) -- the deviation ``c_k = u_k + K x_k`` from the law ``u = -K x``.
 
@@ -33,7 +35,7 @@ import scipy.sparse as sp
 from fishocp.core.errors import ProblemError
 from fishocp.core.exporters import CExport
 from fishocp.core.status import Status
-from fishocp.core.validation import require_int, require_positive
+from fishocp.core.validation import require_int, require_nonnegative, require_positive
 from fishocp.methods.lti.model import DiscreteLTI, as_model, weight_matrix
 from fishocp.methods.qp import QPSolver
 
@@ -126,7 +128,15 @@ class LinearMPC(CExport):
     x_bounds
         Soft state box ``(lb, ub)`` (``inf`` entries are open), with L1 weight ``soft_weight``.
     soft_weight
-        Weight of the L1 penalty on state-box violations.
+        Weight of the L1 penalty on state-box violations (per unit of the state).
+    soft_quadratic_weight
+        Weight of the quadratic penalty on the same violations (per unit of the state squared);
+        ``None``: ``soft_weight``.  With ``0`` (the L1 penalty alone) OSQP's ADMM converges slowly
+        once the box must be violated.  Measured on a double integrator started up to 2x outside
+        its velocity box (200 states, ``tests/test_generic_mpc.py``), solves that reached
+        ``optimal`` within the default 4000 iterations: condensed 30 with ``0``, 197 with the
+        default; sparse 24 and 62 (the rest mostly ``optimal_inaccurate``; with
+        ``max_iter = 20000`` all 200).  Prefer ``formulation = "condensed"`` for such problems.
     feedback
         Pre-stabilising gain ``K`` (nu x nx): the decision variables become the deviations
         ``c = u + K x`` and ``R`` weighs them (condensed formulation only).
@@ -139,7 +149,8 @@ class LinearMPC(CExport):
     """
 
     def __init__(self, model: Any, horizon: int, Q: Any, R: Any, *, P: Any = "dare", u_bounds: Any = None,
-                 du_bounds: Any = None, x_bounds: Any = None, soft_weight: float = 1e4, feedback: Any = None,
+                 du_bounds: Any = None, x_bounds: Any = None, soft_weight: float = 1e4,
+                 soft_quadratic_weight: float | None = None, feedback: Any = None,
                  formulation: str = "sparse", eps: float = 1e-6, max_iter: int = 4000) -> None:
         self.model: DiscreteLTI = as_model(model)
         A, B, _, _ = self.model.matrices()
@@ -164,6 +175,8 @@ class LinearMPC(CExport):
         self.du_box = _box("du_bounds", du_bounds, nu)
         self.x_box = _box("x_bounds", x_bounds, nx)
         self.soft_weight = require_positive("soft_weight", soft_weight)
+        self.soft_quadratic_weight = require_nonnegative(
+            "soft_quadratic_weight", self.soft_weight if soft_quadratic_weight is None else soft_quadratic_weight)
         self.eps = require_positive("eps", eps)
         self.max_iter = require_int("max_iter", max_iter, minimum=1)
         self._build()
@@ -253,7 +266,7 @@ class LinearMPC(CExport):
                 xu = np.tile(self.x_box[1], N)[keep]
                 lo += [xl, np.full(ns, -np.inf), np.zeros(ns)]
                 hi += [np.full(ns, np.inf), xu, np.full(ns, np.inf)]
-                H = sp.block_diag([H, sp.csc_matrix((ns, ns))]).toarray()
+                H = sp.block_diag([H, 2.0 * self.soft_quadratic_weight * sp.eye(ns)]).toarray()
             n_var = H.shape[0]
             self._H = sp.csc_matrix(H)
             self._Hd = H
@@ -306,7 +319,7 @@ class LinearMPC(CExport):
                 xu = np.tile(self.x_box[1], N)[keep]
                 lo += [xl, np.full(ns, -np.inf), np.zeros(ns)]
                 hi += [np.full(ns, np.inf), xu, np.full(ns, np.inf)]
-                H = sp.block_diag([H, sp.csc_matrix((ns, ns))], format="csc")
+                H = sp.block_diag([H, 2.0 * self.soft_quadratic_weight * sp.eye(ns)], format="csc")
             self._H = sp.csc_matrix(H)
             self._Hd = None
             self._q_lin = np.zeros(self._H.shape[0])
