@@ -1,4 +1,4 @@
-"""BCD analysis (Sec. 5.2.1-5.2.2) and tracking of the minimum-time plan (issue 7, items 3-4)."""
+"""BCD analysis (Sec. 5.2.1-5.2.2) and tracking of the minimum-time plan."""
 from __future__ import annotations
 
 import json
