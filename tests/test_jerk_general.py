@@ -442,9 +442,10 @@ def test_minimum_duration_families():
     q = jp.minimum_duration(*case, duration=2 * tmin)
     assert q.structure is Structure.BLEND and 0.0 < q.blend < 1.0
     rest = (0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, None, 1.0, None)
-    h = jp.minimum_duration(*rest, duration=10.0)
-    assert h.structure is Structure.HOLD and h.final_time == pytest.approx(10.0, rel=1e-15)
+    h = jp.minimum_duration(*rest, duration=10.0)          # a resting target: moves for the whole 10 s,
+    assert h.structure is Structure.BLEND and h.final_time == pytest.approx(10.0, rel=1e-15)
     np.testing.assert_allclose(h.knots()[1][-1], [1.0, 0.0, 0.0], atol=1e-14)
+    assert h.durations[-1] > 0.0 and h.jerks[-1] != 0.0       # not an early arrival held until T
 
 
 # --------------------------------------------------------------------------- synchronisation

@@ -191,6 +191,19 @@ def test_time_synchronised_axes_match_ruckig(group):
     assert plan.sample([0.0, plan.duration]).shape == (len(group), 2, 3)
 
 
+def test_time_synchronised_short_axis_moves_until_the_common_end():
+    """Rest to rest, 1 m and 0.2 m: both axes end at Ruckig's 3.4142 s, and the short one is still moving
+    just before it (it is stretched over the duration, as Ruckig's time sync does, not parked early)."""
+    long_, short = (MinTimeJerk(0.0, d, jerk_max=1.0, velocity_max=0.5, acceleration_max=1.0) for d in (1.0, 0.2))
+    plan = MinTimeJerk.synchronized([long_, short], mode="time")
+    assert plan.duration == pytest.approx(2.0 + math.sqrt(2.0), rel=1e-12)
+    sol = plan.solutions[1]
+    assert sol.structure == "blend"
+    near_end = sol.sample(np.array([0.9 * plan.duration, plan.duration]))
+    assert near_end.position[0] < 0.2 - 1e-4 and near_end.velocity[0] > 1e-3
+    assert near_end.position[1] == pytest.approx(0.2, abs=1e-14) and near_end.velocity[1] == pytest.approx(0.0, abs=1e-14)
+
+
 def test_phase_synchronised_axes_move_on_a_line_like_ruckig():
     a = (0.0, 0.1, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, -1.0, 1.0, -1.0)
     b = (1.0, -0.05, 0.0, 0.5, 0.0, 0.0, 1.0, 1.0, -1.0, 1.0, -1.0)  # -0.5 times axis a

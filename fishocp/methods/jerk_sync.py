@@ -9,8 +9,10 @@ family the duration is monotone in the family parameter, so the parameter of a g
 follows from a linear or quadratic equation.  If ``pf`` lies in the interval, the convex
 blend ``theta U + (1 - theta) D`` lands on it exactly and respects every bound (the bounds
 are convex); its jerk is ``theta j_U + (1 - theta) j_D`` on the merged switch grid, within
-``[-J, J]``.  A resting target is simpler: the time-optimal move, then a hold.  Durations for
-which ``pf`` is outside the interval are *blocked*.
+``[-J, J]``.  Durations for which ``pf`` is outside the interval are *blocked*; a resting
+target is never blocked (the time-optimal move, then a hold, reaches it at any ``T``), and that
+is the fallback where the blend is unavailable, but the blend comes first so that
+time-synchronised axes move until the common end instead of arriving early.
 
 Synchronisation
 ---------------
@@ -320,9 +322,10 @@ def minimum_duration(p0: float, v0: float, a0: float, pf: float, vf: float, af: 
                      a_min: float | None = None, *, duration: float, names: dict | None = None) -> ArcProfile:
     """A profile from ``(p0, v0, a0)`` to ``(pf, vf, af)`` lasting exactly ``duration`` s.
 
-    The time-optimal profile when ``duration`` is the minimum time; for a resting target the
-    time-optimal move followed by a hold (``hold``); otherwise the blend of the two extremal
-    profiles of that duration (``blend``, see the module docstring).  A brake pre-phase, if
+    The time-optimal profile when ``duration`` is the minimum time; otherwise the blend of the
+    two extremal profiles of that duration (``blend``, see the module docstring), which moves
+    until ``duration``; for a resting target where no blend exists, the time-optimal move
+    followed by a hold (``hold``).  A brake pre-phase, if
     the start needs one, comes first.
 
     Raises
@@ -346,18 +349,22 @@ def minimum_duration(p0: float, v0: float, a0: float, pf: float, vf: float, af: 
     d, j = prof.arcs()
     if T <= tmin * (1.0 + 1e-12):
         return ArcProfile(**base, structure=prof.structure, durations=d, jerks=j)
-    if prof.target[1] == 0.0 and prof.target[2] == 0.0:  # resting target: arrive, then hold
-        return ArcProfile(**base, structure=Structure.BRAKE_HOLD if braked else Structure.HOLD,
-                          durations=np.concatenate((d, [T - tmin])), jerks=np.concatenate((j, [0.0])))
+    resting = prof.target[1] == 0.0 and prof.target[2] == 0.0
+    hold = ArcProfile(**base, structure=Structure.BRAKE_HOLD if braked else Structure.HOLD,
+                      durations=np.concatenate((d, [T - tmin])), jerks=np.concatenate((j, [0.0])))
     axis = (*prof.start, *prof.target, *lim)
     lens = _lens(axis, T)
     blocked = ProblemError(f"`{dname}` = {duration!r} s lies in a blocked interval of this axis: no profile of that "
                            "length reaches the target within the bounds")
     if lens is None:
+        if resting:  # a resting target can always be reached early and held
+            return hold
         raise blocked
     pd, tu, pu, td, pdn = lens
     scale = abs(pd) + abs(pu) + abs(pdn) + 1e-300
     if not (pdn - 1e-9 * scale <= pd <= pu + 1e-9 * scale):
+        if resting:
+            return hold
         raise blocked
     theta = 1.0 if pu == pdn else min(1.0, max(0.0, (pd - pdn) / (pu - pdn)))
     J = lim[0]
