@@ -87,6 +87,20 @@ def test_linear_mpc_scenario_file():
     assert entry["failed_steps"] == 0 and entry["peak_input"] <= 0.5 + 1e-6 and entry["final_error"] < 1e-3
 
 
+def test_linear_mpc_file_with_a_soft_state_box(tmp_path):
+    """``x_bounds`` with its two slack weights from a file; a negative weight exits 2 naming it."""
+    text = (ROOT / "problems" / "steering_linear_mpc.toml").read_text()
+    soft = text + 'x_bounds = [[-0.2, -inf, -inf], [0.2, inf, inf]]\nsoft_weight = 1e3\nsoft_quadratic_weight = 10.0\n'
+    (tmp_path / "soft.toml").write_text(soft)
+    ctl = load(tmp_path / "soft.toml").controller()
+    assert ctl.soft_weight == 1e3 and ctl.soft_quadratic_weight == 10.0
+    code, out, _ = run_in_process("simulate", str(tmp_path / "soft.toml"), "--json")
+    assert code == 0 and json.loads(out)["results"][0]["failed_steps"] == 0
+    (tmp_path / "bad.toml").write_text(soft.replace("soft_quadratic_weight = 10.0", "soft_quadratic_weight = -1.0"))
+    code, out, _ = run_in_process("simulate", str(tmp_path / "bad.toml"), "--json")
+    assert code == 2 and "soft_quadratic_weight" in out
+
+
 def test_nonlinear_mpc_scenario_file_with_own_model():
     code, out, _ = run_in_process("simulate", str(OWN / "cart_nmpc.toml"), "--json")
     assert code == 0

@@ -127,6 +127,9 @@ class LinearMPC(CExport):
         Rate bound ``|u_k - u_{k-1}| <= b`` or ``(lb, ub)`` per step.
     x_bounds
         Soft state box ``(lb, ub)`` (``inf`` entries are open), with L1 weight ``soft_weight``.
+        Write open entries as ``inf``, not as a large number: on ``problems/steering_linear_mpc.toml``
+        with ``|x_1| <= 0.2``, open entries given as ``1e9`` made 23 of 40 steps hit OSQP's
+        iteration limit (the slack rows of those states wreck its scaling), ``inf`` none.
     soft_weight
         Weight of the L1 penalty on state-box violations (per unit of the state).
     soft_quadratic_weight

@@ -94,7 +94,7 @@ class LinearMPCScenario(Scenario):
     model
         Preset name (``"steering_seed"``), a table of ``A, B, C, dt``, or an import path to a
         ``control.StateSpace`` / DiscreteLTI (or a factory returning one).
-    horizon, Q, R, P, u_bounds, du_bounds, x_bounds, formulation, eps
+    horizon, Q, R, P, u_bounds, du_bounds, x_bounds, soft_weight, soft_quadratic_weight, formulation, eps
         As :class:`~fishocp.control.linear_mpc.LinearMPC`.
     x0
         Initial state.
@@ -115,6 +115,8 @@ class LinearMPCScenario(Scenario):
     u_bounds: Any = None
     du_bounds: Any = None
     x_bounds: Any = None
+    soft_weight: float = 1e4
+    soft_quadratic_weight: float | None = None
     formulation: str = "sparse"
     eps: float = 1e-6
     reference: tuple[float, ...] | None = None
@@ -137,7 +139,8 @@ class LinearMPCScenario(Scenario):
         from .linear_mpc import LinearMPC
 
         return LinearMPC(self._model(), self.horizon, self.Q, self.R, P=self.P, u_bounds=self.u_bounds,
-                         du_bounds=self.du_bounds, x_bounds=self.x_bounds, formulation=self.formulation, eps=self.eps)
+                         du_bounds=self.du_bounds, x_bounds=self.x_bounds, soft_weight=self.soft_weight,
+                         soft_quadratic_weight=self.soft_quadratic_weight, formulation=self.formulation, eps=self.eps)
 
     @classmethod
     def from_table(cls, data: Mapping[str, Any], where: str) -> Self:
