@@ -349,23 +349,16 @@ def minimum_duration(p0: float, v0: float, a0: float, pf: float, vf: float, af: 
     d, j = prof.arcs()
     if T <= tmin * (1.0 + 1e-12):
         return ArcProfile(**base, structure=prof.structure, durations=d, jerks=j)
-    resting = prof.target[1] == 0.0 and prof.target[2] == 0.0
-    hold = ArcProfile(**base, structure=Structure.BRAKE_HOLD if braked else Structure.HOLD,
-                      durations=np.concatenate((d, [T - tmin])), jerks=np.concatenate((j, [0.0])))
-    axis = (*prof.start, *prof.target, *lim)
-    lens = _lens(axis, T)
-    blocked = ProblemError(f"`{dname}` = {duration!r} s lies in a blocked interval of this axis: no profile of that "
-                           "length reaches the target within the bounds")
-    if lens is None:
-        if resting:  # a resting target can always be reached early and held
-            return hold
-        raise blocked
-    pd, tu, pu, td, pdn = lens
-    scale = abs(pd) + abs(pu) + abs(pdn) + 1e-300
-    if not (pdn - 1e-9 * scale <= pd <= pu + 1e-9 * scale):
-        if resting:
-            return hold
-        raise blocked
+    lens = _lens((*prof.start, *prof.target, *lim), T)
+    if lens is not None:
+        pd, tu, pu, td, pdn = lens
+        scale = abs(pd) + abs(pu) + abs(pdn) + 1e-300
+    if lens is None or not (pdn - 1e-9 * scale <= pd <= pu + 1e-9 * scale):
+        if prof.target[1] == 0.0 and prof.target[2] == 0.0:  # a resting target is reached early and held
+            return ArcProfile(**base, structure=Structure.BRAKE_HOLD if braked else Structure.HOLD,
+                              durations=np.concatenate((d, [T - tmin])), jerks=np.concatenate((j, [0.0])))
+        raise ProblemError(f"`{dname}` = {duration!r} s lies in a blocked interval of this axis: no profile of "
+                           "that length reaches the target within the bounds")
     theta = 1.0 if pu == pdn else min(1.0, max(0.0, (pd - pdn) / (pu - pdn)))
     J = lim[0]
     dm, jm = _merge_blend(tu, J * UNIT_JERK, td, -J * UNIT_JERK, theta)

@@ -31,9 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fishocp.core.errors import ProblemError
-
-from .cwriter import Precision, c_array
+from .cwriter import Precision, c_array, parse_choice
 
 __all__ = ["StateTransform", "Coordinates", "state_transform", "transform_lines", "convert_function"]
 
@@ -57,12 +55,7 @@ class StateTransform(enum.StrEnum):
         ProblemError
             Any other value.
         """
-        if isinstance(value, cls):
-            return value
-        try:
-            return cls(str(value).lower())
-        except ValueError:
-            raise ProblemError(f"`transform` must be one of {[t.value for t in cls]} (got {value!r})") from None
+        return parse_choice(cls, value, "transform")
 
 
 @dataclass(frozen=True)

@@ -11,13 +11,33 @@ import math
 import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 
 from fishocp.core.errors import ProblemError
 
-__all__ = ["Precision", "CTypes", "c_identifier", "c_literal", "c_array", "banner", "guard_name",
+__all__ = ["Precision", "CTypes", "parse_choice", "c_identifier", "c_literal", "c_array", "banner", "guard_name",
            "name_list", "names_block", "fishocp_version"]
+
+
+E = TypeVar("E", bound=enum.Enum)
+
+
+def parse_choice(cls: type[E], value: object, field: str) -> E:
+    """Member of the string enum ``cls`` given as itself or its (case-insensitive) name.
+
+    Raises
+    ------
+    ProblemError
+        Any other value, naming ``field`` and the allowed names.
+    """
+    if isinstance(value, cls):
+        return value
+    try:
+        return cls(str(value).lower())
+    except ValueError:
+        raise ProblemError(f"`{field}` must be one of {[m.value for m in cls]} (got {value!r})") from None
 
 
 class Precision(enum.StrEnum):
@@ -37,12 +57,7 @@ class Precision(enum.StrEnum):
         ProblemError
             Any other value.
         """
-        if isinstance(value, cls):
-            return value
-        try:
-            return cls(str(value).lower())
-        except ValueError:
-            raise ProblemError(f"`precision` must be one of {[p.value for p in cls]} (got {value!r})") from None
+        return parse_choice(cls, value, "precision")
 
 
 @dataclass(frozen=True)
