@@ -56,6 +56,11 @@ from .jerk_roots import _bracketed_root, _fujiwara, _quad_roots
 
 __all__ = ["time_optimal"]
 
+try:  # the compiled twin of time_optimal, built by the package's install (the numpy path agrees to rounding)
+    from ._jerk_general_c import time_optimal as _chain_kernel
+except ImportError:  # pragma: no cover - a build without a C compiler
+    _chain_kernel = None
+
 _EPS = np.finfo(float).eps
 _N_SLOTS = 12
 
@@ -362,11 +367,16 @@ def _single_arc(pd, v0, a0, vf, af, J, vmax, vmin, pscale) -> tuple[np.ndarray, 
     return on, s, t
 
 
-def time_optimal(pd, v0, a0, vf, af, J, vmax, vmin, amax, amin, pscale=None):
+def time_optimal(pd, v0, a0, vf, af, J, vmax, vmin, amax, amin, pscale=None, *, compiled: bool | None = None):
     """Time-optimal profiles of rows whose start needs no brake (1-D float arrays).
 
     ``pscale`` (m, optional) is the magnitude of the positions the displacements ``pd`` were
     taken between (``|p0| + |pf|``): a target that close to one arc from the start counts as on it.
+
+    ``compiled``: ``None`` (default) runs the compiled twin of this function
+    (``fishocp.methods._jerk_general_c``, built by the package's install) when it is built,
+    ``False`` the numpy path below, ``True`` the twin (``ImportError`` when it is not built).
+    The twin takes the same steps row by row; the two agree to rounding.
 
     Returns
     -------
@@ -379,7 +389,15 @@ def time_optimal(pd, v0, a0, vf, af, J, vmax, vmin, amax, amin, pscale=None):
     family : numpy.ndarray
         ``(n,)`` int8 family id of the root (``NONE .. CRUISE``; -1 where none).
     """
+    if compiled and _chain_kernel is None:
+        raise ImportError("the compiled kernel fishocp.methods._jerk_general_c is not built")
     n = pd.shape[0]
+    if _chain_kernel is not None and compiled is not False:
+        out = (np.empty(n), np.empty(n), np.empty((n, 7)), np.empty(n, dtype=np.int8))
+        cols = [np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float), (n,)))
+                for x in (pd, v0, a0, vf, af, J, vmax, vmin, amax, amin, 0.0 if pscale is None else pscale)]
+        _chain_kernel(*cols, *out)
+        return out
     out = (np.full(n, np.inf), np.ones(n), np.zeros((n, 7)), np.full(n, -1, dtype=np.int8))
     args = (pd, v0, a0, vf, af, J, vmax, vmin, amax, amin)
     with np.errstate(all="ignore"):

@@ -20,90 +20,26 @@ from numpy.typing import ArrayLike
 from fishocp.core.errors import ProblemError
 
 from .jerk_arcs import Snap, knots, sample_arcs, sample_rows
+from .jerk_brake import after_brake, brake
 from .jerk_chain import time_optimal
 from .jerk_families import UNIT_JERK
 from .jerk_rest import STRUCTURES, Structure, _phase_times
 
-__all__ = ["Profile", "GeneralBatch", "solve_general", "solve_general_batch", "FIELDS", "target_reachable"]
+__all__ = ["Profile", "GeneralBatch", "solve_general", "solve_general_batch", "solve_rows", "FIELDS",
+           "target_reachable"]
 
 FIELDS = ("p0", "v0", "a0", "pf", "vf", "af", "jerk_max", "v_max", "v_min", "a_max", "a_min")
 """Names of the inputs, as error messages name them (callers may map them to their own names)."""
 
 _BRAKE_OFFSET = 8  # code of "brake, X" = code of X + 8 for the eight seven-phase families
 _PLATEAU_CODE = np.array([0, 6, 4, 2], dtype=np.int8)  # (first plateau, second plateau) -> code without cruise
+_REST = STRUCTURES.index(Structure.REST)
+_KIND_REST, _KIND_REST_TO_REST, _KIND_BRAKED = 1, 2, 4  # the row kinds of the compiled kernel
 
-
-# ---------------------------------------------------------------------------- brake pre-phase
-def _velocity_brake(v0, a0, vM, vm, am, J):
-    """A velocity above ``vM`` (or heading above it): jerk ``-J``, then hold ``am`` if it is reached.
-
-    The arc lasts until the velocity is back at ``vM`` on the way down, or until the
-    acceleration reaches ``am``; the hold ends at ``vM`` or where ramping the acceleration
-    back to 0 would land on ``vm``.  Returns ``(t0, t1)`` (jerks ``-J`` then 0).
-    """
-    t_am = (a0 - am) / J
-    t_vM = a0 / J + np.sqrt(np.maximum(a0 * a0 + 2.0 * J * (v0 - vM), 0.0)) / J
-    t_vm = a0 / J + np.sqrt(np.maximum(0.5 * a0 * a0 + J * (v0 - vm), 0.0)) / J
-    t_v = np.minimum(t_vM, t_vm)
-    hold = t_am < t_v
-    v_am = v0 + t_am * (a0 - 0.5 * J * t_am)
-    t1 = np.maximum(np.minimum((v_am - vM) / (-am), am / (2.0 * J) - (v_am - vm) / am), 0.0)
-    return np.where(hold, np.maximum(t_am, 0.0), np.maximum(t_v, 0.0)), np.where(hold, t1, 0.0)
-
-
-def _acceleration_brake(v0, a0, vM, vm, aM, am, J):
-    """``a0 > aM``: jerk ``-J`` down to ``aM``, then as :func:`_velocity_brake` if the velocity would
-    still pass ``vM``, or hold ``aM`` while the velocity is below ``vm``."""
-    t_aM = (a0 - aM) / J
-    v_aM = v0 + t_aM * (a0 - 0.5 * J * t_aM)
-    vb0, vb1 = _velocity_brake(v0, a0, vM, vm, am, J)
-    hold = np.maximum(np.minimum((vm - v_aM) / aM, (vM - v_aM) / aM - aM / (2.0 * J)), 0.0)
-    over = v0 + a0 * a0 / (2.0 * J) > vM
-    low = ~over & (v_aM < vm)
-    return np.where(over, vb0, t_aM), np.where(over, vb1, np.where(low, hold, 0.0))
-
-
-def brake(v0, a0, J, vmax, vmin, amax, amin):
-    """Brake pre-phase ``(t0, t1, j0, j1)`` of every row (zeros where none is needed).
-
-    Needed when the acceleration is outside its bounds, or the velocity is outside its bounds
-    (and not already heading back fast enough), or the acceleration will carry the velocity
-    past a bound (``v0 + a0^2/2J > v_max`` with ``a0 > 0``, and the mirror image).
-    """
-    z = np.zeros_like(v0)
-    top = v0 + a0 * a0 / (2.0 * J)  # velocity once a decays to 0 under -J (a0 > 0)
-    bot = v0 - a0 * a0 / (2.0 * J)
-    acc_hi = a0 > amax
-    acc_lo = ~acc_hi & (a0 < amin)
-    vel_hi = ~acc_hi & ~acc_lo & (((v0 > vmax) & (bot > vmin)) | ((a0 > 0.0) & (top > vmax)))
-    vel_lo = ~acc_hi & ~acc_lo & ~vel_hi & (((v0 < vmin) & (top < vmax)) | ((a0 < 0.0) & (bot < vmin)))
-    need = acc_hi | acc_lo | vel_hi | vel_lo
-    t0, t1, j0 = z.copy(), z.copy(), z.copy()
-    if not need.any():
-        return t0, t1, j0, z.copy()
-    i = np.flatnonzero(need)
-    v, a, jj, vM, vm, aM, am = (np.broadcast_to(x, v0.shape)[i] for x in (v0, a0, J, vmax, vmin, amax, amin))
-    hi = acc_hi[i] | vel_hi[i]
-    # "too high" rows as they are, "too low" rows mirrored
-    s = np.where(hi, 1.0, -1.0)
-    vv, aa = s * v, s * a
-    vMs, vms = np.where(hi, vM, -vm), np.where(hi, vm, -vM)
-    aMs, ams = np.where(hi, aM, -am), np.where(hi, am, -aM)
-    acc = acc_hi[i] | acc_lo[i]
-    ab0, ab1 = _acceleration_brake(vv, aa, vMs, vms, aMs, ams, jj)
-    vb0, vb1 = _velocity_brake(vv, aa, vMs, vms, ams, jj)
-    t0[i] = np.where(acc, ab0, vb0)
-    t1[i] = np.where(acc, ab1, vb1)
-    j0[i] = -s * jj
-    return t0, t1, j0, z.copy()
-
-
-def _after_brake(v0, a0, t0, t1, j0):
-    """Displacement, velocity and acceleration at the end of the brake."""
-    p = t0 * (v0 + t0 * (0.5 * a0 + j0 * t0 / 6.0))
-    v = v0 + t0 * (a0 + 0.5 * j0 * t0)
-    a = a0 + j0 * t0
-    return p + t1 * (v + 0.5 * a * t1), v + a * t1, a
+try:  # the compiled twin of solve_rows, built by the package's install (the numpy path agrees to rounding)
+    from ._jerk_general_c import solve_rows as _rows_kernel
+except ImportError:  # pragma: no cover - a build without a C compiler
+    _rows_kernel = None
 
 
 # ---------------------------------------------------------------------------- validation
@@ -348,45 +284,94 @@ def solve_general_batch(p0, v0, a0, pf, vf, af, jerk_max, v_max=math.inf, v_min=
         raise ProblemError(f"`on_error` must be 'raise' or 'mask' (got {on_error!r})")
     shape, (P0, V0, A0, PF, VF, AF, J, VMAX, VMIN, AMAX, AMIN) = prepare(
         p0, v0, a0, pf, vf, af, jerk_max, v_max, v_min, a_max, a_min, names)
+    cols = (P0, V0, A0, PF, VF, AF, J, VMAX, VMIN, AMAX, AMIN)
+    final_time, code, durations, jerks, brake_durations, brake_jerks, braked = solve_rows(cols)
+    ok = np.isfinite(final_time)
+    if not ok.all():
+        if on_error == "raise":
+            _no_profile(shape, int(np.flatnonzero(~ok)[0]), cols, braked, names or {})
+        final_time[~ok] = np.nan
+        durations[~ok] = np.nan
+    return GeneralBatch(final_time, code, durations, jerks, brake_durations, brake_jerks,
+                        np.stack((P0, V0, A0), axis=1), np.stack((PF, VF, AF), axis=1),
+                        np.stack((J, VMAX, VMIN, AMAX, AMIN), axis=1), ok)
+
+
+def solve_rows(cols, *, compiled: bool | None = None) -> tuple[np.ndarray, ...]:
+    """The rows of :func:`solve_general_batch` from validated flat inputs (the 11 arrays of :data:`FIELDS`).
+
+    ``compiled``: ``None`` (default) runs the compiled twin (``fishocp.methods._jerk_general_c``,
+    built by the package's install) when it is built, ``False`` the numpy path, ``True`` the twin
+    (``ImportError`` when it is not built).  Both take the same steps; they agree to rounding.
+
+    Returns
+    -------
+    tuple
+        ``final_time`` (n,) s (``inf`` where no profile reaches the target), ``code`` (n,) int8,
+        ``durations`` and ``jerks`` (n, 7), ``brake_durations`` and ``brake_jerks`` (n, 2),
+        ``braked`` (n,) bool.
+    """
+    if compiled and _rows_kernel is None:
+        raise ImportError("the compiled kernel fishocp.methods._jerk_general_c is not built")
+    with np.errstate(all="ignore"):
+        if _rows_kernel is not None and compiled is not False:
+            return _rows_compiled(cols)
+        return _rows_numpy(cols)
+
+
+def _rows_compiled(cols) -> tuple[np.ndarray, ...]:
+    P0, PF, J, VMAX, AMAX = cols[0], cols[3], cols[6], cols[7], cols[9]
+    n = P0.shape[0]
+    final_time, code = np.empty(n), np.empty(n, dtype=np.int8)
+    durations, jerks = np.empty((n, 7)), np.empty((n, 7))
+    brake_durations, brake_jerks = np.empty((n, 2)), np.empty((n, 2))
+    kind = np.empty(n, dtype=np.int8)
+    _rows_kernel(*(np.ascontiguousarray(c, dtype=float) for c in cols), final_time, code, durations, jerks,
+                 brake_durations, brake_jerks, kind)
+    row_kind = kind & 3
+    r2r = np.flatnonzero(row_kind == _KIND_REST_TO_REST)
+    if r2r.size:  # the closed form of the rest-to-rest move, bit for bit (never braked)
+        pd = PF[r2r] - P0[r2r]
+        tj, ta, tv = _phase_times(np.abs(pd), J[r2r], AMAX[r2r], VMAX[r2r])
+        durations[r2r] = np.stack((tj, ta, tj, tv, tj, ta, tj), axis=1)
+        final_time[r2r] = 4.0 * tj + 2.0 * ta + tv
+        jerks[r2r] = (np.sign(pd) * J[r2r])[:, None] * UNIT_JERK + 0.0
+        code[r2r] = _codes(durations[r2r], np.zeros(r2r.size, dtype=bool))
+    code[row_kind == _KIND_REST] = _REST
+    return final_time, code, durations, jerks, brake_durations, brake_jerks, (kind & _KIND_BRAKED) != 0
+
+
+def _rows_numpy(cols) -> tuple[np.ndarray, ...]:
+    P0, V0, A0, PF, VF, AF, J, VMAX, VMIN, AMAX, AMIN = cols
     n = P0.shape[0]
     durations = np.zeros((n, 7))
     sign = np.ones(n)
     T = np.zeros(n)
-    with np.errstate(all="ignore"):
-        tb0, tb1, jb0, jb1 = brake(V0, A0, J, VMAX, VMIN, AMAX, AMIN)
-        braked = (tb0 > 0.0) | (tb1 > 0.0)
-        if braked.any():
-            pb, vs, as_ = _after_brake(V0, A0, tb0, tb1, jb0)
-            pd = (PF - P0) - pb
-        else:
-            pd, vs, as_ = PF - P0, V0, A0
-        rest = (pd == 0.0) & (vs == VF) & (as_ == AF)
-        r2r = ~rest & (vs == 0.0) & (as_ == 0.0) & (VF == 0.0) & (AF == 0.0) & (VMIN == -VMAX) & (AMIN == -AMAX)
-        if r2r.any():  # the closed form of the rest-to-rest move, bit for bit
-            i = np.flatnonzero(r2r)
-            tj, ta, tv = _phase_times(np.abs(pd[i]), J[i], AMAX[i], VMAX[i])
-            durations[i] = np.stack((tj, ta, tj, tv, tj, ta, tj), axis=1)
-            sign[i] = np.sign(pd[i])
-            T[i] = 4.0 * tj + 2.0 * ta + tv
-        gen = np.flatnonzero(~rest & ~r2r)
-        if gen.size:
-            Tg, sg, dg, _ = time_optimal(*(x[gen] for x in (pd, vs, as_, VF, AF, J, VMAX, VMIN, AMAX, AMIN)),
-                                         pscale=np.abs(P0[gen]) + np.abs(PF[gen]))
-            T[gen], sign[gen], durations[gen] = Tg, sg, dg
-    ok = np.isfinite(T)
+    tb0, tb1, jb0, jb1 = brake(V0, A0, J, VMAX, VMIN, AMAX, AMIN)
+    braked = (tb0 > 0.0) | (tb1 > 0.0)
+    if braked.any():
+        pb, vs, as_ = after_brake(V0, A0, tb0, tb1, jb0)
+        pd = (PF - P0) - pb
+    else:
+        pd, vs, as_ = PF - P0, V0, A0
+    rest = (pd == 0.0) & (vs == VF) & (as_ == AF)
+    r2r = ~rest & (vs == 0.0) & (as_ == 0.0) & (VF == 0.0) & (AF == 0.0) & (VMIN == -VMAX) & (AMIN == -AMAX)
+    if r2r.any():  # the closed form of the rest-to-rest move, bit for bit
+        i = np.flatnonzero(r2r)
+        tj, ta, tv = _phase_times(np.abs(pd[i]), J[i], AMAX[i], VMAX[i])
+        durations[i] = np.stack((tj, ta, tj, tv, tj, ta, tj), axis=1)
+        sign[i] = np.sign(pd[i])
+        T[i] = 4.0 * tj + 2.0 * ta + tv
+    gen = np.flatnonzero(~rest & ~r2r)
+    if gen.size:
+        Tg, sg, dg, _ = time_optimal(*(x[gen] for x in (pd, vs, as_, VF, AF, J, VMAX, VMIN, AMAX, AMIN)),
+                                     pscale=np.abs(P0[gen]) + np.abs(PF[gen]), compiled=False)
+        T[gen], sign[gen], durations[gen] = Tg, sg, dg
     jerks = (sign * J)[:, None] * UNIT_JERK + 0.0
     code = _codes(durations, braked)
-    code[rest] = STRUCTURES.index(Structure.REST)
-    if not ok.all():
-        if on_error == "raise":
-            _no_profile(shape, int(np.flatnonzero(~ok)[0]), (P0, V0, A0, PF, VF, AF, J, VMAX, VMIN, AMAX, AMIN),
-                        braked, names or {})
-        T[~ok] = np.nan
-        durations[~ok] = np.nan
-    final_time = T + tb0 + tb1
-    return GeneralBatch(final_time, code, durations, jerks, np.stack((tb0, tb1), axis=1), np.stack((jb0, jb1), axis=1),
-                        np.stack((P0, V0, A0), axis=1), np.stack((PF, VF, AF), axis=1),
-                        np.stack((J, VMAX, VMIN, AMAX, AMIN), axis=1), ok)
+    code[rest] = _REST
+    return (T + tb0 + tb1, code, durations, jerks, np.stack((tb0, tb1), axis=1), np.stack((jb0, jb1), axis=1),
+            braked)
 
 
 def _no_profile(shape, i: int, cols, braked, names: dict) -> None:

@@ -36,6 +36,7 @@ from numpy.typing import ArrayLike
 from fishocp.core.errors import ProblemError
 
 from .jerk_arcs import knots, sample_arcs
+from .jerk_brake import after_brake, brake
 from .jerk_chain import _Chain
 from .jerk_families import (
     UNIT_JERK,
@@ -47,7 +48,7 @@ from .jerk_families import (
     durations_none,
     endpos,
 )
-from .jerk_general import Profile, _after_brake, brake, solve_general
+from .jerk_general import Profile, solve_general
 from .jerk_rest import Structure
 
 __all__ = ["ArcProfile", "Synchronized", "minimum_duration", "synchronize", "feasible_duration", "candidate_durations"]
@@ -204,7 +205,7 @@ def _main_part(axis: Sequence[float]):
     arr = lambda x: np.full(1, float(x))  # noqa: E731
     with np.errstate(all="ignore"):
         tb = brake(arr(v0), arr(a0), arr(J), arr(vmax), arr(vmin), arr(amax), arr(amin))
-        pb, vb, ab = _after_brake(arr(v0), arr(a0), tb[0], tb[1], tb[2])
+        pb, vb, ab = after_brake(arr(v0), arr(a0), tb[0], tb[1], tb[2])
     return tuple(float(x[0]) for x in tb), float(pf - p0 - pb[0]), float(vb[0]), float(ab[0])
 
 
