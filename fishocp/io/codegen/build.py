@@ -17,7 +17,7 @@ from fishocp.core.errors import BackendUnavailable, ProblemError
 
 from .library import GeneratedLibrary
 
-__all__ = ["STRICT_FLAGS", "find_c_compiler", "compile_objects", "build_shared"]
+__all__ = ["STRICT_FLAGS", "find_c_compiler", "compile_objects", "build_shared", "build_program"]
 
 STRICT_FLAGS: tuple[str, ...] = ("-std=c99", "-Wall", "-Wextra", "-Werror")
 """Warnings the generated code is clean under (every warning an error)."""
@@ -88,4 +88,34 @@ def build_shared(lib: GeneratedLibrary, output: str | os.PathLike[str], *, cc: s
     output = Path(output)
     objs = compile_objects(lib, output.parent / f"{output.stem}_obj", cc=cc, flags=flags, extra_sources=extra_sources)
     _run([*_compiler(cc), "-shared", *map(str, objs), "-o", str(output), "-lm"], f"linking {output}")
+    return output
+
+
+def build_program(libs: Sequence[GeneratedLibrary], sources: Sequence[str | os.PathLike[str]],
+                  output: str | os.PathLike[str], *, cc: str | None = None, flags: Sequence[str] = ("-O2",)) -> Path:
+    """Link several generated libraries and the program ``sources`` into the executable ``output``.
+
+    Each library is compiled with its own include directories (its private headers, such
+    as OSQP's, never meet another library's); the program's sources see the directory of
+    every library's public headers.  Strict flags throughout.
+
+    Raises
+    ------
+    BackendUnavailable
+        No C compiler.
+    ProblemError
+        Compiling or linking failed (for instance two libraries defining the same name).
+    """
+    cmd0 = _compiler(cc)
+    output = Path(output)
+    build = output.parent / f"{output.stem}_obj"
+    objs: list[Path] = []
+    for i, lib in enumerate(libs):
+        objs += compile_objects(lib, build / f"{i:02d}_{lib.prefix}", cc=cc, flags=flags)
+    incs = sorted({f"-I{h.parent}" for lib in libs for h in lib.headers})
+    for i, src in enumerate(map(Path, sources)):
+        obj = build / f"main_{i:03d}_{src.stem}.o"
+        _run([*cmd0, *STRICT_FLAGS, *flags, *incs, "-c", str(src), "-o", str(obj)], f"compiling {src}")
+        objs.append(obj)
+    _run([*cmd0, *map(str, objs), "-o", str(output), "-lm"], f"linking {output}")
     return output

@@ -28,14 +28,17 @@ setup time and both solvers take the same iterations up to rounding.
 An input-rate bound (``EventTriggeredMPC(rate_max=...)``, ``|u_k - u_{k-1}| <= rate_max``)
 adds the rows ``D T`` whose first bound depends on the previous input: it is the
 parameter block ``u_prev`` of ``p``, so the rate-bounded MPC is generated like any other.
+Without a previous input (the first sample after start-up) ``<prefix>_solve_free(p, out)``
+leaves those rows open and does not read ``u_prev``, as ``LinearMPC.step(..., u_prev=None)``
+does; it runs on the same warm-started workspace as ``<prefix>_solve``.
+
+OSQP's own external names are renamed to ``<prefix>_osqp_...`` (:mod:`.osqp_sources`), so
+MPC libraries generated with different prefixes link into one program.
 """
 from __future__ import annotations
 
-import shutil
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -45,16 +48,11 @@ from fishocp.core.errors import ProblemError
 
 from .cwriter import CTypes, Precision, banner, c_array, c_identifier, guard_name
 from .library import LibraryFiles
+from .osqp_sources import OSQP_INFTY, osqp_sources
 
 __all__ = ["AffineQP", "affine_qp", "generate_mpc"]
 
 GENERATOR = "fishocp.io.codegen.mpc"
-OSQP_INFTY = 1e30
-"""OSQP's infinity (``OSQP_INFTY``): open bounds are written as +-this value."""
-
-# the warning kinds OSQP's own sources raise under -Wall -Wextra (osqp 1.1); silenced per file
-_OSQP_PRAGMAS = ("-Wunused-parameter", "-Wunused-function", "-Wmissing-field-initializers", "-Wparentheses",
-                 "-Wempty-body")
 
 
 @dataclass(frozen=True)
@@ -81,6 +79,11 @@ class AffineQP:
         OSQP settings of the solver (``eps_abs``, ``eps_rel``, ``max_iter``, ...).
     description
         One line naming the controller, for the generated comments.
+    free_rows
+        Constraint rows that have no bound when there is no previous input (``<prefix>_solve_free``),
+        or None for the rows whose bounds depend on the parameter block ``u_prev``: the rate
+        bound of ``u_0``, which ``LinearMPC.step(..., u_prev=None)`` and the event-triggered MPC
+        leave free (see :meth:`rows_free_without_u_prev`).
     """
 
     P: sp.csc_matrix
@@ -97,6 +100,7 @@ class AffineQP:
     outputs: tuple[str, ...]
     settings: Mapping[str, Any] = field(default_factory=dict)
     description: str = "linear MPC"
+    free_rows: tuple[int, ...] | None = None
 
     def __post_init__(self) -> None:
         nv, nc = self.P.shape[0], self.A.shape[0]
@@ -113,6 +117,43 @@ class AffineQP:
         for name in ("Gl", "Gu", "Ow", "Op", "q0"):
             if not np.all(np.isfinite(getattr(self, name))):
                 raise ProblemError(f"AffineQP: `{name}` must be finite")
+
+        if self.free_rows is not None:
+            rows = tuple(int(r) for r in self.free_rows)
+            if any(not 0 <= r < nc for r in rows) or len(set(rows)) != len(rows):
+                raise ProblemError(f"AffineQP: `free_rows` must be distinct row indices in [0, {nc}) (got {rows})")
+            object.__setattr__(self, "free_rows", rows)
+
+    def rows_free_without_u_prev(self) -> tuple[int, ...]:
+        """The rows without bounds when there is no previous input, sorted.
+
+        ``free_rows`` when given; else the rows whose lower or upper bound depends on the
+        parameter block ``u_prev`` (none when there is no such block) -- for a linear MPC
+        those are the rows ``u_0 - u_prev`` of the rate bound, the only ones that read it.
+        """
+        if self.free_rows is not None:
+            return tuple(sorted(self.free_rows))
+        off = 0
+        for name, size in self.params:
+            if name == "u_prev":
+                cols = slice(off, off + size)
+                dep = np.any(self.Gl[:, cols] != 0, axis=1) | np.any(self.Gu[:, cols] != 0, axis=1)
+                return tuple(int(r) for r in np.flatnonzero(dep))
+            off += size
+        return ()
+
+    def vectors_free(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(q, l, u)`` at ``p`` without a previous input: ``u_prev`` read as 0, the free rows open."""
+        p = np.array(p, float)
+        off = 0
+        for name, size in self.params:
+            if name == "u_prev":
+                p[off:off + size] = 0.0
+            off += size
+        q, lo, hi = self.vectors(p)
+        rows = list(self.rows_free_without_u_prev())
+        lo[rows], hi[rows] = -np.inf, np.inf
+        return q, lo, hi
 
     @property
     def n_params(self) -> int:
@@ -194,47 +235,11 @@ def _settings(qp: AffineQP) -> dict[str, Any]:
     return {"adaptive_rho": 1, "adaptive_rho_interval": 50, **dict(qp.settings)}
 
 
-def _osqp_files(qp: AffineQP, prec: Precision, prefix: str) -> dict[str, str]:
-    """Run ``osqp.OSQP.codegen`` in a scratch directory; return its sources, made deterministic."""
-    import osqp
-
-    l0 = np.where(np.isfinite(qp.l0), qp.l0, -OSQP_INFTY)
-    u0 = np.where(np.isfinite(qp.u0), qp.u0, OSQP_INFTY)
-    settings = {"verbose": False, **_settings(qp)}
-    solver = osqp.OSQP()
-    try:
-        solver.setup(sp.triu(qp.P, format="csc"), np.asarray(qp.q0, float), qp.A, l0, u0, **settings)
-    except Exception as exc:  # noqa: BLE001 - OSQP raises ValueError/OSQPException for bad data
-        raise ProblemError(f"OSQP refused the QP: {type(exc).__name__} {exc}") from exc
-    if not solver.has_capability("OSQP_CAPABILITY_CODEGEN"):
-        raise ProblemError("this osqp build has no code generation (osqp >= 1.0 is needed)")
-    scratch = Path(tempfile.mkdtemp(prefix="fishocp-osqp-"))
-    try:
-        solver.codegen(str(scratch / "osqp"), parameters="matrices", extension_name=None, force_rewrite=True,
-                       use_float=prec is Precision.FLOAT32, printing_enable=False, profiling_enable=False,
-                       interrupt_enable=False, include_codegen_src=True, prefix=f"{prefix}_")
-        files: dict[str, str] = {}
-        for path in sorted((scratch / "osqp").rglob("*")):
-            rel = path.relative_to(scratch / "osqp").as_posix()
-            if path.is_dir() or not rel.endswith((".c", ".h")) or rel == "emosqp.c":
-                continue
-            text = path.read_text()
-            # OSQP stamps the generation time; the library must be reproducible
-            lines = [ln if "autogenerated by OSQP on" not in ln else
-                     f" * Generated by OSQP {osqp.__version__} code generation (embedded mode 2) for fishocp."
-                     for ln in text.splitlines()]
-            if rel.endswith(".c"):
-                lines = ["/* OSQP's own source; it raises these warnings under -Wall -Wextra. */",
-                         "#if defined(__GNUC__)", *[f'#pragma GCC diagnostic ignored "{w}"' for w in _OSQP_PRAGMAS],
-                         "#endif", *lines]
-            files[f"osqp/{rel}"] = "\n".join(lines)
-        return files
-    finally:
-        shutil.rmtree(scratch, ignore_errors=True)
-
-
 def generate_mpc(obj: Any, precision: Precision | str = Precision.FLOAT64, prefix: str = "mpc") -> LibraryFiles:
     """The MPC library: ``<prefix>.h`` / ``<prefix>.c`` and OSQP's generated solver under ``osqp/``.
+
+    Every global name of the library starts with ``<prefix>_`` (OSQP's own are renamed, see
+    :mod:`.osqp_sources`), so MPCs generated with different prefixes link into one program.
 
     Raises
     ------
@@ -247,12 +252,14 @@ def generate_mpc(obj: Any, precision: Precision | str = Precision.FLOAT64, prefi
     ct = CTypes(prec)
     R, P = f"{prefix}_real", prefix.upper()
     nv, nc, npar, nout = qp.P.shape[0], qp.A.shape[0], qp.n_params, len(qp.outputs)
-    osqp_files = _osqp_files(qp, prec, prefix)
+    l0 = np.where(np.isfinite(qp.l0), qp.l0, -OSQP_INFTY)
+    u0 = np.where(np.isfinite(qp.u0), qp.u0, OSQP_INFTY)
+    settings = _settings(qp)
+    osqp_files, names_include = osqp_sources(sp.triu(qp.P, format="csc"), np.asarray(qp.q0, float), qp.A, l0, u0,
+                                             settings, prec, prefix)
     import osqp
 
     status = {s.name: int(s.value) for s in osqp.SolverStatus}
-    l0 = np.where(np.isfinite(qp.l0), qp.l0, -OSQP_INFTY)
-    u0 = np.where(np.isfinite(qp.u0), qp.u0, OSQP_INFTY)
     Gl = np.where(np.isfinite(qp.l0)[:, None], qp.Gl, 0.0)
     Gu = np.where(np.isfinite(qp.u0)[:, None], qp.Gu, 0.0)
     offsets, off = [], 0
@@ -260,18 +267,22 @@ def generate_mpc(obj: Any, precision: Precision | str = Precision.FLOAT64, prefi
         c_identifier(name, "parameter name")
         offsets.append((name, off, size))
         off += size
+    free = qp.rows_free_without_u_prev()
+    prev = next(((o, s) for n, o, s in offsets if n == "u_prev"), None)
     g = guard_name(prefix)
-    settings = _settings(qp)
     h = [banner(f"Linear MPC: {qp.description}, solved by OSQP (generated, embedded mode 2).", GENERATOR,
                 ["", f"Call {prefix}_solve once per sample with the parameter vector p ({npar} entries:",
                  "  " + ", ".join(f"{n} at {o}..{o + s - 1}" for n, o, s in offsets) + ");",
                  f"it writes the {nout} outputs (the planned inputs) and returns OSQP's status.",
-                 "The OSQP workspace is static: one controller per program.",
+                 f"{prefix}_solve_free is the same solve without a previous input (start-up).",
+                 f"The OSQP workspace is static and every global name starts with {prefix}_:",
+                 "one instance per prefix, several MPCs (different prefixes) per program.",
                  f"Compile {prefix}.c with every .c file of osqp/src and osqp/{prefix}_workspace.c, include dirs . osqp",
                  "osqp/inc/public osqp/inc/private."]),
          f"#ifndef {g}", f"#define {g}", "", f"typedef {ct.real} {R};", "",
          f"#define {P}_N_PARAMS {npar}", *[f"#define {P}_PARAM_{n.upper()} {o}  /* {s} entries */" for n, o, s in offsets],
          f"#define {P}_N_OUTPUTS {nout}", f"#define {P}_N_VARIABLES {nv}", f"#define {P}_N_CONSTRAINTS {nc}",
+         f"#define {P}_N_FREE_ROWS {len(free)}  /* constraint rows {prefix}_solve_free opens (rate bound of u_0) */",
          f"#define {P}_EPS_ABS {ct.lit(float(settings.get('eps_abs', 1e-3)))}",
          f"#define {P}_EPS_REL {ct.lit(float(settings.get('eps_rel', 1e-3)))}",
          f"#define {P}_MAX_ITER {int(settings.get('max_iter', 4000))}",
@@ -283,12 +294,20 @@ def generate_mpc(obj: Any, precision: Precision | str = Precision.FLOAT64, prefi
          f"/* same as {prefix}_reset (the solver data are static constants) */",
          f"void {prefix}_init(void);",
          "/* solve at p; out = planned inputs; *iterations = ADMM iterations (may be NULL) */",
-         f"int {prefix}_solve(const {R} p[{npar}], {R} out[{nout}], int *iterations);", "", f"#endif /* {g} */"]
-    c = [banner(f"Linear MPC, parameter update and output map; see {prefix}.h.", GENERATOR), "",
+         f"int {prefix}_solve(const {R} p[{npar}], {R} out[{nout}], int *iterations);",
+         "/* as solve, with no previous input (the first sample after start-up, or after the actuator was",
+         "   off): the rate bound of u_0 is left free and the u_prev entries of p are not read; the same",
+         f"   warm-started workspace as {prefix}_solve (call {prefix}_reset first for a cold start) */",
+         f"int {prefix}_solve_free(const {R} p[{npar}], {R} out[{nout}], int *iterations);", "", f"#endif /* {g} */"]
+    c = [banner(f"Linear MPC, parameter update and output map; see {prefix}.h.", GENERATOR),
+         names_include, "",
          f'#include "{prefix}.h"', '#include "osqp.h"', f'#include "{prefix}_workspace.h"', "",
          "/* l = l0 + Gl p, u = u0 + Gu p (row-major), open bounds at +-OSQP_INFTY */",
          c_array(R, "L0", l0, prec), c_array(R, "U0", u0, prec),
          c_array(R, "GL", Gl, prec), c_array(R, "GU", Gu, prec)]
+    if free:
+        c += ["/* rows opened without a previous input */",
+              f"static const int FREE_ROWS[{len(free)}] = {{{', '.join(map(str, free))}}};"]
     if qp.Gq is not None:
         c += ["/* q = q0 + Gq p */", c_array(R, "Q0", qp.q0, prec), c_array(R, "GQ", qp.Gq, prec)]
     c += ["/* out = Ow w + Op p */", c_array(R, "OW", qp.Ow, prec), c_array(R, "OP", qp.Op, prec), "",
@@ -302,9 +321,17 @@ def generate_mpc(obj: Any, precision: Precision | str = Precision.FLOAT64, prefi
           "    int i, j;", f"    {R} acc;", "    for (i = 0; i < rows; ++i) {", "        acc = v0[i];",
           f"        for (j = 0; j < {npar}; ++j) {{ acc += G[i * {npar} + j] * p[j]; }}", "        out[i] = acc;",
           "    }", "}", "",
-          f"int {prefix}_solve(const {R} p[{npar}], {R} out[{nout}], int *iterations)", "{",
+          "/* update the vectors at p, solve warm-started, map the solution to the outputs */",
+          f"static int solve_at(const {R} p[{npar}], int free_rate, {R} out[{nout}], int *iterations)", "{",
           "    int i, j;", f"    {R} acc;", "    const OSQPFloat *w;", "    OSQPInt status;",
           f"    affine(work_l, L0, GL, p, {nc});", f"    affine(work_u, U0, GU, p, {nc});"]
+    if free:
+        c += ["    if (free_rate) {",
+              f"        for (i = 0; i < {len(free)}; ++i) {{ work_l[FREE_ROWS[i]] = -OSQP_INFTY; "
+              "work_u[FREE_ROWS[i]] = OSQP_INFTY; }",
+              "    }"]
+    else:
+        c.append("    (void)free_rate;  /* no row depends on a previous input */")
     if qp.Gq is not None:
         c += [f"    affine(work_q, Q0, GQ, p, {nv});",
               f"    if (osqp_update_data_vec(&{prefix}_solver, work_q, work_l, work_u) != 0) {{ return {P}_UPDATE_FAILED; }}"]
@@ -316,12 +343,23 @@ def generate_mpc(obj: Any, precision: Precision | str = Precision.FLOAT64, prefi
           f"        for (j = 0; j < {nv}; ++j) {{ acc += OW[i * {nv} + j] * w[j]; }}",
           f"        for (j = 0; j < {npar}; ++j) {{ acc += OP[i * {npar} + j] * p[j]; }}", "        out[i] = acc;",
           "    }", f"    if (iterations) {{ *iterations = (int){prefix}_solver.info->iter; }}", "    return (int)status;",
-          "}"]
+          "}", "",
+          f"int {prefix}_solve(const {R} p[{npar}], {R} out[{nout}], int *iterations)", "{",
+          "    return solve_at(p, 0, out, iterations);", "}", "",
+          f"int {prefix}_solve_free(const {R} p[{npar}], {R} out[{nout}], int *iterations)", "{"]
+    if prev is not None:
+        c += [f"    {R} q[{npar}];", "    int i;",
+              f"    for (i = 0; i < {npar}; ++i) {{ q[i] = p[i]; }}",
+              f"    for (i = {prev[0]}; i < {prev[0] + prev[1]}; ++i) {{ q[i] = 0; }}  /* u_prev: not read */",
+              "    return solve_at(q, 1, out, iterations);"]
+    else:
+        c.append("    return solve_at(p, 1, out, iterations);")
+    c.append("}")
     files = {f"{prefix}.h": "\n".join(h), f"{prefix}.c": "\n".join(c), **osqp_files}
     sources = (f"{prefix}.c", *sorted(k for k in osqp_files if k.endswith(".c")))
     info = {"solver": f"OSQP {osqp.__version__} code generation, embedded mode 2 (matrices: rho adapts)",
             "description": qp.description, "n_variables": nv, "n_constraints": nc, "n_params": npar,
-            "params": [[n, o, s] for n, o, s in offsets], "outputs": list(qp.outputs),
+            "params": [[n, o, s] for n, o, s in offsets], "outputs": list(qp.outputs), "free_rows": list(free),
             "settings": {k: (float(v) if isinstance(v, float) else v) for k, v in settings.items()},
             "status": status}
     return LibraryFiles(kind="mpc", prefix=prefix, precision=prec, files=files, sources=sources,
