@@ -13,11 +13,13 @@ import ctypes
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 from codegen_support import arr, compile_library, real
 
 from fishocp.control.linear_mpc import LinearMPC
 from fishocp.control.mpc import EventTriggeredMPC
 from fishocp.control.mpc.problem import augmented_model
+from fishocp.core.errors import ProblemError
 from fishocp.io.codegen import generate
 from fishocp.io.codegen.mpc import affine_qp
 from fishocp.methods.qp import solve_qp
@@ -166,3 +168,45 @@ def test_solve_free_without_rate_bound_is_solve(tmp_path):
         assert so_a.mpc_solve(arr(R, p), a, None) == 1
         assert so_b.mpc_solve_free(arr(R, p), b, None) == 1
         assert list(a) == list(b)
+
+
+def _tracking_qp(**kw):
+    """min sum (u_k - r)^2 + 0.1 u_k^2, |u_k| <= 1, |u_k - u_{k-1}| <= 0.3 (p = [u_prev, r])."""
+    from fishocp.io.codegen.mpc import AffineQP
+
+    N = 6
+    D = np.eye(N) - np.eye(N, k=-1)
+    G = np.zeros((2 * N, 2))
+    G[N, 0] = 1.0                                         # rate row 0: u_0 - u_prev
+    Gq = np.zeros((N, 2))
+    Gq[:, 1] = -2.0
+    return AffineQP(P=sp.csc_matrix(2.2 * np.eye(N)), A=sp.csc_matrix(np.vstack([np.eye(N), D])), q0=np.zeros(N),
+                    l0=np.r_[-np.ones(N), -0.3 * np.ones(N)], u0=np.r_[np.ones(N), 0.3 * np.ones(N)], Gq=Gq, Gl=G,
+                    Gu=G.copy(), Ow=np.eye(N), Op=np.zeros((N, 2)), params=(("u_prev", 1), ("r", 1)),
+                    outputs=tuple(f"u{k}" for k in range(N)), settings={"eps_abs": 1e-6, "eps_rel": 1e-6},
+                    description="reference tracking", **kw)
+
+
+def test_affine_qp_free_rows_explicit_and_checked():
+    assert _tracking_qp().rows_free_without_u_prev() == (6,)
+    assert _tracking_qp(free_rows=(7, 6)).rows_free_without_u_prev() == (6, 7)
+    for bad in ((12,), (-1,), (6, 6), (1.5,)):
+        with pytest.raises(ProblemError, match="free_rows"):
+            _tracking_qp(free_rows=bad)
+
+
+def test_affine_qp_solve_free_against_the_exact_optimum(tmp_path):
+    """A hand-written AffineQP: ``track_solve_free`` solves the QP with the rate row of u_0 open."""
+    qp = _tracking_qp()
+    _, so = compile_library(qp, tmp_path, "float64", prefix="track")
+    R = real("float64")
+    so.track_init()
+    rng = np.random.default_rng(8)
+    errs, opened = [], 0
+    for _ in range(100):
+        p = np.array([rng.uniform(-1, 1), rng.uniform(-2, 2)])
+        out = (R * 6)()
+        assert so.track_solve_free(arr(R, p), out, None) == 1
+        errs.append(np.abs(np.array(out[:]) - _exact(qp, p, True)).max())
+        opened += abs(out[0] - p[0]) > 0.3 + 1e-4
+    assert opened > 20 and max(errs) <= 1e-4           # the bound of test_qp_with_reference_in_the_linear_term

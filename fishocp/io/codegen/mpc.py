@@ -45,6 +45,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from fishocp.core.errors import ProblemError
+from fishocp.core.validation import require_int
 
 from .cwriter import CTypes, Precision, banner, c_array, c_identifier, guard_name
 from .library import LibraryFiles
@@ -119,9 +120,9 @@ class AffineQP:
                 raise ProblemError(f"AffineQP: `{name}` must be finite")
 
         if self.free_rows is not None:
-            rows = tuple(int(r) for r in self.free_rows)
-            if any(not 0 <= r < nc for r in rows) or len(set(rows)) != len(rows):
-                raise ProblemError(f"AffineQP: `free_rows` must be distinct row indices in [0, {nc}) (got {rows})")
+            rows = tuple(require_int("AffineQP.free_rows", r, minimum=0, maximum=nc - 1) for r in self.free_rows)
+            if len(set(rows)) != len(rows):
+                raise ProblemError(f"AffineQP: `free_rows` must be distinct row indices (got {rows})")
             object.__setattr__(self, "free_rows", rows)
 
     def rows_free_without_u_prev(self) -> tuple[int, ...]:
@@ -218,7 +219,7 @@ def affine_qp(obj: Any) -> AffineQP:
         data = dict(describe())
         try:
             return AffineQP(**{k: (sp.csc_matrix(v) if k in ("P", "A") else
-                                   tuple(v) if k in ("params", "outputs") else
+                                   tuple(v) if k in ("params", "outputs") or (k == "free_rows" and v is not None) else
                                    v if k in ("settings", "description") or v is None else np.asarray(v, float))
                                for k, v in data.items()})
         except TypeError as exc:

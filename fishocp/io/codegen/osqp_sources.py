@@ -5,9 +5,10 @@
 (``osqp/src/*.c``: ``osqp_solve``, ``osqp_update_data_vec``, ``csc_Axpy``, ``QDLDL_factor``,
 ``OSQP_STATUS_MESSAGE`` ... -- 137 external symbols with osqp 1.1.3) keeps the same names in
 every library.  Two generated MPCs linked into one program therefore collide: the linker
-reports a multiple definition of each of them (objects), or silently keeps the first
-archive's copy (static libraries), which is wrong as soon as the two were generated in
-different precisions (``OSQPFloat`` is ``float`` in one and ``double`` in the other).
+reports a multiple definition of each of them (objects), or silently keeps one archive's
+copy (static libraries), which breaks as soon as the two were generated in different
+precisions (``OSQPFloat`` is ``float`` in one and ``double`` in the other: such a program
+crashed in its first solves).
 
 :func:`osqp_sources` therefore renames them.  It collects every name the OSQP sources define
 at file scope with external linkage (:func:`osqp_external_names`), writes
