@@ -8,7 +8,7 @@ every library.  Two generated MPCs linked into one program therefore collide: th
 reports a multiple definition of each of them (objects), or silently keeps one archive's
 copy (static libraries), which breaks as soon as the two were generated in different
 precisions (``OSQPFloat`` is ``float`` in one and ``double`` in the other: such a program
-crashed in its first solves).
+crashed at run time).
 
 :func:`osqp_sources` therefore renames them.  It collects every name the OSQP sources define
 at file scope with external linkage (:func:`osqp_external_names`), writes
