@@ -150,3 +150,15 @@ def test_kernel_refuses_wrong_buffers() -> None:
         ro = np.empty(n)
         ro.flags.writeable = False
         kernel.solve_rows(*cols, ro, *outs[1:])
+
+
+def test_broadcast_bounds_are_the_full_columns() -> None:
+    """Scalar bounds reach the kernel as one value (stride 0): the same rows as full columns."""
+    rng = np.random.default_rng(11)
+    p0, pf = rng.uniform(-1.0, 1.0, (2, 1000))
+    v0, vf = rng.uniform(-0.4, 0.6, (2, 1000))  # starts beyond v_min = -0.3 are braked
+    a0, af = rng.uniform(-2.0, 1.4, (2, 1000))
+    scalar = [p0, v0, a0, pf, np.clip(vf, -0.3, 0.5), af, 2.0, 0.5, -0.3, 1.5, -2.5]
+    full = [np.broadcast_to(np.asarray(c, dtype=float), (1000,)).copy() for c in scalar]
+    assert_same(solve_rows(prepare(*scalar)[1]), solve_rows(prepare(*full)[1]))
+    assert_same(solve_rows(prepare(*scalar)[1]), solve_rows(prepare(*full)[1], compiled=False))

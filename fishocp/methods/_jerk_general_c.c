@@ -128,15 +128,17 @@ static int general_row(const double *in, double *final_time, int8_t *code, doubl
 }
 
 /* ------------------------------------------------------------------------------------------ Python */
+/* A contiguous buffer of count values of the given format (or of one value, if one may stand for all). */
 static int get_array(PyObject *obj, Py_buffer *view, int writable, const char *format, Py_ssize_t count,
-                     const char *name)
+                     int one_allowed, const char *name)
 {
     int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
     if (PyObject_GetBuffer(obj, view, flags) < 0)
         return -1;
-    if (view->format == NULL || strcmp(view->format, format) != 0 || view->len != count * view->itemsize) {
-        PyErr_Format(PyExc_ValueError, "%s: expected a contiguous %s buffer of %zd values of format '%s'", name,
-                     writable ? "writable" : "readable", count, format);
+    if (view->format == NULL || strcmp(view->format, format) != 0
+        || (view->len != count * view->itemsize && !(one_allowed && view->len == view->itemsize))) {
+        PyErr_Format(PyExc_ValueError, "%s: expected a contiguous %s buffer of %zd%s values of format '%s'", name,
+                     writable ? "writable" : "readable", count, one_allowed ? " (or 1)" : "", format);
         PyBuffer_Release(view);
         return -1;
     }
@@ -165,7 +167,7 @@ static PyObject *py_time_optimal(PyObject *Py_UNUSED(self), PyObject *args)
         const int out = k >= 11;
         const char *format = (k == 14) ? "b" : "d";
         const Py_ssize_t count = (k == 13) ? 7 * n : n;
-        if (get_array(o[k], &view[k], out, format, count, names[k]) < 0)
+        if (get_array(o[k], &view[k], out, format, count, 0, names[k]) < 0)
             goto done;
         got++;
     }
@@ -200,7 +202,8 @@ done:
 
 /* solve_rows(p0, v0, a0, pf, vf, af, J, vmax, vmin, amax, amin,
  *            final_time, code, durations, jerks, brake_durations, brake_jerks, kind) -> None
- * Inputs: float64 buffers of n values each (validated by the caller); outputs final_time float64 (n),
+ * Inputs: float64 buffers of n values each, or of one value for every row (validated by the caller);
+ * outputs final_time float64 (n),
  * code int8 (n), durations and jerks float64 (n, 7), brake_durations and brake_jerks float64 (n, 2),
  * kind int8 (n): 0 general, 1 rest, 2 rest to rest (left for the caller), + 4 when braked. */
 static PyObject *py_solve_rows(PyObject *Py_UNUSED(self), PyObject *args)
@@ -222,14 +225,17 @@ static PyObject *py_solve_rows(PyObject *Py_UNUSED(self), PyObject *args)
     PyBuffer_Release(&view[11]);
     for (int k = 0; k < 18; k++) {
         const char *format = (k == 12 || k == 17) ? "b" : "d";
-        if (get_array(o[k], &view[k], k >= 11, format, width[k] * n, names[k]) < 0)
+        if (get_array(o[k], &view[k], k >= 11, format, width[k] * n, k < 11, names[k]) < 0)
             goto done;
         got++;
     }
     {
         const double *col[11];
-        for (int k = 0; k < 11; k++)
+        Py_ssize_t step[11];
+        for (int k = 0; k < 11; k++) {
             col[k] = (const double *)view[k].buf;
+            step[k] = (view[k].len == view[k].itemsize) ? 0 : 1;  /* one value: every row's */
+        }
         double *FT = (double *)view[11].buf, *D = (double *)view[13].buf, *JK = (double *)view[14].buf;
         double *TB = (double *)view[15].buf, *JB = (double *)view[16].buf;
         int8_t *C = (int8_t *)view[12].buf, *K = (int8_t *)view[17].buf;
@@ -237,7 +243,7 @@ static PyObject *py_solve_rows(PyObject *Py_UNUSED(self), PyObject *args)
         for (Py_ssize_t i = 0; i < n; i++) {
             double in[11];
             for (int k = 0; k < 11; k++)
-                in[k] = col[k][i];
+                in[k] = col[k][i * step[k]];
             K[i] = (int8_t)general_row(in, FT + i, C + i, D + 7 * i, JK + 7 * i, TB + 2 * i, JB + 2 * i);
         }
         Py_END_ALLOW_THREADS

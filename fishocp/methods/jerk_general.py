@@ -25,8 +25,8 @@ from .jerk_chain import time_optimal
 from .jerk_families import UNIT_JERK
 from .jerk_rest import STRUCTURES, Structure, _phase_times
 
-__all__ = ["Profile", "GeneralBatch", "solve_general", "solve_general_batch", "solve_rows", "FIELDS",
-           "target_reachable"]
+__all__ = ["Profile", "GeneralBatch", "solve_general", "solve_general_batch", "solve_prepared", "solve_rows",
+           "FIELDS", "target_reachable"]
 
 FIELDS = ("p0", "v0", "a0", "pf", "vf", "af", "jerk_max", "v_max", "v_min", "a_max", "a_min")
 """Names of the inputs, as error messages name them (callers may map them to their own names)."""
@@ -284,7 +284,27 @@ def solve_general_batch(p0, v0, a0, pf, vf, af, jerk_max, v_max=math.inf, v_min=
         raise ProblemError(f"`on_error` must be 'raise' or 'mask' (got {on_error!r})")
     shape, (P0, V0, A0, PF, VF, AF, J, VMAX, VMIN, AMAX, AMIN) = prepare(
         p0, v0, a0, pf, vf, af, jerk_max, v_max, v_min, a_max, a_min, names)
-    cols = (P0, V0, A0, PF, VF, AF, J, VMAX, VMIN, AMAX, AMIN)
+    final_time, code, durations, jerks, brake_durations, brake_jerks, ok = solve_prepared(
+        shape, (P0, V0, A0, PF, VF, AF, J, VMAX, VMIN, AMAX, AMIN), on_error=on_error, names=names)
+    return GeneralBatch(final_time, code, durations, jerks, brake_durations, brake_jerks,
+                        np.stack((P0, V0, A0), axis=1), np.stack((PF, VF, AF), axis=1),
+                        np.stack((J, VMAX, VMIN, AMAX, AMIN), axis=1), ok)
+
+
+def solve_prepared(shape: tuple, cols, *, on_error: str = "raise", names: dict | None = None) -> tuple[np.ndarray, ...]:
+    """:func:`solve_general_batch` on the output ``(shape, cols)`` of :func:`prepare`, without the result object.
+
+    Returns
+    -------
+    tuple
+        ``final_time`` (n,) s (NaN where ``ok`` is False), ``code`` (n,) int8, ``durations`` and
+        ``jerks`` (n, 7), ``brake_durations`` and ``brake_jerks`` (n, 2), ``ok`` (n,) bool.
+
+    Raises
+    ------
+    ProblemError
+        With ``on_error="raise"``, a row without a profile (named as by :func:`solve_general_batch`).
+    """
     final_time, code, durations, jerks, brake_durations, brake_jerks, braked = solve_rows(cols)
     ok = np.isfinite(final_time)
     if not ok.all():
@@ -292,9 +312,7 @@ def solve_general_batch(p0, v0, a0, pf, vf, af, jerk_max, v_max=math.inf, v_min=
             _no_profile(shape, int(np.flatnonzero(~ok)[0]), cols, braked, names or {})
         final_time[~ok] = np.nan
         durations[~ok] = np.nan
-    return GeneralBatch(final_time, code, durations, jerks, brake_durations, brake_jerks,
-                        np.stack((P0, V0, A0), axis=1), np.stack((PF, VF, AF), axis=1),
-                        np.stack((J, VMAX, VMIN, AMAX, AMIN), axis=1), ok)
+    return final_time, code, durations, jerks, brake_durations, brake_jerks, ok
 
 
 def solve_rows(cols, *, compiled: bool | None = None) -> tuple[np.ndarray, ...]:
@@ -326,8 +344,9 @@ def _rows_compiled(cols) -> tuple[np.ndarray, ...]:
     durations, jerks = np.empty((n, 7)), np.empty((n, 7))
     brake_durations, brake_jerks = np.empty((n, 2)), np.empty((n, 2))
     kind = np.empty(n, dtype=np.int8)
-    _rows_kernel(*(np.ascontiguousarray(c, dtype=float) for c in cols), final_time, code, durations, jerks,
-                 brake_durations, brake_jerks, kind)
+    # a broadcast scalar (stride 0) goes in as one value: the kernel repeats it
+    _rows_kernel(*(c[:1] if c.strides == (0,) else np.ascontiguousarray(c, dtype=float) for c in cols),
+                 final_time, code, durations, jerks, brake_durations, brake_jerks, kind)
     row_kind = kind & 3
     r2r = np.flatnonzero(row_kind == _KIND_REST_TO_REST)
     if r2r.size:  # the closed form of the rest-to-rest move, bit for bit (never braked)

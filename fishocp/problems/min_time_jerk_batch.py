@@ -10,7 +10,7 @@ from numpy.typing import ArrayLike
 
 from fishocp.core.errors import ProblemError
 from fishocp.methods.jerk_families import UNIT_JERK
-from fishocp.methods.jerk_general import prepare, solve_general_batch
+from fishocp.methods.jerk_general import prepare, solve_prepared
 from fishocp.methods.jerk_profiles import STRUCTURES, solve_batch
 
 from .min_time_jerk_guess import QuinticGuess, RestGuess
@@ -102,15 +102,22 @@ def _check_rest(s: np.ndarray, g: np.ndarray, j: np.ndarray, v: np.ndarray, a: n
 
 
 def _broadcast(named: dict[str, Any]) -> list[np.ndarray]:
-    arrays = _as_float(named)
+    """The inputs as flat float arrays of one length (copies); raises naming the shapes or the emptiness."""
+    return [np.atleast_1d(x).ravel() for x in np.broadcast_arrays(*_broadcast_views(named))]
+
+
+def _broadcast_views(named: dict[str, Any]) -> list[np.ndarray]:
+    """The inputs as float arrays of at least one dimension that broadcast to one non-empty shape (no copies)."""
+    given = _as_float(named)
+    arrays = [np.atleast_1d(a) for a in given]
     try:
-        out = np.broadcast_arrays(*arrays)
+        shape = np.broadcast_shapes(*(a.shape for a in arrays))
     except ValueError:
-        shapes = ", ".join(f"{k} {a.shape}" for k, a in zip(named, arrays))
+        shapes = ", ".join(f"{k} {a.shape}" for k, a in zip(named, given))
         raise ProblemError(f"the inputs must broadcast to one shape (got {shapes})") from None
-    if out[0].size == 0:
+    if math.prod(shape) == 0:
         raise ProblemError("the inputs are empty: give at least one problem")
-    return [np.atleast_1d(x).ravel() for x in out]
+    return arrays
 
 
 def batch(cls: type, start: ArrayLike, target: ArrayLike, jerk_max: ArrayLike, velocity_max: ArrayLike = math.inf,
@@ -170,15 +177,16 @@ def batch(cls: type, start: ArrayLike, target: ArrayLike, jerk_max: ArrayLike, v
              "acceleration_min": -np.asarray(acceleration_max, dtype=float) if acceleration_min is None
              else acceleration_min}
     if velocity_min is None:
-        _broadcast({"velocity_max": velocity_max})  # a malformed bound is named as itself, not as its mirror
+        _broadcast_views({"velocity_max": velocity_max})  # a malformed bound is named as itself, not as its mirror
     if acceleration_min is None:
-        _broadcast({"acceleration_max": acceleration_max})
-    _, flat = prepare(*_broadcast(named), names=FIELD_NAMES)
+        _broadcast_views({"acceleration_max": acceleration_max})
+    shape, flat = prepare(*_broadcast_views(named), names=FIELD_NAMES)
     same = (flat[0] == flat[3]) & (flat[1] == flat[4]) & (flat[2] == flat[5])
     if same.any():
         i = int(np.flatnonzero(same)[0])
         raise ProblemError(f"`target` must differ from `start` in position, velocity or acceleration (index {i}: "
                            f"both {flat[0][i]!r}, {flat[1][i]!r}, {flat[2][i]!r})")
-    res = solve_general_batch(*flat, on_error=on_error, names=FIELD_NAMES)
-    return MinTimeBatch(final_time=res.final_time, code=res.code, durations=res.durations,
-                        brake_durations=res.brake_durations, ok=res.ok, phase_jerks=res.jerks)
+    final_time, code, durations, jerks, brake_durations, _, ok = solve_prepared(shape, flat, on_error=on_error,
+                                                                                names=FIELD_NAMES)
+    return MinTimeBatch(final_time=final_time, code=code, durations=durations, brake_durations=brake_durations,
+                        ok=ok, phase_jerks=jerks)
