@@ -7,7 +7,9 @@ Run from the repository root::
 1. Mixed set: random non-zero start and target velocities and accelerations (inside the
    bounds, about half of them zero per component), asymmetric velocity and acceleration bounds
    over two decades, positions in -1..1 m.  Only the rows ruckig solves are kept, so neither
-   side pays for errors.  ``MinTimeJerk.batch`` (numpy, vectorised) is timed on all kept rows;
+   side pays for errors.  ``MinTimeJerk.batch`` is timed on all kept rows (with the compiled
+   kernel of the general profiles when the install built it, the header line says which;
+   ``--numpy`` times the vectorised numpy path instead);
    ruckig's ``Ruckig(1).calculate`` in the fastest honest Python loop (one reused
    Ruckig/InputParameter/Trajectory, the eleven one-element input lists built beforehand, all
    eleven inputs set per row since all vary, the result checked and the duration read).  The
@@ -16,8 +18,8 @@ Run from the repository root::
 2. Rest-to-rest set (that of bench_jerk_batch.py: D 0.01..2 m, J 1e-3..1e-2 m/s^3, V finite for
    half, A = inf): ``MinTimeJerk.batch`` against the memory-write bound, allocating and filling
    the ``(n, 7)`` float64 phase array the result must at least hold.  ``MinTimeJerk.batch`` uses
-   the compiled rest-to-rest kernel when the install built it (the header line says which);
-   ``--numpy`` times the numpy fallback instead.
+   the compiled rest-to-rest kernel when the install built it (the header line says which;
+   ``--numpy`` again times the numpy fallback).
 
 Medians of ``--repeats`` runs are printed with all runs; timings are never asserted.  Exit
 status 1 only if durations disagree with ruckig by more than 1e-9 relative.
@@ -110,14 +112,16 @@ def main() -> int:
     ap.add_argument("--n-rest", type=int, default=1_000_000, help="rows of the rest-to-rest set")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--seed", type=int, default=2026)
-    ap.add_argument("--numpy", action="store_true", help="rest to rest: the numpy path, not the compiled kernel")
+    ap.add_argument("--numpy", action="store_true", help="time the numpy paths, not the compiled kernels")
     a = ap.parse_args()
-    from fishocp.methods import jerk_profiles
+    from fishocp.methods import jerk_chain, jerk_general, jerk_profiles
     if a.numpy:
-        jerk_profiles._rest_kernel = None
+        jerk_profiles._rest_kernel = jerk_general._rows_kernel = jerk_chain._chain_kernel = None
     rest_path = "numpy" if jerk_profiles._rest_kernel is None else "compiled kernel"
+    mixed_path = "numpy" if jerk_general._rows_kernel is None else "compiled kernel"
     print(f"python {platform.python_version()}, numpy {np.__version__}, ruckig {ruckig.__version__ if hasattr(ruckig, '__version__') else '?'}, "
-          f"{os.cpu_count()} cpus, load average {os.getloadavg()[0]:.1f}, rest-to-rest path: {rest_path}")
+          f"{os.cpu_count()} cpus, load average {os.getloadavg()[0]:.1f}, mixed path: {mixed_path}, "
+          f"rest-to-rest path: {rest_path}")
 
     # ---- mixed set
     c = mixed_set(a.n_mixed, a.seed)
@@ -141,8 +145,8 @@ def main() -> int:
     braked = int(np.count_nonzero(res.brake_durations.sum(axis=1) > 0))
     print(f"mixed set: {a.n_mixed} random rows, {n} solved by ruckig (kept; {moving} with a moving start or target, "
           f"{braked} braked first)")
-    print(f"  MinTimeJerk.batch (numpy)      : {m_ours * 1e9:9.1f} ns/row {fmt(ours, 1e3, 'ms')}")
-    print(f"  ruckig Ruckig(1).calculate loop: {m_theirs * 1e9:9.1f} ns/row {fmt(theirs, 1e3, 'ms')}")
+    print(f"  {'MinTimeJerk.batch (' + mixed_path + ')':<35}: {m_ours * 1e9:9.1f} ns/row {fmt(ours, 1e3, 'ms')}")
+    print(f"  {'ruckig Ruckig(1).calculate loop':<35}: {m_theirs * 1e9:9.1f} ns/row {fmt(theirs, 1e3, 'ms')}")
     print(f"  -> throughput ratio batch / ruckig: {m_theirs / m_ours:.2f}x  (target >= 20x)")
     print(f"  durations vs ruckig: max relative difference {np.max(rel):.2e}, rows > {RTOL:g}: "
           f"{int(np.count_nonzero(rel > RTOL))}")

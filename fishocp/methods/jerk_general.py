@@ -79,26 +79,26 @@ def prepare(p0, v0, a0, pf, vf, af, jerk_max, v_max, v_min, a_max, a_min, names:
     n = math.prod(shape)
     if n == 0:
         raise ProblemError("the inputs are empty: give at least one instance")
-    flat = [np.broadcast_to(a, shape).reshape(n) for a in arrays]
+    flat = [a.reshape(n) if a.shape == shape else np.broadcast_to(a, shape).reshape(n) for a in arrays]
     scalar = shape == ()
     fin = np.isfinite
     for name, arr in zip(FIELDS[:6], flat[:6]):
-        bad = ~fin(arr)
-        if bad.any():
-            _fail(name, "finite", arr, bad, scalar, names)
+        good = fin(arr)
+        if not good.all():
+            _fail(name, "finite", arr, ~good, scalar, names)
     J, vmax, vmin, amax, amin = flat[6:]
     vf, af = flat[4], flat[5]
-    for name, arr, rule, bad in (
-        ("jerk_max", J, "finite and > 0", ~(fin(J) & (J > 0.0))),
-        ("v_max", vmax, "> 0 (inf allowed)", ~(vmax > 0.0)),
-        ("v_min", vmin, "< 0 (-inf allowed)", ~(vmin < 0.0)),
-        ("a_max", amax, "> 0 (inf allowed)", ~(amax > 0.0)),
-        ("a_min", amin, "< 0 (-inf allowed)", ~(amin < 0.0)),
-        ("vf", vf, "within [v_min, v_max]", ~((vf <= vmax) & (vf >= vmin))),
-        ("af", af, "within [a_min, a_max]", ~((af <= amax) & (af >= amin))),
+    for name, arr, rule, good in (
+        ("jerk_max", J, "finite and > 0", fin(J) & (J > 0.0)),
+        ("v_max", vmax, "> 0 (inf allowed)", vmax > 0.0),
+        ("v_min", vmin, "< 0 (-inf allowed)", vmin < 0.0),
+        ("a_max", amax, "> 0 (inf allowed)", amax > 0.0),
+        ("a_min", amin, "< 0 (-inf allowed)", amin < 0.0),
+        ("vf", vf, "within [v_min, v_max]", (vf <= vmax) & (vf >= vmin)),
+        ("af", af, "within [a_min, a_max]", (af <= amax) & (af >= amin)),
     ):
-        if bad.any():
-            _fail(name, rule, arr, bad, scalar, names)
+        if not good.all():
+            _fail(name, rule, arr, ~good, scalar, names)
     return shape, flat
 
 
