@@ -114,11 +114,11 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=2026)
     ap.add_argument("--numpy", action="store_true", help="time the numpy paths, not the compiled kernels")
     a = ap.parse_args()
-    from fishocp.methods import jerk_chain, jerk_general, jerk_profiles
+    from fishocp.methods import jerk_chain, jerk_profiles, jerk_rows
     if a.numpy:
-        jerk_profiles._rest_kernel = jerk_general._rows_kernel = jerk_chain._chain_kernel = None
+        jerk_profiles._rest_kernel = jerk_rows._rows_kernel = jerk_chain._chain_kernel = None
     rest_path = "numpy" if jerk_profiles._rest_kernel is None else "compiled kernel"
-    mixed_path = "numpy" if jerk_general._rows_kernel is None else "compiled kernel"
+    mixed_path = "numpy" if jerk_rows._rows_kernel is None else "compiled kernel"
     print(f"python {platform.python_version()}, numpy {np.__version__}, ruckig {ruckig.__version__ if hasattr(ruckig, '__version__') else '?'}, "
           f"{os.cpu_count()} cpus, load average {os.getloadavg()[0]:.1f}, mixed path: {mixed_path}, "
           f"rest-to-rest path: {rest_path}")

@@ -9,11 +9,12 @@ import numpy as np
 import pytest
 
 import fishocp.methods.jerk_chain as jerk_chain
-import fishocp.methods.jerk_general as jerk_general
+import fishocp.methods.jerk_rows as jerk_rows
 from fishocp import MinTimeJerk
 from fishocp.core.errors import ProblemError
 from fishocp.methods.jerk_brake import after_brake, brake
-from fishocp.methods.jerk_general import prepare, solve_rows
+from fishocp.methods.jerk_general import prepare
+from fishocp.methods.jerk_rows import solve_rows
 
 kernel = pytest.importorskip("fishocp.methods._jerk_general_c", reason="the compiled kernel is not built")
 
@@ -94,7 +95,7 @@ def test_compiled_rows_are_the_numpy_rows(seed, sample) -> None:
     # the sets reach every kind of row: braked, without a profile, rest, rest to rest
     assert ref[6].any() and solved.mean() > 0.5
     if sample == "delicate":
-        assert (~solved).any() and (ref[1] == jerk_general._REST).any() and (ref[1] == 0).any()
+        assert (~solved).any() and (ref[1] == jerk_rows._REST).any() and (ref[1] == 0).any()
 
 
 def test_compiled_time_optimal_is_the_numpy_path() -> None:
@@ -120,7 +121,7 @@ def test_min_time_jerk_batch_is_the_same_without_the_compiled_kernel(monkeypatch
     bad = int(np.flatnonzero(~ours.ok)[0])
     with pytest.raises(ProblemError) as compiled_error:
         MinTimeJerk.batch(p0, pf, J, vmax, amax, **kw)
-    monkeypatch.setattr(jerk_general, "_rows_kernel", None)
+    monkeypatch.setattr(jerk_rows, "_rows_kernel", None)
     monkeypatch.setattr(jerk_chain, "_chain_kernel", None)
     ref = MinTimeJerk.batch(p0, pf, J, vmax, amax, on_error="mask", **kw)
     for name in ("final_time", "code", "durations", "brake_durations", "ok", "phase_jerks"):

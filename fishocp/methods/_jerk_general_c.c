@@ -1,4 +1,4 @@
-/* Compiled twin of the row solve of fishocp.methods.jerk_general (brake pre-phase, rest and
+/* Compiled twin of the row solve of fishocp.methods.jerk_rows (brake pre-phase, rest and
  * rest-to-rest detection, the extremal chain of _jerk_chain.h, structure codes and jerks) and of
  * fishocp.methods.jerk_chain.time_optimal.  Same operations in the same order as the numpy path
  * (see _jerk_chain.h); tests/test_jerk_compiled.py compares the two.
@@ -74,11 +74,11 @@ static void brake(double v0, double a0, double J, double vmax, double vmin, doub
 /* ------------------------------------------------------------------------------------------ rows */
 enum { KIND_GENERAL = 0, KIND_REST = 1, KIND_REST_TO_REST = 2, KIND_BRAKED = 4 };
 static const double UNIT_JERK[7] = {1.0, 0.0, -1.0, 0.0, -1.0, 0.0, 1.0};
-static const int8_t PLATEAU_CODE[4] = {0, 6, 4, 2}; /* jerk_general._PLATEAU_CODE */
-#define BRAKE_OFFSET 8 /* jerk_general._BRAKE_OFFSET */
+static const int8_t PLATEAU_CODE[4] = {0, 6, 4, 2}; /* jerk_rows._PLATEAU_CODE */
+#define BRAKE_OFFSET 8 /* jerk_rows._BRAKE_OFFSET */
 
 /* One row of jerk_general.solve_general_batch: returns its kind; fills final_time (inf: no profile),
- * code (of jerk_general._codes; the caller sets rest rows to "rest"), durations, jerks, brake
+ * code (of jerk_rows.codes; the caller sets rest rows to "rest"), durations, jerks, brake
  * durations and jerks -- rest-to-rest rows get zeros, the caller fills them with the closed form
  * of jerk_rest. */
 static int general_row(const double *in, double *final_time, int8_t *code, double *d, double *jerk, double *tb,
