@@ -145,115 +145,101 @@ static int get_array(PyObject *obj, Py_buffer *view, int writable, const char *f
     return 0;
 }
 
-/* time_optimal(pd, v0, a0, vf, af, J, vmax, vmin, amax, amin, pscale, T, sign, durations, family) -> None
- * Inputs: float64 buffers of n values each; outputs T, sign float64 (n), durations float64 (n, 7) C order,
- * family int8 (n) -- the outputs of jerk_chain.time_optimal. */
-static PyObject *py_time_optimal(PyObject *Py_UNUSED(self), PyObject *args)
+/* The buffers of a call: nargs arguments, the first n_in inputs (float64, n values or one), then the
+ * outputs (writable); formats[k] is 'd' (float64) or 'b' (int8), width[k] the values per row.  The first
+ * output (float64, one per row) sets n.  On failure every buffer taken is released and -1 returned. */
+static int get_views(PyObject *args, const char *fname, int nargs, int n_in, const char *const *names,
+                     const char *formats, const int *width, Py_buffer *view, Py_ssize_t *n)
 {
-    PyObject *o[15];
-    if (!PyArg_UnpackTuple(args, "time_optimal", 15, 15, &o[0], &o[1], &o[2], &o[3], &o[4], &o[5], &o[6], &o[7],
-                           &o[8], &o[9], &o[10], &o[11], &o[12], &o[13], &o[14]))
-        return NULL;
-    static const char *names[15] = {"pd", "v0", "a0", "vf", "af", "J", "vmax", "vmin", "amax", "amin", "pscale",
-                                    "T", "sign", "durations", "family"};
-    Py_buffer view[15];
-    int got = 0;
-    PyObject *result = NULL;
-    if (PyObject_GetBuffer(o[11], &view[11], PyBUF_C_CONTIGUOUS | PyBUF_WRITABLE) < 0)
-        return NULL;
-    const Py_ssize_t n = view[11].len / (Py_ssize_t)sizeof(double);
-    PyBuffer_Release(&view[11]);
-    for (int k = 0; k < 15; k++) {
-        const int out = k >= 11;
-        const char *format = (k == 14) ? "b" : "d";
-        const Py_ssize_t count = (k == 13) ? 7 * n : n;
-        if (get_array(o[k], &view[k], out, format, count, 0, names[k]) < 0)
-            goto done;
-        got++;
+    if (!PyTuple_Check(args) || PyTuple_GET_SIZE(args) != nargs) {
+        PyErr_Format(PyExc_TypeError, "%s() takes %d arguments", fname, nargs);
+        return -1;
     }
-    {
-        const double *col[11];
-        for (int k = 0; k < 11; k++)
-            col[k] = (const double *)view[k].buf;
-        double *T = (double *)view[11].buf, *S = (double *)view[12].buf, *D = (double *)view[13].buf;
-        int8_t *F = (int8_t *)view[14].buf;
-        Py_BEGIN_ALLOW_THREADS
-        for (Py_ssize_t i = 0; i < n; i++) {
-            double in[11];
-            row_out_t r;
-            for (int k = 0; k < 11; k++)
-                in[k] = col[k][i];
-            time_optimal_row(in, &r);
-            T[i] = r.T;
-            S[i] = r.sign;
-            memcpy(D + 7 * i, r.d, sizeof r.d);
-            F[i] = r.family;
+    Py_buffer first;
+    if (PyObject_GetBuffer(PyTuple_GET_ITEM(args, n_in), &first, PyBUF_C_CONTIGUOUS | PyBUF_WRITABLE) < 0)
+        return -1;
+    *n = first.len / (Py_ssize_t)sizeof(double);
+    PyBuffer_Release(&first);
+    for (int k = 0; k < nargs; k++) {
+        const char format[2] = {formats[k], '\0'};
+        if (get_array(PyTuple_GET_ITEM(args, k), &view[k], k >= n_in, format, width[k] * *n, k < n_in, names[k]) < 0) {
+            while (k-- > 0)
+                PyBuffer_Release(&view[k]);
+            return -1;
         }
-        Py_END_ALLOW_THREADS
     }
-    Py_INCREF(Py_None);
-    result = Py_None;
-done:
-    for (int k = 0; k < got; k++)
-        PyBuffer_Release(&view[k]);
-    return result;
+    return 0;
 }
 
+static void release_views(Py_buffer *view, int nargs)
+{
+    for (int k = 0; k < nargs; k++)
+        PyBuffer_Release(&view[k]);
+}
+
+/* Input k of row i (a one-value input stands for every row). */
+#define INPUT(view, k, i) (((const double *)(view)[k].buf)[(view)[k].len == (view)[k].itemsize ? 0 : (i)])
+
+/* time_optimal(pd, v0, a0, vf, af, J, vmax, vmin, amax, amin, pscale, T, sign, durations, family) -> None
+ * Inputs: float64 buffers of n values each (or of one value for every row); outputs T, sign float64 (n),
+ * durations float64 (n, 7) C order, family int8 (n) -- the outputs of jerk_chain.time_optimal. */
+static PyObject *py_time_optimal(PyObject *Py_UNUSED(self), PyObject *args)
+{
+    static const char *const names[15] = {"pd", "v0", "a0", "vf", "af", "J", "vmax", "vmin", "amax", "amin",
+                                          "pscale", "T", "sign", "durations", "family"};
+    static const int width[15] = {1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 7, 1};
+    Py_buffer view[15];
+    Py_ssize_t n;
+    if (get_views(args, "time_optimal", 15, 11, names, "ddddddddddddddb", width, view, &n) < 0)
+        return NULL;
+    double *T = (double *)view[11].buf, *S = (double *)view[12].buf, *D = (double *)view[13].buf;
+    int8_t *F = (int8_t *)view[14].buf;
+    Py_BEGIN_ALLOW_THREADS
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double in[11];
+        row_out_t r;
+        for (int k = 0; k < 11; k++)
+            in[k] = INPUT(view, k, i);
+        time_optimal_row(in, &r);
+        T[i] = r.T;
+        S[i] = r.sign;
+        memcpy(D + 7 * i, r.d, sizeof r.d);
+        F[i] = r.family;
+    }
+    Py_END_ALLOW_THREADS
+    release_views(view, 15);
+    Py_RETURN_NONE;
+}
 
 /* solve_rows(p0, v0, a0, pf, vf, af, J, vmax, vmin, amax, amin,
  *            final_time, code, durations, jerks, brake_durations, brake_jerks, kind) -> None
  * Inputs: float64 buffers of n values each, or of one value for every row (validated by the caller);
- * outputs final_time float64 (n),
- * code int8 (n), durations and jerks float64 (n, 7), brake_durations and brake_jerks float64 (n, 2),
- * kind int8 (n): 0 general, 1 rest, 2 rest to rest (left for the caller), + 4 when braked. */
+ * outputs final_time float64 (n), code int8 (n), durations and jerks float64 (n, 7), brake_durations and
+ * brake_jerks float64 (n, 2), kind int8 (n): 0 general, 1 rest, 2 rest to rest (left for the caller),
+ * + 4 when braked. */
 static PyObject *py_solve_rows(PyObject *Py_UNUSED(self), PyObject *args)
 {
-    PyObject *o[18];
-    if (!PyArg_UnpackTuple(args, "solve_rows", 18, 18, &o[0], &o[1], &o[2], &o[3], &o[4], &o[5], &o[6], &o[7],
-                           &o[8], &o[9], &o[10], &o[11], &o[12], &o[13], &o[14], &o[15], &o[16], &o[17]))
-        return NULL;
-    static const char *names[18] = {"p0", "v0", "a0", "pf", "vf", "af", "J", "vmax", "vmin", "amax", "amin",
-                                    "final_time", "code", "durations", "jerks", "brake_durations", "brake_jerks",
-                                    "kind"};
+    static const char *const names[18] = {"p0", "v0", "a0", "pf", "vf", "af", "J", "vmax", "vmin", "amax",
+                                          "amin", "final_time", "code", "durations", "jerks", "brake_durations",
+                                          "brake_jerks", "kind"};
     static const int width[18] = {1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 7, 7, 2, 2, 1};
     Py_buffer view[18];
-    int got = 0;
-    PyObject *result = NULL;
-    if (PyObject_GetBuffer(o[11], &view[11], PyBUF_C_CONTIGUOUS | PyBUF_WRITABLE) < 0)
+    Py_ssize_t n;
+    if (get_views(args, "solve_rows", 18, 11, names, "dddddddddddd" "bddddb", width, view, &n) < 0)
         return NULL;
-    const Py_ssize_t n = view[11].len / (Py_ssize_t)sizeof(double);
-    PyBuffer_Release(&view[11]);
-    for (int k = 0; k < 18; k++) {
-        const char *format = (k == 12 || k == 17) ? "b" : "d";
-        if (get_array(o[k], &view[k], k >= 11, format, width[k] * n, k < 11, names[k]) < 0)
-            goto done;
-        got++;
+    double *FT = (double *)view[11].buf, *D = (double *)view[13].buf, *JK = (double *)view[14].buf;
+    double *TB = (double *)view[15].buf, *JB = (double *)view[16].buf;
+    int8_t *C = (int8_t *)view[12].buf, *K = (int8_t *)view[17].buf;
+    Py_BEGIN_ALLOW_THREADS
+    for (Py_ssize_t i = 0; i < n; i++) {
+        double in[11];
+        for (int k = 0; k < 11; k++)
+            in[k] = INPUT(view, k, i);
+        K[i] = (int8_t)general_row(in, FT + i, C + i, D + 7 * i, JK + 7 * i, TB + 2 * i, JB + 2 * i);
     }
-    {
-        const double *col[11];
-        Py_ssize_t step[11];
-        for (int k = 0; k < 11; k++) {
-            col[k] = (const double *)view[k].buf;
-            step[k] = (view[k].len == view[k].itemsize) ? 0 : 1;  /* one value: every row's */
-        }
-        double *FT = (double *)view[11].buf, *D = (double *)view[13].buf, *JK = (double *)view[14].buf;
-        double *TB = (double *)view[15].buf, *JB = (double *)view[16].buf;
-        int8_t *C = (int8_t *)view[12].buf, *K = (int8_t *)view[17].buf;
-        Py_BEGIN_ALLOW_THREADS
-        for (Py_ssize_t i = 0; i < n; i++) {
-            double in[11];
-            for (int k = 0; k < 11; k++)
-                in[k] = col[k][i * step[k]];
-            K[i] = (int8_t)general_row(in, FT + i, C + i, D + 7 * i, JK + 7 * i, TB + 2 * i, JB + 2 * i);
-        }
-        Py_END_ALLOW_THREADS
-    }
-    Py_INCREF(Py_None);
-    result = Py_None;
-done:
-    for (int k = 0; k < got; k++)
-        PyBuffer_Release(&view[k]);
-    return result;
+    Py_END_ALLOW_THREADS
+    release_views(view, 18);
+    Py_RETURN_NONE;
 }
 
 static PyMethodDef methods[] = {
