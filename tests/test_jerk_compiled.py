@@ -44,8 +44,8 @@ def random_rows(rng: np.random.Generator, n: int, ext: float = 1.4) -> np.ndarra
 
 def delicate_rows(rng: np.random.Generator, n: int) -> np.ndarray:
     """Rows where the chain's decisions sit on rounding: targets on (or a hair off) one +-J arc from
-    the start, the same moving state shifted, equal arc invariants, infinite bounds, rest, rest to
-    rest, and unreachable target accelerations."""
+    the start, the same moving state shifted, equal arc invariants (or nearly equal ones), infinite
+    bounds, rest, rest to rest, and unreachable target accelerations."""
     rows = random_rows(rng, n, ext=1.0)
     p0, v0, a0, J = rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 6]
     amax, amin = rows[:, 9], rows[:, 10]
@@ -62,8 +62,12 @@ def delicate_rows(rng: np.random.Generator, n: int) -> np.ndarray:
     rows[same, 4], rows[same, 5] = v0[same], a0[same]
     inv = kind == 3  # equal invariants v - a^2/2J of the first and last arcs
     rows[inv, 4] = (v0 - a0 * a0 / (2.0 * J) + rows[:, 5] ** 2 / (2.0 * J))[inv]
+    near = kind == 7  # invariants 8-16 ulp of the velocity scale apart: next to the snap of jerk_families.Frame
+    scale = np.abs(v0) + np.abs(rows[:, 4]) + (a0 * a0 + rows[:, 5] ** 2) / (2.0 * J)
+    offset = rng.uniform(8.0, 16.0, n) * np.finfo(float).eps * scale * np.where(rng.random(n) < 0.5, 1.0, -1.0)
+    rows[near, 4] = (v0 - a0 * a0 / (2.0 * J) + rows[:, 5] ** 2 / (2.0 * J) + offset)[near]
     ok = (rows[:, 4] <= rows[:, 7]) & (rows[:, 4] >= rows[:, 8])
-    rows[inv & ~ok, 4] = v0[inv & ~ok]
+    rows[(inv | near) & ~ok, 4] = v0[(inv | near) & ~ok]
     unbounded = kind == 4  # no velocity bound, or no acceleration bound
     half = rng.random(n) < 0.5
     rows[unbounded & half, 7], rows[unbounded & half, 8] = np.inf, -np.inf
