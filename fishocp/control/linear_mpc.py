@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from fishocp.control.qp_polish import polish
 from fishocp.core.errors import ProblemError
 from fishocp.core.exporters import CExport
 from fishocp.core.status import Status
@@ -40,6 +41,9 @@ from fishocp.methods.lti.model import DiscreteLTI, as_model, weight_matrix
 from fishocp.methods.qp import QPSolver
 
 __all__ = ["LinearMPC", "MPCStep", "LinearPlan"]
+
+_POLISHED = (Status.OPTIMAL_INACCURATE, Status.ITERATION_LIMIT)
+"""OSQP outcomes whose last iterate is polished on its active set (:func:`~fishocp.control.qp_polish.polish`)."""
 
 
 @dataclass(frozen=True)
@@ -335,6 +339,7 @@ class LinearMPC(CExport):
         self._F = np.vstack(F) if F else np.zeros((0, self.nu))
         self._q0 = self._q_lin.copy()
         self._last_q = self._q0.copy()
+        self._q_now = self._q_lin
 
     # ------------------------------------------------------------------ per step
     def _references(self, r: Any, u_ref: Any) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -396,16 +401,25 @@ class LinearMPC(CExport):
         if q is None and self._q_dirty:          # back to no reference after one
             q = self._q_lin
         self._q_dirty = q is not None and q is not self._q_lin
+        lo, hi = lo - shift, hi - shift
         if q is not None:
-            self.qp.update(q=q, l=lo - shift, u=hi - shift)
+            self._q_now = q
+            self.qp.update(q=q, l=lo, u=hi)
         else:
-            self.qp.update_bounds(lo - shift, hi - shift)
+            self.qp.update_bounds(lo, hi)
         res = self.qp.solve()
-        if not res.status.has_solution or res.x is None:
-            return MPCStep(np.full(self.nu, np.nan), res.status, None, res.iterations, time.perf_counter() - t0)
-        inputs, states = self._decode(x, res.x)
-        cost = self._cost(x, res.x, res.objective, R_, U_)
-        return MPCStep(inputs[0].copy(), res.status, LinearPlan(inputs, states, cost), res.iterations,
+        w, status, objective = res.x, res.status, res.objective
+        if status in _POLISHED and w is not None and res.y is not None:
+            polished = polish(self._H, self._q_now, self._Acon, lo, hi, w, res.y, eps_abs=self.eps, eps_rel=self.eps)
+            if polished is not None:
+                w, status = polished[0], Status.OPTIMAL
+                self.qp.warm_start(x=w, y=polished[1])     # the next step starts from the KKT point
+                objective = float(0.5 * w @ (self._H @ w) + self._q_now @ w)
+        if not status.has_solution or w is None:
+            return MPCStep(np.full(self.nu, np.nan), status, None, res.iterations, time.perf_counter() - t0)
+        inputs, states = self._decode(x, w)
+        cost = self._cost(x, w, objective, R_, U_)
+        return MPCStep(inputs[0].copy(), status, LinearPlan(inputs, states, cost), res.iterations,
                        time.perf_counter() - t0)
 
     def _linear_term(self, x: np.ndarray, R_: np.ndarray | None, U_: np.ndarray | None) -> np.ndarray | None:
