@@ -71,8 +71,9 @@ def _double_integrator_outside_its_box(**kw):
 
 def test_soft_box_that_must_be_violated_still_converges():
     """Started up to 2x beyond its velocity box, the condensed QP converges (L1 + quadratic slack penalty:
-    197 of 200 within 4000 iterations, 30 with the L1 penalty alone) and its first input is the tightly
-    solved one; where the box can be met the quadratic term changes nothing."""
+    197 of 200 certified by OSQP alone within 4000 iterations, 200 with the active-set polish of its last
+    iterate; 30 by OSQP alone with the L1 penalty alone) and its first input is the tightly solved one;
+    where the box can be met the quadratic term changes nothing (the sparse form: test_linear_mpc_soft.py)."""
     mpc, tight = _double_integrator_outside_its_box(), _double_integrator_outside_its_box(eps=1e-10, max_iter=200_000)
     l1_only = _double_integrator_outside_its_box(soft_quadratic_weight=0.0, eps=1e-9, max_iter=200_000)
     rng = np.random.default_rng(0)

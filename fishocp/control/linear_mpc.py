@@ -9,7 +9,8 @@ subject to ``x_{k+1} = A x_k + B u_k``, ``u_lb <= u_k <= u_ub``, ``du_lb <= u_k 
 du_ub`` and the soft state box ``x_lb - s_k <= x_k <= x_ub + s_k``, ``s_k >= 0`` (an exact
 L1 penalty: a measured state outside the box never makes the QP infeasible; the quadratic
 term ``rho_2`` changes nothing while the box can be met and makes the QP strongly convex in the
-slacks where it cannot, which OSQP needs to converge there).  ``v_k``
+slacks where it cannot, which OSQP needs to converge there; where its ADMM still stops short,
+the last iterate is polished on its active set, see :meth:`LinearMPC.step`).  ``v_k``
 is the input ``u_k``, or -- with a pre-stabilising ``feedback`` gain ``K`` (the
 closed-loop paradigm) -- the deviation ``c_k = u_k + K x_k`` from the law ``u = -K x``.
 
@@ -140,10 +141,12 @@ class LinearMPC(CExport):
         Weight of the quadratic penalty on the same violations (per unit of the state squared);
         ``None``: ``soft_weight``.  With ``0`` (the L1 penalty alone) OSQP's ADMM converges slowly
         once the box must be violated.  Measured on a double integrator started up to 2x outside
-        its velocity box (200 states, ``tests/test_generic_mpc.py``), solves that reached
-        ``optimal`` within the default 4000 iterations: condensed 30 with ``0``, 197 with the
-        default; sparse 24 and 62 (the rest mostly ``optimal_inaccurate``; with
-        ``max_iter = 20000`` all 200).  Prefer ``formulation = "condensed"`` for such problems.
+        its velocity box (200 states, ``tests/test_linear_mpc_soft.py``), solves that OSQP alone
+        brought to ``optimal`` within the default 4000 iterations: condensed 30 with ``0``, 197
+        with the default; sparse 24 and 62.  With the active-set polish of OSQP's last iterate
+        (see :meth:`step`): condensed 184 and 200, sparse 185 and 199.  The sparse steps still
+        run the 4000 iterations (median 15 ms a step against 4 ms condensed), so prefer
+        ``formulation = "condensed"`` for such problems when time counts.
     feedback
         Pre-stabilising gain ``K`` (nu x nx): the decision variables become the deviations
         ``c = u + K x`` and ``R`` weighs them (condensed formulation only).
@@ -378,6 +381,15 @@ class LinearMPC(CExport):
             leaves ``u_0``'s rate free).
         u_ref
             Input reference (nu,) or (N, nu) (default 0; deviation reference with ``feedback``).
+
+        Notes
+        -----
+        When OSQP stops short of its tolerance (``optimal_inaccurate``, ``iteration_limit``) --
+        typically with a soft state box, whose slack rows carry multipliers of the size of
+        ``soft_weight`` -- the KKT system is solved on the active set of its last iterate
+        (:func:`fishocp.control.qp_polish.polish`); the step is ``optimal`` only if that point
+        passes OSQP's own termination test, and the next solve starts from it.  ``iterations``
+        stays OSQP's count.
         """
         t0 = time.perf_counter()
         x = np.asarray(x, float).ravel()
