@@ -11,9 +11,9 @@ equality row) are taken as equalities and the reduced KKT system
     \\begin{bmatrix} w \\\\ y_a \\end{bmatrix} = \\begin{bmatrix} -q \\\\ b_a \\end{bmatrix}
 
 is solved (regularised by ``delta`` and refined against the unregularised matrix, as OSQP's own
-``polishing`` does after a successful solve); rows whose multiplier comes out with the wrong sign
-leave the set and rows the solution violates join it (a primal-dual active-set step) until the
-set repeats.  The result is returned only when it carries the certificate OSQP's ``solved``
+``polishing`` does after a successful solve); then, one row a round, the row the solution
+violates most joins the set or, with none violated, the row whose multiplier has the most wrong
+sign leaves it, until neither happens (changes within ``eps_abs`` do not count).  The result is returned only when it carries the certificate OSQP's ``solved``
 status claims: primal residual ``||A w - z||_inf``, dual residual ``||P w + q + A' y||_inf`` and
 duality gap within ``eps_abs + eps_rel * (scale)`` with OSQP's scales, multipliers of the right
 sign (``y <= 0`` at a lower bound, ``y >= 0`` at an upper one) and zero on the free rows
@@ -38,7 +38,7 @@ __all__ = ["polish"]
 
 def polish(P: sp.spmatrix, q: np.ndarray, A: sp.spmatrix, l: np.ndarray, u: np.ndarray, w: np.ndarray,
            y: np.ndarray, *, eps_abs: float, eps_rel: float, delta: float = 1e-9,
-           refine: int = 5, rounds: int = 10) -> tuple[np.ndarray, np.ndarray] | None:
+           refine: int = 5, rounds: int = 40) -> tuple[np.ndarray, np.ndarray] | None:
     """The KKT point on the active set of ``(w, y)``, or ``None`` when it fails OSQP's certificate.
 
     Parameters
@@ -60,8 +60,10 @@ def polish(P: sp.spmatrix, q: np.ndarray, A: sp.spmatrix, l: np.ndarray, u: np.n
     refine
         Iterative-refinement steps against the unregularised matrix.
     rounds
-        Primal-dual active-set corrections at most: rows whose multiplier has the wrong sign
-        leave the active set, rows the solution violates join it, and the system is solved again.
+        Active-set corrections at most, one row a round: the free row the solution violates most
+        joins the set, or, with none violated, the row whose multiplier has the most wrong sign
+        leaves it (changing every such row at once, a primal-dual active-set step, cycled in
+        closed loops of the double integrator of ``docs/guide/mpc.md``).
 
     Returns
     -------
@@ -81,15 +83,23 @@ def polish(P: sp.spmatrix, q: np.ndarray, A: sp.spmatrix, l: np.ndarray, u: np.n
             return None
         wp, yp = sol
         Aw = A @ wp
-        # primal-dual active-set update: drop rows pulled off their bound, add the violated ones
-        drop_low = low & ~eq & (yp > 0.0)
-        drop_up = up & (yp < 0.0)
-        add_low = ~low & ~up & (Aw < l)
-        add_up = ~low & ~up & (Aw > u)
-        if not (drop_low.any() or drop_up.any() or add_low.any() or add_up.any()):
+        free = ~low & ~up
+        below = np.where(free, l - Aw, 0.0)           # violations of the free rows
+        above = np.where(free, Aw - u, 0.0)
+        pull = np.where(low & ~eq, yp, 0.0) + np.where(up, -yp, 0.0)   # wrong-sign multipliers
+        below[below <= eps_abs] = 0.0                 # within the tolerance the final test allows
+        above[above <= eps_abs] = 0.0
+        pull[pull <= eps_abs] = 0.0
+        if max(below.max(initial=0.0), above.max(initial=0.0), pull.max(initial=0.0)) <= 0.0:
             break
-        low = (low & ~drop_low) | add_low
-        up = (up & ~drop_up) | add_up
+        if max(below.max(initial=0.0), above.max(initial=0.0)) > 0.0:   # one row a round
+            if below.max(initial=0.0) >= above.max(initial=0.0):
+                low[int(np.argmax(below))] = True
+            else:
+                up[int(np.argmax(above))] = True
+        else:
+            i = int(np.argmax(pull))
+            low[i] = up[i] = False
     if np.any(yp[low & ~eq] > eps_abs) or np.any(yp[up] < -eps_abs):
         return None                           # a row still pulled off its bound
     zp = np.clip(Aw, l, u)
@@ -99,9 +109,9 @@ def polish(P: sp.spmatrix, q: np.ndarray, A: sp.spmatrix, l: np.ndarray, u: np.n
     tol_prim = eps_abs + eps_rel * max(np.max(np.abs(Aw), initial=0.0), np.max(np.abs(zp), initial=0.0))
     tol_dual = eps_abs + eps_rel * max(np.max(np.abs(Pw), initial=0.0), np.max(np.abs(Aty), initial=0.0),
                                        np.max(np.abs(q), initial=0.0))
-    # OSQP's duality gap: w'Pw + q'w + (support function of [l, u] at y)
-    support = float(np.sum(np.where(yp > 0.0, u, 0.0) * np.maximum(yp, 0.0))
-                    + np.sum(np.where(yp < 0.0, l, 0.0) * np.minimum(yp, 0.0)))
+    # OSQP's duality gap w'Pw + q'w + (support function of [l, u] at y): y is zero off the active
+    # rows, and on them the support function is y times the bound the row is held at
+    support = float(yp @ np.where(low, l, np.where(up, u, 0.0)))
     wPw, qw = float(wp @ Pw), float(q @ wp)
     tol_gap = eps_abs + eps_rel * max(abs(wPw), abs(qw), abs(support))
     if prim > tol_prim or dual > tol_dual or abs(wPw + qw + support) > tol_gap:
