@@ -4,7 +4,8 @@ The measured case: a double integrator (dt = 0.1 s), horizon 20, ``Q = diag(1, 0
 ``|u| <= 1``, soft velocity box ``|x_2| <= 0.5`` (``soft_weight = 1e4``), 200 starts drawn uniformly in
 ``[-3, 3] x [-1, 1]`` (seed 0), solved one after the other by one controller.  OSQP alone (the code before
 the polish) certifies 62 of the 200 sparse solves and 197 of the condensed ones within its default 4000
-iterations; with the polish 199 and 200.
+iterations; with the polish 199 and 200.  Clarabel, solving the same QPs, agrees with the polished plans
+to 4e-7 (measured outside the suite; Clarabel is not a test dependency).
 """
 from __future__ import annotations
 
@@ -79,3 +80,19 @@ def test_polished_plan_satisfies_the_qp_and_the_model():
     w = np.concatenate([step.plan.inputs.ravel(), step.plan.states[1:].ravel(),
                         np.maximum(np.abs(step.plan.states[1:, 1]) - 0.5, 0.0)])
     assert _kkt_residuals(mpc, x, w) < 1e-8
+
+
+def test_closed_loop_from_outside_the_box_is_certified_and_enters_it():
+    """Two 40-step closed loops started beyond the box (OSQP alone: 19 and 14 steps certified; with the
+    polish 38 and 40, the later OSQP solves warm-started from the polished KKT points)."""
+    A, B = np.array(_DI["A"]), np.array(_DI["B"])[:, 0]
+    certified = 0
+    for x0 in ([2.0, -0.9], [0.5, 1.0]):
+        mpc, x = _mpc(), np.array(x0)
+        for k in range(40):
+            step = mpc.step(x)
+            certified += step.status is Status.OPTIMAL
+            x = A @ x + B * step.u[0]
+            if k >= 10:
+                assert abs(x[1]) <= 0.5 + 1e-4                     # inside the box once it could be met
+    assert certified >= 76

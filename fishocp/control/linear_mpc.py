@@ -144,9 +144,10 @@ class LinearMPC(CExport):
         its velocity box (200 states, ``tests/test_linear_mpc_soft.py``), solves that OSQP alone
         brought to ``optimal`` within the default 4000 iterations: condensed 30 with ``0``, 197
         with the default; sparse 24 and 62.  With the active-set polish of OSQP's last iterate
-        (see :meth:`step`): condensed 184 and 200, sparse 185 and 199.  The sparse steps still
-        run the 4000 iterations (median 15 ms a step against 4 ms condensed), so prefer
-        ``formulation = "condensed"`` for such problems when time counts.
+        (see :meth:`step`): condensed 182 and 200, sparse 188 and 199 (in five 40-step closed
+        loops from outside the box, sparse 196 of 200, OSQP alone 116).  Those sparse steps
+        still run the 4000 iterations first (median 15 ms a step against 4 ms condensed), so
+        prefer ``formulation = "condensed"`` for such problems when time counts.
     feedback
         Pre-stabilising gain ``K`` (nu x nx): the decision variables become the deviations
         ``c = u + K x`` and ``R`` weighs them (condensed formulation only).
