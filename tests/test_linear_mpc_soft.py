@@ -4,7 +4,7 @@ The measured case: a double integrator (dt = 0.1 s), horizon 20, ``Q = diag(1, 0
 ``|u| <= 1``, soft velocity box ``|x_2| <= 0.5`` (``soft_weight = 1e4``), 200 starts drawn uniformly in
 ``[-3, 3] x [-1, 1]`` (seed 0), solved one after the other by one controller.  OSQP alone (the code before
 the polish) certifies 62 of the 200 sparse solves and 197 of the condensed ones within its default 4000
-iterations; with the polish 199 and 200.  Clarabel, solving the same QPs, agrees with the polished plans
+iterations; with the polish 200 and 200.  Clarabel, solving the same QPs, agrees with the polished plans
 to 4e-7 (measured outside the suite; Clarabel is not a test dependency).
 """
 from __future__ import annotations

@@ -144,7 +144,7 @@ class LinearMPC(CExport):
         its velocity box (200 states, ``tests/test_linear_mpc_soft.py``), solves that OSQP alone
         brought to ``optimal`` within the default 4000 iterations: condensed 30 with ``0``, 197
         with the default; sparse 24 and 62.  With the active-set polish of OSQP's last iterate
-        (see :meth:`step`): condensed 182 and 200, sparse 188 and 199 (in five 40-step closed
+        (see :meth:`step`): condensed 182 and 200, sparse 188 and 200 (in five 40-step closed
         loops from outside the box, sparse 196 of 200, OSQP alone 116).  Those sparse steps
         still run the 4000 iterations first (median 15 ms a step against 4 ms condensed), so
         prefer ``formulation = "condensed"`` for such problems when time counts.
@@ -423,7 +423,12 @@ class LinearMPC(CExport):
         res = self.qp.solve()
         w, status, objective = res.x, res.status, res.objective
         if status in _POLISHED and w is not None and res.y is not None:
-            polished = polish(self._H, self._q_now, self._Acon, lo, hi, w, res.y, eps_abs=self.eps, eps_rel=self.eps)
+            polished = None
+            for delta in (1e-9, 1e-7):      # the larger regularisation: dependent active rows
+                polished = polish(self._H, self._q_now, self._Acon, lo, hi, w, res.y, eps_abs=self.eps,
+                                  eps_rel=self.eps, delta=delta)
+                if polished is not None:
+                    break
             if polished is not None:
                 w, status = polished[0], Status.OPTIMAL
                 self.qp.warm_start(x=w, y=polished[1])     # the next step starts from the KKT point

@@ -56,7 +56,8 @@ def polish(P: sp.spmatrix, q: np.ndarray, A: sp.spmatrix, l: np.ndarray, u: np.n
     eps_abs, eps_rel
         OSQP's tolerances; the certificate is OSQP's termination test with them.
     delta
-        Regularisation of the reduced KKT matrix (refined away).
+        Regularisation of the reduced KKT matrix (refined away where the active rows are
+        independent; where they are not, a larger one picks smaller multipliers among the many).
     refine
         Iterative-refinement steps against the unregularised matrix.
     rounds
