@@ -9,7 +9,8 @@ subject to ``x_{k+1} = A x_k + B u_k``, ``u_lb <= u_k <= u_ub``, ``du_lb <= u_k 
 du_ub`` and the soft state box ``x_lb - s_k <= x_k <= x_ub + s_k``, ``s_k >= 0`` (an exact
 L1 penalty: a measured state outside the box never makes the QP infeasible; the quadratic
 term ``rho_2`` changes nothing while the box can be met and makes the QP strongly convex in the
-slacks where it cannot, which OSQP needs to converge there).  ``v_k``
+slacks where it cannot, which OSQP needs to converge there; where its ADMM still stops short,
+the last iterate is polished on its active set, see :meth:`LinearMPC.step`).  ``v_k``
 is the input ``u_k``, or -- with a pre-stabilising ``feedback`` gain ``K`` (the
 closed-loop paradigm) -- the deviation ``c_k = u_k + K x_k`` from the law ``u = -K x``.
 
@@ -32,6 +33,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from fishocp.control.qp_polish import polish
 from fishocp.core.errors import ProblemError
 from fishocp.core.exporters import CExport
 from fishocp.core.status import Status
@@ -40,6 +42,9 @@ from fishocp.methods.lti.model import DiscreteLTI, as_model, weight_matrix
 from fishocp.methods.qp import QPSolver
 
 __all__ = ["LinearMPC", "MPCStep", "LinearPlan"]
+
+_POLISHED = (Status.OPTIMAL_INACCURATE, Status.ITERATION_LIMIT)
+"""OSQP outcomes whose last iterate is polished on its active set (:func:`~fishocp.control.qp_polish.polish`)."""
 
 
 @dataclass(frozen=True)
@@ -136,10 +141,13 @@ class LinearMPC(CExport):
         Weight of the quadratic penalty on the same violations (per unit of the state squared);
         ``None``: ``soft_weight``.  With ``0`` (the L1 penalty alone) OSQP's ADMM converges slowly
         once the box must be violated.  Measured on a double integrator started up to 2x outside
-        its velocity box (200 states, ``tests/test_generic_mpc.py``), solves that reached
-        ``optimal`` within the default 4000 iterations: condensed 30 with ``0``, 197 with the
-        default; sparse 24 and 62 (the rest mostly ``optimal_inaccurate``; with
-        ``max_iter = 20000`` all 200).  Prefer ``formulation = "condensed"`` for such problems.
+        its velocity box (200 states, ``tests/test_linear_mpc_soft.py``), solves that OSQP alone
+        brought to ``optimal`` within the default 4000 iterations: condensed 30 with ``0``, 197
+        with the default; sparse 24 and 62.  With the active-set polish of OSQP's last iterate
+        (see :meth:`step`): condensed 182 and 200, sparse 188 and 200 (in five 40-step closed
+        loops from outside the box, sparse 196 of 200, OSQP alone 116).  Those sparse steps
+        still run the 4000 iterations first (median 15 ms a step against 4 ms condensed), so
+        prefer ``formulation = "condensed"`` for such problems when time counts.
     feedback
         Pre-stabilising gain ``K`` (nu x nx): the decision variables become the deviations
         ``c = u + K x`` and ``R`` weighs them (condensed formulation only).
@@ -335,6 +343,7 @@ class LinearMPC(CExport):
         self._F = np.vstack(F) if F else np.zeros((0, self.nu))
         self._q0 = self._q_lin.copy()
         self._last_q = self._q0.copy()
+        self._q_now = self._q_lin
 
     # ------------------------------------------------------------------ per step
     def _references(self, r: Any, u_ref: Any) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -373,6 +382,15 @@ class LinearMPC(CExport):
             leaves ``u_0``'s rate free).
         u_ref
             Input reference (nu,) or (N, nu) (default 0; deviation reference with ``feedback``).
+
+        Notes
+        -----
+        When OSQP stops short of its tolerance (``optimal_inaccurate``, ``iteration_limit``) --
+        typically with a soft state box, whose slack rows carry multipliers of the size of
+        ``soft_weight`` -- the KKT system is solved on the active set of its last iterate
+        (:func:`fishocp.control.qp_polish.polish`); the step is ``optimal`` only if that point
+        passes OSQP's own termination test, and the next solve starts from it.  ``iterations``
+        stays OSQP's count.
         """
         t0 = time.perf_counter()
         x = np.asarray(x, float).ravel()
@@ -396,16 +414,30 @@ class LinearMPC(CExport):
         if q is None and self._q_dirty:          # back to no reference after one
             q = self._q_lin
         self._q_dirty = q is not None and q is not self._q_lin
+        lo, hi = lo - shift, hi - shift
         if q is not None:
-            self.qp.update(q=q, l=lo - shift, u=hi - shift)
+            self._q_now = q
+            self.qp.update(q=q, l=lo, u=hi)
         else:
-            self.qp.update_bounds(lo - shift, hi - shift)
+            self.qp.update_bounds(lo, hi)
         res = self.qp.solve()
-        if not res.status.has_solution or res.x is None:
-            return MPCStep(np.full(self.nu, np.nan), res.status, None, res.iterations, time.perf_counter() - t0)
-        inputs, states = self._decode(x, res.x)
-        cost = self._cost(x, res.x, res.objective, R_, U_)
-        return MPCStep(inputs[0].copy(), res.status, LinearPlan(inputs, states, cost), res.iterations,
+        w, status, objective = res.x, res.status, res.objective
+        if status in _POLISHED and w is not None and res.y is not None:
+            polished = None
+            for delta in (1e-9, 1e-7):      # the larger regularisation: dependent active rows
+                polished = polish(self._H, self._q_now, self._Acon, lo, hi, w, res.y, eps_abs=self.eps,
+                                  eps_rel=self.eps, delta=delta)
+                if polished is not None:
+                    break
+            if polished is not None:
+                w, status = polished[0], Status.OPTIMAL
+                self.qp.warm_start(x=w, y=polished[1])     # the next step starts from the KKT point
+                objective = float(0.5 * w @ (self._H @ w) + self._q_now @ w)
+        if not status.has_solution or w is None:
+            return MPCStep(np.full(self.nu, np.nan), status, None, res.iterations, time.perf_counter() - t0)
+        inputs, states = self._decode(x, w)
+        cost = self._cost(x, w, objective, R_, U_)
+        return MPCStep(inputs[0].copy(), status, LinearPlan(inputs, states, cost), res.iterations,
                        time.perf_counter() - t0)
 
     def _linear_term(self, x: np.ndarray, R_: np.ndarray | None, U_: np.ndarray | None) -> np.ndarray | None:
