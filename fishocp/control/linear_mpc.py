@@ -33,18 +33,18 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from fishocp.control.qp_polish import polish
 from fishocp.core.errors import ProblemError
 from fishocp.core.exporters import CExport
 from fishocp.core.status import Status
 from fishocp.core.validation import require_int, require_nonnegative, require_positive
 from fishocp.methods.lti.model import DiscreteLTI, as_model, weight_matrix
 from fishocp.methods.qp import QPSolver
+from fishocp.methods.qp_polish import polish
 
 __all__ = ["LinearMPC", "MPCStep", "LinearPlan"]
 
 _POLISHED = (Status.OPTIMAL_INACCURATE, Status.ITERATION_LIMIT)
-"""OSQP outcomes whose last iterate is polished on its active set (:func:`~fishocp.control.qp_polish.polish`)."""
+"""OSQP outcomes whose last iterate is polished on its active set (:func:`~fishocp.methods.qp_polish.polish`)."""
 
 
 @dataclass(frozen=True)
@@ -133,8 +133,10 @@ class LinearMPC(CExport):
     x_bounds
         Soft state box ``(lb, ub)`` (``inf`` entries are open), with L1 weight ``soft_weight``.
         Write open entries as ``inf``, not as a large number: on ``problems/steering_linear_mpc.toml``
-        with ``|x_1| <= 0.2``, open entries given as ``1e9`` made 23 of 40 steps hit OSQP's
-        iteration limit (the slack rows of those states wreck its scaling), ``inf`` none.
+        with ``|x_1| <= 0.2`` (``soft_weight = 1e3``, ``soft_quadratic_weight = 10``), open entries
+        given as ``1e9`` made 38 of 40 steps fail at OSQP's iteration limit without the active-set
+        polish of :meth:`step` and 1 with it (the slack rows of those states wreck OSQP's
+        scaling); given as ``inf``, none.
     soft_weight
         Weight of the L1 penalty on state-box violations (per unit of the state).
     soft_quadratic_weight
@@ -388,7 +390,7 @@ class LinearMPC(CExport):
         When OSQP stops short of its tolerance (``optimal_inaccurate``, ``iteration_limit``) --
         typically with a soft state box, whose slack rows carry multipliers of the size of
         ``soft_weight`` -- the KKT system is solved on the active set of its last iterate
-        (:func:`fishocp.control.qp_polish.polish`); the step is ``optimal`` only if that point
+        (:func:`fishocp.methods.qp_polish.polish`); the step is ``optimal`` only if that point
         passes OSQP's own termination test, and the next solve starts from it.  ``iterations``
         stays OSQP's count.
         """
