@@ -4,6 +4,12 @@ The workers only compute: each task returns its rows (a pyarrow table, a few kB 
 runs) and the calling process writes the part files, so the workers need neither the output
 directory nor a shared file system -- only fishocp installed.  Tasks are submitted at once;
 the scheduler hands them to free workers, and results are written in the order they finish.
+
+The embedded cluster (:func:`local_cluster`) runs without Dask's diagnostics for the dashboard
+(:data:`QUIET`): with their default periods, the worker's statistical profiler (every 10 ms),
+the event-loop health tick (every 20 ms), the system monitor (every 0.5 s) and the memory
+monitor (every 0.1 s) cost its event loop about 6 % of one core while a task runs, which a sweep
+of batches does not need.
 """
 from __future__ import annotations
 
@@ -17,10 +23,20 @@ from fishocp.core.errors import ConfigError
 
 from .tasks import Job, Task, run_task
 
-__all__ = ["cluster_client", "run_all", "default_workers", "probe_scheduler", "SCHEDULER_TIMEOUT"]
+__all__ = ["cluster_client", "local_cluster", "run_all", "default_workers", "probe_scheduler", "SCHEDULER_TIMEOUT",
+           "QUIET"]
 
 SCHEDULER_TIMEOUT = 5.0
 """Seconds to wait for an existing scheduler before giving up (an unreachable one is an error)."""
+
+QUIET: dict[str, Any] = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+"""Dask settings of the embedded cluster: no statistical profiler, slower diagnostics (memory
+limits still apply, checked every second)."""
 
 
 def probe_scheduler(address: str, timeout: float = SCHEDULER_TIMEOUT) -> None:
@@ -83,7 +99,7 @@ def cluster_client(workers: int | None = None, scheduler: str | None = None, cli
     if client is not None:
         yield client
         return
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import Client
 
     if scheduler is not None:
         probe_scheduler(scheduler)
@@ -97,17 +113,38 @@ def cluster_client(workers: int | None = None, scheduler: str | None = None, cli
         finally:
             c.close()
         return
-    n = default_workers() if workers is None else workers
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise ConfigError(f"`workers` must be an integer >= 1 (got {workers!r})")
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=n > 1, dashboard_address=":0",
-                           silence_logs=logging.ERROR)
+    cluster = local_cluster(workers)
     c = Client(cluster)
     try:
         yield c
     finally:
         c.close()
         cluster.close()
+
+
+def local_cluster(workers: int | None = None) -> Any:
+    """The embedded :class:`distributed.LocalCluster` of a sweep, with the settings :data:`QUIET`.
+
+    Parameters
+    ----------
+    workers
+        Workers (default: the cores this process may use); one worker runs as a thread of this
+        process, more as separate processes of one thread each.
+
+    Raises
+    ------
+    ConfigError
+        ``workers < 1``.
+    """
+    import dask
+    from dask.distributed import LocalCluster
+
+    n = default_workers() if workers is None else workers
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ConfigError(f"`workers` must be an integer >= 1 (got {workers!r})")
+    with dask.config.set(QUIET):  # read when the scheduler and workers start (passed on to worker processes)
+        return LocalCluster(n_workers=n, threads_per_worker=1, processes=n > 1, dashboard_address=":0",
+                            silence_logs=logging.ERROR)
 
 
 def run_all(client: Any, job: Job, tasks: Sequence[Task], on_done: Callable[[Task, Any], None],
@@ -117,7 +154,9 @@ def run_all(client: Any, job: Job, tasks: Sequence[Task], on_done: Callable[[Tas
         return
     from dask.distributed import as_completed
 
-    shared = client.scatter(job, broadcast=True)
+    # hash=False: a key of its own, so that the release of an earlier sweep's copy of the same
+    # job (same content, same hashed key) cannot cancel this sweep's tasks
+    shared = client.scatter(job, broadcast=True, hash=False)
     futures = {client.submit(run_task, shared, t, pure=False): t for t in tasks}
     for future in as_completed(futures):
         task = futures[future]

@@ -12,11 +12,13 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
 import hashlib
 import itertools
 import json
 import math
 import tomllib
+import types
 import typing
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -168,13 +170,25 @@ class SweepSpec:
 # applying a point to a problem
 
 
-def _field_types(obj: Any) -> dict[str, Any]:
-    return typing.get_type_hints(type(obj))
+def _field_types(obj: Any) -> Mapping[str, Any]:
+    """The resolved field types of ``obj``'s class (resolved once per class: the string annotations are costly)."""
+    return _class_field_types(type(obj))
+
+
+@functools.cache
+def _class_field_types(cls: type) -> Mapping[str, Any]:
+    return types.MappingProxyType(typing.get_type_hints(cls))
+
+
+@functools.cache
+def _holder(cls: type, name: str) -> type:
+    """A one-field dataclass with the type of field ``name`` of ``cls`` (made once per class and field)."""
+    return dataclasses.make_dataclass("SweepValue", [(name, _class_field_types(cls)[name])])
 
 
 def _unwrap_optional(tp: Any) -> Any:
     origin = typing.get_origin(tp)
-    if origin in (typing.Union, getattr(__import__("types"), "UnionType")):
+    if origin in (typing.Union, types.UnionType):
         args = [a for a in typing.get_args(tp) if a is not type(None)]
         if len(args) == 1:
             return args[0]
@@ -221,8 +235,7 @@ def _convert(obj: Any, name: str, value: Any, where: str) -> Any:
     The conversion runs on a one-field dataclass of that type, so that only the value's own
     rules apply here; the owner's rules apply when it is rebuilt (:func:`_replace`).
     """
-    holder = dataclasses.make_dataclass("SweepValue", [(name, _field_types(obj)[name])])
-    return getattr(from_mapping(holder, {name: value}, where=where), name)
+    return getattr(from_mapping(_holder(type(obj), name), {name: value}, where=where), name)
 
 
 def _replace(obj: Any, name: str, value: Any, where: str) -> Any:

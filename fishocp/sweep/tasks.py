@@ -114,8 +114,9 @@ class Task:
 
 def run_task(job: Job, task: Task) -> Any:
     """Run ``task`` and return its rows as a :class:`pyarrow.Table`."""
-    rows = task_rows(job, task)
-    return _table(rows)
+    if task.kind == "steering":
+        return _steering_table(job, task)
+    return _table(task_rows(job, task))
 
 
 def task_rows(job: Job, task: Task) -> dict[str, list[Any]]:
@@ -202,6 +203,19 @@ def _error_message(exc: BaseException) -> str:
 
 
 def _steering_rows(job: Job, task: Task) -> dict[str, list[Any]]:
+    """The rows of a steering chunk as columns of Python values (:func:`_steering_table`'s values)."""
+    return _steering_table(job, task).to_pydict()
+
+
+def _steering_table(job: Job, task: Task) -> Any:
+    """Run a steering chunk: one table, built column by column from the batch's metric arrays.
+
+    Each (controller, channel) entry of the point is one batch of the chunk's runs and one block
+    of rows; the blocks follow one another in entry order, and a column a block lacks (the
+    metrics of an entry that raised) is null there.
+    """
+    import pyarrow as pa
+
     from fishocp.applications.steering.batch_runs import simulate_entry
 
     (point,) = task.points
@@ -211,8 +225,14 @@ def _steering_rows(job: Job, task: Task) -> dict[str, list[Any]]:
         problem = apply_overrides(job.problem, point.values, point.seed)
         settings, windows = problem.settings(), problem.windows()
     except Exception as exc:  # validated before the sweep started; kept as a row all the same
-        return _error_rows(job, point, runs, exc)
-    blocks: list[dict[str, list[Any]]] = []
+        return _table(_error_rows(job, point, runs, exc))
+    run_col = pa.array(np.arange(task.first_run, task.last_run, dtype=np.int64))
+    point_col = _repeat(point.index, n, pa.int64())
+    keys = {k: _param(job, k, point.values[k]) for k in job.keys if k != "seed"}
+    key_cols = {k: pa.repeat(_infer([v])[0], n) for k, v in keys.items()}  # the column types of _table
+    seed_col = _repeat(problem.seed, n, pa.int64())
+    version_col = _repeat(job.version, n, pa.string())
+    blocks: list[Any] = []
     for ci, cspec in enumerate(problem.controllers):
         make = None
         for hi, chan in enumerate(problem.channels):
@@ -224,35 +244,37 @@ def _steering_rows(job: Job, task: Task) -> dict[str, list[Any]]:
             except Exception as exc:
                 status, message, m = ERROR, _error_message(exc), None
             share = (time.perf_counter() - start) / n
-            block: dict[str, list[Any]] = {"point": [point.index] * n, "entry": [len(blocks)] * n, "run": list(runs)}
-            for k in job.keys:
-                if k != "seed":
-                    block[k] = [_param(job, k, point.values[k])] * n
-            block.update({"seed": [problem.seed] * n, "controller": [cspec.name] * n, "channel": [chan.name] * n,
-                          "status": [status] * n, "message": [message] * n})
+            cols: dict[str, Any] = {"point": point_col, "entry": _repeat(len(blocks), n, pa.int64()), "run": run_col,
+                                    **key_cols, "seed": seed_col, "controller": _repeat(cspec.name, n, pa.string()),
+                                    "channel": _repeat(chan.name, n, pa.string()),
+                                    "status": _repeat(status, n, pa.string()), "message": _repeat(message, n, pa.string())}
             if m is not None:
-                block.update(_steering_metrics(m))
-            block.update({"wall_time": [share] * n, "fishocp_version": [job.version] * n})
-            blocks.append(block)
-    names: list[str] = []
-    for block in blocks:
-        names += [name for name in block if name not in names]
-    return {name: [v for block in blocks for v in block.get(name, [None] * n)] for name in names}
+                cols.update({k: pa.array(v) for k, v in _steering_metric_arrays(m).items()})
+            cols.update({"wall_time": _repeat(share, n, pa.float64()), "fishocp_version": version_col})
+            blocks.append(pa.table(list(cols.values()), names=list(cols)))
+    if len(blocks) == 1:
+        return blocks[0]
+    return pa.concat_tables(blocks, promote_options="default").combine_chunks()
 
 
-def _steering_metrics(m: Mapping[str, np.ndarray]) -> dict[str, list[Any]]:
-    out: dict[str, list[Any]] = {}
-    trig = m["triggers"]
-    out["triggers"] = trig.sum(axis=1).astype(float).tolist()
-    out["transmissions"] = m["transmissions"].astype(float).tolist()
-    out["mse_total"] = m["mse_total"].tolist()
-    out["max_abs_bias"] = m["max_abs_bias"].tolist()
-    out["bias_violations"] = m["bias_violations"].astype(float).tolist()
-    out["solver_failures"] = m["solver_failures"].astype(float).tolist()
-    for name, key in (("triggers", "triggers"), ("mse", "mse"), ("settling", "settling"), ("overshoot", "overshoot")):
-        arr = m[key].astype(float)
+def _repeat(value: Any, n: int, type_: Any) -> Any:
+    """``n`` copies of ``value`` as one arrow array of type ``type_`` (``None``: nulls)."""
+    import pyarrow as pa
+
+    return pa.repeat(pa.scalar(value, type=type_), n)
+
+
+def _steering_metric_arrays(m: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The per-run metric columns of a batch (float64, one value per run), in column order."""
+    out: dict[str, np.ndarray] = {}
+    f64 = np.float64
+    out["triggers"] = np.asarray(m["triggers"].sum(axis=1), dtype=f64)
+    for name in ("transmissions", "mse_total", "max_abs_bias", "bias_violations", "solver_failures"):
+        out[name] = np.asarray(m[name], dtype=f64)
+    for name in ("triggers", "mse", "settling", "overshoot"):
+        arr = np.asarray(m[name], dtype=f64)
         for i in range(arr.shape[1]):
-            out[f"{name}.{i}"] = arr[:, i].tolist()
+            out[f"{name}.{i}"] = np.ascontiguousarray(arr[:, i])
     return out
 
 
