@@ -190,6 +190,26 @@ def test_local_cluster_of_processes_gives_the_same_rows(tmp_path):
     assert _rows(frame).equals(_rows(reference))
 
 
+def test_the_same_job_twice_in_a_row_on_one_client():
+    """Two runs of one job back to back: the first run's release of its scattered job must not cancel the second."""
+    import importlib
+
+    from dask.distributed import Client
+
+    execute = importlib.import_module("fishocp.sweep.execute")
+    from fishocp.sweep.runner import plan
+
+    sweep_plan = plan(SMALL, SweepSpec({"controllers.0.sigma": [0.1, 0.2]}, runs=1))
+    failed, done = [], []
+    with execute.local_cluster(1) as cluster, Client(cluster) as client:
+        workers = client.run(lambda dask_worker: sorted(dask_worker.periodic_callbacks))
+        for _ in range(6):
+            execute.run_all(client, sweep_plan.job, sweep_plan.tasks, lambda t, table: done.append(t.key),
+                            lambda t, exc: failed.append(repr(exc)))
+    assert not failed and len(done) == 12
+    assert all("profile" not in names for names in workers.values())        # execute.QUIET reached the worker
+
+
 # --------------------------------------------------------------------------------------------
 # command line
 
