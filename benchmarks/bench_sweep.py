@@ -6,10 +6,14 @@ The PETC step of Fig. 4.4 (problems/steering_petc_step.toml, 25 s), swept over
 
 * direct: the same batches (one per point, the sweep's chunks) through
   ``batch_runs.simulate_entry`` in a plain loop, no Dask, no Parquet;
-* sweep, 1 worker: ``fishocp.sweep(..., client=c1)`` on an embedded one-worker cluster started
-  beforehand (rows built and written to Parquet included);
-* sweep, 2 workers: the same on a LocalCluster of two worker processes started beforehand;
-* the cluster start-up times, and one complete ``fishocp.sweep(..., workers=1)`` call including it.
+* sweep, 1 worker: ``fishocp.sweep(..., client=c1)`` on the embedded one-worker cluster
+  (:func:`fishocp.sweep.execute.local_cluster`, the cluster ``fishocp.sweep(workers=1)`` starts)
+  started beforehand (rows built and written to Parquet included);
+* sweep, 2 workers: the same on ``local_cluster(2)``, two worker processes, started beforehand;
+* the cluster start-up times, and one complete ``fishocp.sweep(..., workers=1)`` call including it;
+* afterwards, with those clusters closed: the one-worker sweep on a LocalCluster with Dask's
+  default settings (a client a user starts himself: profiler and diagnostics on), interleaved
+  with the direct loop, medians of ``--default-repeats``.
 
 Overhead = sweep(1 worker) / direct - 1, in wall time and in CPU time of this process (the
 one-worker cluster is a thread of it, so its CPU time counts the sweep's work and its
@@ -34,6 +38,7 @@ import numpy as np
 
 import fishocp
 from fishocp.applications.steering.batch_runs import simulate_entry
+from fishocp.sweep.execute import local_cluster
 from fishocp.sweep.spec import apply_overrides
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -68,6 +73,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", type=int, default=500, help="runs per point (20 points)")
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--default-repeats", type=int, default=3, help="repetitions on a default-settings cluster (0: none)")
     args = ap.parse_args()
     from dask.distributed import Client, LocalCluster
 
@@ -88,10 +94,10 @@ def main() -> None:
         return np.concatenate(parts)
 
     t0 = time.perf_counter()
-    c1 = Client(LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0"))
+    c1 = Client(local_cluster(1))
     start1 = time.perf_counter() - t0
     t0 = time.perf_counter()
-    c2 = Client(LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"))
+    c2 = Client(local_cluster(2))
     c2.wait_for_workers(2)
     start2 = time.perf_counter() - t0
     print(f"start-up: 1-worker cluster (thread) {start1:.2f} s; 2-worker cluster (processes) {start2:.2f} s")
@@ -131,11 +137,32 @@ def main() -> None:
     print(f"what two cores gave (plain processes, half the grid each, no Dask): speed-up "
           f"{2 * med['plain1'] / med['plain2']:.2f}x (one half alone {med['plain1']:.2f} s, both at once "
           f"{med['plain2']:.2f} s; reps {[round(t, 2) for t in times['plain2']]})")
-    c1.close()
-    c2.close()
+    for c in (c1, c2):
+        cluster = c.cluster
+        c.close()
+        cluster.close()
     t0 = time.perf_counter()
     fishocp.sweep(p, over=over, runs=args.runs, workers=1, out=tmp / "whole")
     print(f"complete fishocp.sweep(workers=1) incl. cluster start-up and shut-down: {time.perf_counter() - t0:.2f} s")
+    if args.default_repeats > 0:
+        cd = Client(LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0"))
+        swept(cd, "warmd", 0)
+        dt: dict[str, list[float]] = {"direct": [], "sweep1": []}
+        dc: dict[str, list[float]] = {"direct": [], "sweep1": []}
+        for rep in range(args.default_repeats):
+            for name, fn in (("direct", direct), ("sweep1", lambda: swept(cd, "d1", rep))):
+                t0, c0 = time.perf_counter(), time.process_time()
+                fn()
+                dt[name].append(time.perf_counter() - t0)
+                dc[name].append(time.process_time() - c0)
+        dm = {k: float(np.median(v)) for k, v in dt.items()}
+        dcm = {k: float(np.median(v)) for k, v in dc.items()}
+        print(f"on a default-settings LocalCluster (1 thread worker), medians of {args.default_repeats}: direct "
+              f"{dm['direct']:.2f} s (CPU {dcm['direct']:.2f} s), sweep1 {dm['sweep1']:.2f} s (CPU {dcm['sweep1']:.2f} s): "
+              f"overhead wall {100 * (dm['sweep1'] / dm['direct'] - 1):+.1f} %, CPU {100 * (dcm['sweep1'] / dcm['direct'] - 1):+.1f} %")
+        cluster = cd.cluster
+        cd.close()
+        cluster.close()
     print(f"load average at the end {os.getloadavg()[0]:.2f}")
     shutil.rmtree(tmp, ignore_errors=True)
 
