@@ -17,7 +17,13 @@ The PETC step of Fig. 4.4 (problems/steering_petc_step.toml, 25 s), swept over
 
 Overhead = sweep(1 worker) / direct - 1, in wall time and in CPU time of this process (the
 one-worker cluster is a thread of it, so its CPU time counts the sweep's work and its
-bookkeeping, less disturbed by other load than wall time); parallel efficiency =
+bookkeeping, less disturbed by other load than wall time).  On a shared machine the CPU time of
+the same batches varies by 10-20 % between repetitions, more than the overhead itself, so the
+script also separates the bookkeeping: the CPU time spent inside ``simulate_entry`` (thread CPU
+time, summed over the batches) is subtracted from the process CPU time of the direct loop and of
+the sweep; what remains is the bookkeeping of each (the direct loop: building the point's
+problem, its plant settings and controller factory, as the task does; the sweep: that and
+Dask, rows, Parquet), and their difference is the sweep's own cost.  Parallel efficiency =
 T(1 worker) / (2 T(2 workers)).  Because the machine is shared, the script also measures what two
 cores give right now: the direct batches of half the grid in one plain process, then both halves
 in two processes at once (no Dask) -- the speed-up a perfect scheduler could reach.
@@ -37,6 +43,7 @@ from pathlib import Path
 import numpy as np
 
 import fishocp
+from fishocp.applications.steering import batch_runs
 from fishocp.applications.steering.batch_runs import simulate_entry
 from fishocp.sweep.execute import local_cluster
 from fishocp.sweep.spec import apply_overrides
@@ -44,6 +51,18 @@ from fishocp.sweep.spec import apply_overrides
 ROOT = Path(__file__).resolve().parents[1]
 SIGMAS = [0.05, 0.1, 0.2, 0.3, 0.5]
 LOSSES = [0.0, 0.1, 0.2, 0.3]
+
+
+_SIM_CPU = [0.0]
+"""Thread CPU time spent inside ``simulate_entry`` (direct loop and one-worker sweep, this process)."""
+
+
+def _timed_simulate_entry(*args, **kwargs):
+    c0 = time.thread_time()
+    try:
+        return simulate_entry(*args, **kwargs)
+    finally:
+        _SIM_CPU[0] += time.thread_time() - c0
 
 
 def _half(runs: int, half: int) -> None:
@@ -90,8 +109,12 @@ def main() -> None:
         for s in SIGMAS:
             for loss in LOSSES:
                 q = apply_overrides(p, {"controllers.0.sigma": s, "channels.0.loss": loss})
-                parts.append(simulate_entry(q, 0, 0, range(args.runs)).metrics["mse_total"])
+                out = batch_runs.simulate_entry(q, 0, 0, range(args.runs), make=q.controllers[0].factory(),
+                                                settings=q.settings(), windows=q.windows())
+                parts.append(out.metrics["mse_total"])
         return np.concatenate(parts)
+
+    batch_runs.simulate_entry = _timed_simulate_entry          # the sweep's tasks look it up when they run
 
     t0 = time.perf_counter()
     c1 = Client(local_cluster(1))
@@ -111,15 +134,17 @@ def main() -> None:
     swept(c2, "warm2", 0)
     times: dict[str, list[float]] = {"direct": [], "sweep1": [], "sweep2": [], "plain1": [], "plain2": []}
     cpu: dict[str, list[float]] = {"direct": [], "sweep1": []}
+    sim: dict[str, list[float]] = {"direct": [], "sweep1": []}
     means = {}
     for rep in range(args.repeats):
         for name, fn in (("direct", direct), ("sweep1", lambda: swept(c1, "s1", rep)),
                          ("sweep2", lambda: swept(c2, "s2", rep))):
-            t0, c0 = time.perf_counter(), time.process_time()
+            t0, c0, s0 = time.perf_counter(), time.process_time(), _SIM_CPU[0]
             means[name] = fn()
             times[name].append(time.perf_counter() - t0)
             if name in cpu:
                 cpu[name].append(time.process_time() - c0)
+                sim[name].append(_SIM_CPU[0] - s0)
         times["plain1"].append(_plain(args.runs, 1))
         times["plain2"].append(_plain(args.runs, 2))
     med = {k: float(np.median(v)) for k, v in times.items()}
@@ -132,6 +157,14 @@ def main() -> None:
           f"mean {means['direct'].mean():.6g} rad^2")
     print(f"Dask + Parquet overhead (1 worker vs direct): wall {100 * (med['sweep1'] / med['direct'] - 1):+.1f} %, "
           f"CPU {100 * (cmed['sweep1'] / cmed['direct'] - 1):+.1f} %")
+    rest = {k: [c - m for c, m in zip(cpu[k], sim[k])] for k in cpu}
+    rmed = {k: float(np.median(v)) for k, v in rest.items()}
+    print(f"CPU inside simulate_entry: direct median {np.median(sim['direct']):.3f} s, sweep1 {np.median(sim['sweep1']):.3f} s; "
+          f"CPU outside it: direct {rmed['direct']:.3f} s {[round(v, 3) for v in rest['direct']]}, sweep1 "
+          f"{rmed['sweep1']:.3f} s {[round(v, 3) for v in rest['sweep1']]}")
+    own = rmed["sweep1"] - rmed["direct"]
+    print(f"the sweep's own CPU (outside minus direct's outside): {own:.3f} s = {1e3 * own / total:.3f} ms per run = "
+          f"{100 * own / cmed['direct']:.1f} % of the direct CPU median")
     print(f"parallel efficiency (2 workers): {med['sweep1'] / (2 * med['sweep2']):.2f} "
           f"(speed-up {med['sweep1'] / med['sweep2']:.2f}x)")
     print(f"what two cores gave (plain processes, half the grid each, no Dask): speed-up "
