@@ -157,7 +157,8 @@ def run_all(client: Any, job: Job, tasks: Sequence[Task], on_done: Callable[[Tas
     # hash=False: a key of its own, so that the release of an earlier sweep's copy of the same
     # job (same content, same hashed key) cannot cancel this sweep's tasks
     shared = client.scatter(job, broadcast=True, hash=False)
-    futures = {client.submit(run_task, shared, t, pure=False): t for t in tasks}
+    # one graph for all tasks (``map``): one message to the scheduler instead of one per task
+    futures = dict(zip(client.map(run_task, [shared] * len(tasks), list(tasks), pure=False), tasks))
     for future in as_completed(futures):
         task = futures[future]
         try:
