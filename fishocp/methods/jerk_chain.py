@@ -56,7 +56,7 @@ from .jerk_roots import _bracketed_root, _fujiwara, _quad_roots
 
 __all__ = ["time_optimal"]
 
-try:  # the compiled twin of time_optimal, built by the package's install (the numpy path agrees to rounding)
+try:  # the compiled twin of time_optimal, built by the package's install (equal numbers on every tested row)
     from ._jerk_general_c import time_optimal as _chain_kernel
 except ImportError:  # pragma: no cover - a build without a C compiler
     _chain_kernel = None
@@ -376,7 +376,7 @@ def time_optimal(pd, v0, a0, vf, af, J, vmax, vmin, amax, amin, pscale=None, *, 
     ``compiled``: ``None`` (default) runs the compiled twin of this function
     (``fishocp.methods._jerk_general_c``, built by the package's install) when it is built,
     ``False`` the numpy path below, ``True`` the twin (``ImportError`` when it is not built).
-    The twin takes the same steps row by row; the two agree to rounding.
+    The twin takes the same steps row by row; their numbers are equal on every tested row.
 
     Returns
     -------

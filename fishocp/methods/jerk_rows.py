@@ -24,24 +24,28 @@ _PLATEAU_CODE = np.array([0, 6, 4, 2], dtype=np.int8)  # (first plateau, second 
 _REST = STRUCTURES.index(Structure.REST)
 _KIND_REST, _KIND_REST_TO_REST, _KIND_BRAKED = 1, 2, 4  # the row kinds of the compiled kernel
 
-try:  # the compiled twin of solve_rows, built by the package's install (the numpy path agrees to rounding)
+try:  # the compiled twin of solve_rows, built by the package's install (equal numbers on every tested row)
     from ._jerk_general_c import solve_rows as _rows_kernel
 except ImportError:  # pragma: no cover - a build without a C compiler
     _rows_kernel = None
 
 
-# ---------------------------------------------------------------------------- validation
+# ---------------------------------------------------------------------------- structure codes
 def codes(dur: np.ndarray, braked: np.ndarray) -> np.ndarray:
+    """``(n,)`` int8 index into ``list(Structure)`` of rows with phases ``dur`` (n, 7), s, and brake flags ``braked``."""
     code = _PLATEAU_CODE[2 * (dur[:, 1] > 0.0) + (dur[:, 5] > 0.0)] + (dur[:, 3] > 0.0).astype(np.int8)
     return (code + _BRAKE_OFFSET * braked.astype(np.int8)).astype(np.int8)
 
 
 def solve_rows(cols, *, compiled: bool | None = None) -> tuple[np.ndarray, ...]:
-    """The rows of :func:`solve_general_batch` from validated flat inputs (the 11 arrays of :data:`FIELDS`).
+    """The rows of :func:`~fishocp.methods.jerk_general.solve_general_batch` from validated flat inputs
+    (the 11 arrays of :data:`~fishocp.methods.jerk_general.FIELDS`, as ``prepare`` returns them).
 
     ``compiled``: ``None`` (default) runs the compiled twin (``fishocp.methods._jerk_general_c``,
     built by the package's install) when it is built, ``False`` the numpy path, ``True`` the twin
-    (``ImportError`` when it is not built).  Both take the same steps; they agree to rounding.
+    (``ImportError`` when it is not built).  Both take the same steps; their numbers are equal on
+    every tested row (the twin takes the cube root that bounds an unbounded bracket from the C
+    library, which may move a bracket end in the last bit).
 
     Returns
     -------
