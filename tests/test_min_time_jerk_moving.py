@@ -357,3 +357,10 @@ def on_one_arc(draw):
 @given(on_one_arc())
 def test_target_on_one_arc_from_the_start_matches_ruckig(ax):
     compare_with_ruckig(ax)
+
+
+@pytest.mark.parametrize("moving", [False, True], ids=["rest to rest", "moving"])
+def test_batch_refuses_an_unknown_on_error(moving):
+    extra = {"start_velocity": [0.1]} if moving else {}
+    with pytest.raises(ProblemError, match="`on_error` must be 'raise' or 'mask' .got 'bogus'."):
+        MinTimeJerk.batch([0.0], [1.0], 1.0, 1.0, 1.0, on_error="bogus", **extra)

@@ -287,6 +287,8 @@ def solve_prepared(shape: tuple, cols, *, on_error: str = "raise", names: dict |
     ProblemError
         With ``on_error="raise"``, a row without a profile (named as by :func:`solve_general_batch`).
     """
+    if on_error not in ("raise", "mask"):
+        raise ProblemError(f"`on_error` must be 'raise' or 'mask' (got {on_error!r})")
     final_time, code, durations, jerks, brake_durations, brake_jerks, braked = solve_rows(cols)
     ok = np.isfinite(final_time)
     if not ok.all():
