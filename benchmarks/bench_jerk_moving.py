@@ -21,6 +21,9 @@ Run from the repository root::
    the compiled rest-to-rest kernel when the install built it (the header line says which;
    ``--numpy`` again times the numpy fallback).
 
+``--threads N`` also times the mixed set split over ``N`` Python threads (the compiled kernel
+releases the GIL), against one thread on all rows.
+
 Medians of ``--repeats`` runs are printed with all runs; timings are never asserted.  Exit
 status 1 only if durations disagree with ruckig by more than 1e-9 relative.
 """
@@ -31,6 +34,7 @@ import os
 import platform
 import statistics
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -113,6 +117,8 @@ def main() -> int:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--seed", type=int, default=2026)
     ap.add_argument("--numpy", action="store_true", help="time the numpy paths, not the compiled kernels")
+    ap.add_argument("--threads", type=int, default=0,
+                    help="also time the mixed set split over this many Python threads (the kernel releases the GIL)")
     a = ap.parse_args()
     from fishocp.methods import jerk_chain, jerk_profiles, jerk_rows
     if a.numpy:
@@ -150,6 +156,25 @@ def main() -> int:
     print(f"  -> throughput ratio batch / ruckig: {m_theirs / m_ours:.2f}x  (target >= 20x)")
     print(f"  durations vs ruckig: max relative difference {np.max(rel):.2e}, rows > {RTOL:g}: "
           f"{int(np.count_nonzero(rel > RTOL))}")
+
+    if a.threads > 1:
+        parts = [{k: v[idx].copy() for k, v in c.items()} for idx in np.array_split(np.arange(n), a.threads)]
+        one, many = [], []
+        for _ in range(a.repeats):
+            t0 = time.perf_counter()
+            batch_mixed(c)
+            one.append(time.perf_counter() - t0)
+            workers = [threading.Thread(target=batch_mixed, args=(part,)) for part in parts]
+            t0 = time.perf_counter()
+            for w in workers:
+                w.start()
+            for w in workers:
+                w.join()
+            many.append(time.perf_counter() - t0)
+        m_one, m_many = statistics.median(one), statistics.median(many)
+        print(f"  {a.threads} threads, each MinTimeJerk.batch on 1/{a.threads} of the rows: {m_many / n * 1e9:.1f} ns/row "
+              f"{fmt(many, 1e3, 'ms')} against one thread {m_one / n * 1e9:.1f} ns/row {fmt(one, 1e3, 'ms')}: "
+              f"{m_one / m_many:.2f}x (the ratio to ruckig above is one thread against one)")
 
     # ---- rest-to-rest set
     r = rest_set(a.n_rest, a.seed)
