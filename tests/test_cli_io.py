@@ -1,6 +1,7 @@
 """Problem files, solver profiles and the command line, on the real files."""
 from __future__ import annotations
 
+import importlib
 import json
 import subprocess
 import sys
@@ -161,3 +162,16 @@ def test_nested_table_overrides_the_fields_own_default(tmp_path):
     assert problem.params.mass == 1.0
     assert problem.params.amplitude1 == default.amplitude1 != Fish2DParams.seed().amplitude1
     assert problem.params.damping is default.damping
+
+
+def test_cli_runs_without_click(monkeypatch, tmp_path):
+    """``pip install -e .`` alone need not bring click (typer >= 0.2x carries its own): the command
+    line must report bad input as exit 2, not crash importing it."""
+    cli_app = importlib.import_module("fishocp.cli.app")  # the module (fishocp.cli.app is also the Typer app)
+    monkeypatch.setitem(sys.modules, "click", None)  # import click -> ImportError
+    kinds = cli_app._passthrough()
+    assert {cli_app.typer.Exit, cli_app.typer.Abort} <= set(kinds)
+    with pytest.raises(cli_app.typer.Exit) as exit_info:
+        with cli_app.guard(False):
+            raise fishocp.ProblemError("`horizon` must be an integer >= 1 (got 0)")
+    assert exit_info.value.exit_code == 2

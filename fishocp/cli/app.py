@@ -87,6 +87,22 @@ def _classify(exc: BaseException) -> tuple[int, str | None, str | None]:
     return EXIT_FAILED, "InternalError", f"{type(exc).__name__}: {error_line(exc)} (please report this)"
 
 
+def _passthrough() -> tuple[type[BaseException], ...]:
+    """The command-line framework's own exits and usage errors, which :func:`guard` lets through.
+
+    Typer up to 0.2x raises click's classes (click is then its dependency); later versions carry
+    their own (``typer.Exit``, ``typer.Abort``, ``typer.TyperException``) and need no click.
+    """
+    kinds: list[type[BaseException]] = [typer.Exit, typer.Abort]
+    if hasattr(typer, "TyperException"):
+        kinds.append(typer.TyperException)
+    try:
+        import click
+    except ImportError:
+        return tuple(kinds)
+    return (*kinds, click.exceptions.Exit, click.exceptions.Abort, click.ClickException)
+
+
 @contextlib.contextmanager
 def guard(as_json: bool) -> Iterator[None]:
     """Turn anything raised inside into one error line (or JSON object) and its exit code.
@@ -96,11 +112,9 @@ def guard(as_json: bool) -> Iterator[None]:
     and ``OverflowError`` exit 2 naming what was too large; anything else is an
     internal error, exit 1, still without a traceback.
     """
-    import click
-
     try:
         yield
-    except (typer.Exit, click.exceptions.Exit, click.exceptions.Abort, click.ClickException):
+    except _passthrough():
         raise
     except KeyboardInterrupt:
         raise typer.Exit(130) from None
