@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import fishocp.methods.jerk_chain as jerk_chain
+import fishocp.methods.jerk_general as jerk_general
 import fishocp.methods.jerk_rows as jerk_rows
 from fishocp import MinTimeJerk
 from fishocp.core.errors import ProblemError
@@ -167,3 +168,63 @@ def test_broadcast_bounds_are_the_full_columns() -> None:
     full = [np.broadcast_to(np.asarray(c, dtype=float), (1000,)).copy() for c in scalar]
     assert_same(solve_rows(prepare(*scalar)[1]), solve_rows(prepare(*full)[1]))
     assert_same(solve_rows(prepare(*scalar)[1]), solve_rows(prepare(*full)[1], compiled=False))
+
+
+PROFILE_ARRAYS = ("start", "target", "durations", "jerks", "brake_durations", "brake_jerks")
+
+
+def batch_profile(row) -> object:
+    """Row ``row`` through the batch path (the fast path of one row bypassed: inputs as 1-element arrays)."""
+    res = jerk_general.solve_general_batch(*(np.array([x]) for x in row), on_error="mask")
+    return res.profile(0) if res.ok[0] else None
+
+
+@pytest.mark.parametrize("sample", ["random", "delicate"])
+def test_one_row_fast_path_is_the_batch_row(sample) -> None:
+    """``solve_general`` on plain floats goes straight to the kernel: the same profile as the batch
+    path, bit for bit, on every kind of row (rest-to-rest rows and rows without a profile take the
+    batch path; their error is the batch path's)."""
+    rows = (random_rows if sample == "random" else delicate_rows)(np.random.default_rng(5), 600)
+    fast = 0
+    for row in rows.tolist():
+        ref = batch_profile(row)
+        if ref is None:
+            with pytest.raises(ProblemError, match="no profile|cannot be reached"):
+                jerk_general.solve_general(*row)
+            continue
+        prof = jerk_general.solve_general(*row)
+        fast += type(prof.durations.base) is np.ndarray  # the fast path's views of one buffer
+        assert prof.structure == ref.structure
+        assert (prof.jerk_max, prof.v_max, prof.v_min, prof.a_max, prof.a_min) == (
+            ref.jerk_max, ref.v_max, ref.v_min, ref.a_max, ref.a_min)
+        for name in PROFILE_ARRAYS:
+            np.testing.assert_array_equal(getattr(prof, name), getattr(ref, name), err_msg=name)
+            assert type(getattr(prof, name)[0]) is np.float64
+    assert fast > 300
+
+
+def test_one_row_fast_path_takes_what_the_batch_path_takes() -> None:
+    """ints, numpy float64 scalars and omitted lower bounds give the float result; other types
+    (bool, strings, 0-d arrays) go the general way; bad values raise the batch path's message."""
+    row = (0.0, 0.3, 0.1, 1.0, 0.1, 0.0, 1.0, 0.8, -0.8, 0.5, -0.5)
+    ref = jerk_general.solve_general(*row)
+    variants = [(0, 0.3, 0.1, 1, 0.1, 0, 1, 0.8, -0.8, 0.5, -0.5), tuple(np.float64(x) for x in row),
+                row[:8] + (None,) + row[9:10] + (None,), tuple(np.asarray(x) for x in row),
+                row[:6] + (True,) + row[7:]]
+    for args in variants:
+        prof = jerk_general.solve_general(*args)
+        for name in PROFILE_ARRAYS:
+            np.testing.assert_array_equal(getattr(prof, name), getattr(ref, name), err_msg=name)
+        assert type(prof.jerk_max) is float and type(prof.v_min) is float
+    bad = [(0, np.nan), (1, np.inf), (6, 0.0), (6, np.inf), (7, -1.0), (8, 0.5), (9, 0.0), (10, 1.0), (4, 0.9),
+           (5, -0.6), (3, -np.inf)]
+    for k, value in bad:
+        args = list(row)
+        args[k] = value
+        with pytest.raises(ProblemError) as fast:
+            jerk_general.solve_general(*args)
+        with pytest.raises(ProblemError) as general:
+            jerk_general.solve_general_batch(*(np.array(x) for x in args))
+        assert str(fast.value) == str(general.value), k
+    with pytest.raises(ProblemError, match="must be a number"):
+        jerk_general.solve_general(*row[:3], "far", *row[4:])

@@ -217,10 +217,9 @@ def resolve(problem: Any, solver: str | Path | Profile | Backend | None) -> tupl
         if not backend.supports(problem):
             raise SolverNotFound(f"backend {backend.name!r} does not support {kind}")
     elif solver is None:
-        usable = [b for b in candidates if b.available()]
-        if not usable:
+        backend = next((b for b in candidates if b.available()), None)  # the best usable one (no later checks)
+        if backend is None:
             raise SolverNotFound(f"no installed backend supports {kind}")
-        backend = usable[0]
     else:
         named = [b for b in candidates if b.name == solver]
         if not named:

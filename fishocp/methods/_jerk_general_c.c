@@ -242,6 +242,39 @@ static PyObject *py_solve_rows(PyObject *Py_UNUSED(self), PyObject *args)
     Py_RETURN_NONE;
 }
 
+/* solve_one(p0, v0, a0, pf, vf, af, J, vmax, vmin, amax, amin) -> (kind, code, final_time, values): one
+ * row of solve_rows from eleven floats (validated by the caller); values is a tuple of 18 floats, the
+ * durations (7), jerks (7), brake durations (2) and brake jerks (2).  The same general_row as solve_rows:
+ * equal numbers. */
+static PyObject *py_solve_one(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 11) {
+        PyErr_SetString(PyExc_TypeError, "solve_one() takes 11 floats");
+        return NULL;
+    }
+    double in[11];
+    for (int k = 0; k < 11; k++) {
+        in[k] = PyFloat_AsDouble(args[k]);
+        if (in[k] == -1.0 && PyErr_Occurred())
+            return NULL;
+    }
+    double final_time, x[18];
+    int8_t code;
+    const int kind = general_row(in, &final_time, &code, x, x + 7, x + 14, x + 16);
+    PyObject *values = PyTuple_New(18);
+    if (values == NULL)
+        return NULL;
+    for (int k = 0; k < 18; k++) {
+        PyObject *v = PyFloat_FromDouble(x[k]);
+        if (v == NULL) {
+            Py_DECREF(values);
+            return NULL;
+        }
+        PyTuple_SET_ITEM(values, k, v);
+    }
+    return Py_BuildValue("(iidN)", kind, (int)code, final_time, values);
+}
+
 static PyMethodDef methods[] = {
     {"time_optimal", py_time_optimal, METH_VARARGS,
      "time_optimal(pd, v0, a0, vf, af, J, vmax, vmin, amax, amin, pscale, T, sign, durations, family): the "
@@ -249,6 +282,9 @@ static PyMethodDef methods[] = {
     {"solve_rows", py_solve_rows, METH_VARARGS,
      "solve_rows(p0, v0, a0, pf, vf, af, J, vmax, vmin, amax, amin, final_time, code, durations, jerks, "
      "brake_durations, brake_jerks, kind): the rows of jerk_general.solve_general_batch into the outputs."},
+    {"solve_one", (PyCFunction)(void (*)(void))py_solve_one, METH_FASTCALL,
+     "solve_one(p0, v0, a0, pf, vf, af, J, vmax, vmin, amax, amin) -> (kind, code, final_time, values): one row "
+     "of solve_rows; values holds the durations (7), jerks (7), brake durations (2) and brake jerks (2)."},
     {NULL, NULL, 0, NULL},
 };
 

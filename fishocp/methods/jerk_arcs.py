@@ -22,43 +22,55 @@ Snap = tuple[float, float | None] | None
 
 
 def propagate(x: np.ndarray, j: ArrayLike, dt: ArrayLike) -> np.ndarray:
-    """State(s) ``[p, v, a]`` (last axis) after time ``dt`` (s) under constant jerk ``j`` (m/s^3)."""
+    """State(s) ``[p, v, a]`` (last axis) after time ``dt`` (s) under constant jerk ``j`` (m/s^3).
+
+    Powers of ``dt`` are products (not ``pow``, whose last bit depends on the math library numpy
+    was built with), so every caller -- array or scalar (:func:`knots`) -- gets the same bits.
+    """
     x = np.asarray(x, dtype=float)
     j = np.asarray(j, dtype=float)
     dt = np.asarray(dt, dtype=float)
     p, v, a = x[..., 0], x[..., 1], x[..., 2]
-    return np.stack((p + v * dt + a * dt**2 / 2.0 + j * dt**3 / 6.0, v + a * dt + j * dt**2 / 2.0, a + j * dt), axis=-1)
+    dt2 = dt * dt
+    return np.stack((p + v * dt + a * dt2 / 2.0 + j * (dt2 * dt) / 6.0, v + a * dt + j * dt2 / 2.0, a + j * dt),
+                    axis=-1)
 
 
 def knots(durations: np.ndarray, jerks: np.ndarray, x0: ArrayLike,
           snaps: Sequence[Snap] | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Arc boundary instants (s) and states ``(n_arcs + 1, 3)`` ``[p (m), v (m/s), a (m/s^2)]``."""
+    """Arc boundary instants (s) and states ``(n_arcs + 1, 3)`` ``[p (m), v (m/s), a (m/s^2)]``.
+
+    The arcs are few and sequential, so the states are propagated on Python floats: the
+    operations of :func:`propagate` in its order (equal bits), without numpy's per-call cost.
+    """
     x0 = np.asarray(x0, dtype=float)
     times = np.concatenate(([0.0], np.cumsum(durations)))
-    states = np.zeros((durations.size + 1, 3))
-    x = np.array([0.0, x0[1], x0[2]])
-    states[0] = x
-    for k, (dt, j) in enumerate(zip(durations, jerks)):
+    p, v, a = 0.0, float(x0[1]), float(x0[2])
+    rows = [[p, v, a]]
+    for k, (dt, j) in enumerate(zip(durations.tolist(), jerks.tolist())):
         snap = snaps[k] if snaps is not None else None
         if snap is not None:
-            x = x.copy()
-            x[2] = snap[0]
+            a = float(snap[0])
             if snap[1] is not None:
-                x[1] = snap[1]
-            states[k] = x
-        x = propagate(x, j, dt)
-        states[k + 1] = x
+                v = float(snap[1])
+            rows[k] = [p, v, a]
+        dt2 = dt * dt
+        p, v, a = p + v * dt + a * dt2 / 2.0 + j * (dt2 * dt) / 6.0, v + a * dt + j * dt2 / 2.0, a + j * dt
+        rows.append([p, v, a])
+    states = np.array(rows).reshape(len(rows), 3)
     states[:, 0] += x0[0]
     return times, states
 
 
 def sample_arcs(durations: np.ndarray, jerks: np.ndarray, x0: ArrayLike, x_end: ArrayLike, t: ArrayLike,
-                snaps: Sequence[Snap] | None = None) -> np.ndarray:
+                snaps: Sequence[Snap] | None = None,
+                at_knots: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Exact samples ``(n_t, 4)``: position (m), velocity (m/s), acceleration (m/s^2), jerk (m/s^3).
 
     Before 0 the state is ``x0``; from the final time on it is exactly ``x_end`` (jerk 0
     outside ``[0, T)``).  A switch instant belongs to the arc that starts there, and the time
     inside an arc is clamped to the arc, so rounding never extrapolates an arc past its end.
+    ``at_knots``: the output of :func:`knots` for these arcs, if the caller has it already.
     """
     x0 = np.asarray(x0, dtype=float)
     x_end = np.asarray(x_end, dtype=float)
@@ -68,7 +80,7 @@ def sample_arcs(durations: np.ndarray, jerks: np.ndarray, x0: ArrayLike, x_end: 
         out[:, :3] = np.where((tt < 0.0)[:, None], x0[None, :], x_end[None, :])
         out[:, 3] = 0.0
         return out
-    times, states = knots(durations, jerks, x0, snaps)
+    times, states = knots(durations, jerks, x0, snaps) if at_knots is None else at_knots
     k = np.clip(np.searchsorted(times, tt, side="right") - 1, 0, durations.size - 1)
     dt = np.clip(tt - times[k], 0.0, durations[k])
     out[:, :3] = propagate(states[k], jerks[k], dt)

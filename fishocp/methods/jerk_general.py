@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -22,7 +23,12 @@ from fishocp.core.errors import ProblemError
 
 from .jerk_arcs import Snap, knots, sample_arcs, sample_rows
 from .jerk_rest import STRUCTURES, Structure
-from .jerk_rows import solve_rows
+from .jerk_rows import _KIND_REST, _KIND_REST_TO_REST, solve_rows
+
+try:  # one row through the compiled kernel (the numbers of solve_rows)
+    from ._jerk_general_c import solve_one as _solve_one
+except ImportError:  # pragma: no cover - a build without a C compiler
+    _solve_one = None
 
 __all__ = ["Profile", "GeneralBatch", "solve_general", "solve_general_batch", "solve_prepared", "FIELDS",
            "target_reachable"]
@@ -156,6 +162,12 @@ class Profile:
 
     def _arcs_snapped(self) -> tuple[np.ndarray, np.ndarray, list[Snap]]:
         """Non-empty arcs and the exact state each plateau or cruise starts from."""
+        return self._arc_data[:3]
+
+    @cached_property
+    def _arc_data(self) -> tuple:
+        """``(durations, jerks, snaps, times, states)`` of the non-empty arcs, computed once (the
+        profile is immutable): sampling reuses the knots instead of propagating them again."""
         s = 1.0 if self.jerks[0] > 0 or (self.jerks[0] == 0 and self.jerks[2] < 0) else -1.0
         aM, am = (self.a_max, self.a_min) if s > 0 else (self.a_min, self.a_max)
         vM = self.v_max if s > 0 else self.v_min
@@ -169,17 +181,19 @@ class Profile:
         d = np.concatenate((self.brake_durations, self.durations))
         j = np.concatenate((self.brake_jerks, self.jerks))
         keep = d > 0.0
-        return d[keep], j[keep], [sn for sn, k in zip(snaps, keep) if k]
+        d, j, snaps = d[keep], j[keep], [sn for sn, k in zip(snaps, keep) if k]
+        times, states = knots(d, j, self.start, snaps)
+        return d, j, snaps, times, states
 
     def knots(self) -> tuple[np.ndarray, np.ndarray]:
         """Arc boundary instants (s) and exactly propagated states ``(n_arcs + 1, 3)``."""
-        d, j, snaps = self._arcs_snapped()
-        return knots(d, j, self.start, snaps)
+        times, states = self._arc_data[3:]
+        return times.copy(), states.copy()
 
     def evaluate(self, t: ArrayLike) -> np.ndarray:
         """``(n_t, 4)`` position, velocity, acceleration, jerk (see :func:`~fishocp.methods.jerk_arcs.sample_arcs`)."""
-        d, j, snaps = self._arcs_snapped()
-        return sample_arcs(d, j, self.start, self.target, t, snaps)
+        d, j, snaps, times, states = self._arc_data
+        return sample_arcs(d, j, self.start, self.target, t, snaps, at_knots=(times, states))
 
     sample = evaluate
 
@@ -315,10 +329,69 @@ def _no_profile(shape, i: int, cols, braked, names: dict) -> None:
         f"a in [{AMIN!r}, {AMAX!r}]" + (" (after the brake pre-phase)" if braked[i] else ""))
 
 
+_PLAIN = frozenset((float, int, np.float64))
+
+
+def _scalar_inputs(raw: tuple, names: dict) -> tuple[float, ...] | None:
+    """The eleven inputs of one row as floats, validated as :func:`prepare` does (same rules and
+    messages); None when an input is not a ``float``, ``int`` or ``numpy.float64`` (the general path
+    handles it)."""
+    p0, v0, a0, pf, vf, af, J, vmax, vmin, amax, amin = raw
+    if vmin is None and type(vmax) in _PLAIN:
+        vmin = -vmax
+    if amin is None and type(amax) in _PLAIN:
+        amin = -amax
+    vals = (p0, v0, a0, pf, vf, af, J, vmax, vmin, amax, amin)
+    if not set(map(type, vals)) <= _PLAIN:
+        return None
+    vals = tuple(map(float, vals))  # plain floats: Python arithmetic below, plain floats in the Profile
+    p0, v0, a0, pf, vf, af, J, vmax, vmin, amax, amin = vals
+    if (math.isfinite(p0 + v0 + a0 + pf + vf + af) and 0.0 < J < math.inf and vmax > 0.0 and vmin < 0.0
+            and amax > 0.0 and amin < 0.0 and vmin <= vf <= vmax and amin <= af <= amax):
+        return vals
+    for name, x in zip(FIELDS[:6], vals[:6]):
+        if not math.isfinite(x):
+            raise ProblemError(f"`{names.get(name, name)}` must be finite: got {x!r}")
+    for name, x, rule, good in (
+        ("jerk_max", J, "finite and > 0", math.isfinite(J) and J > 0.0),
+        ("v_max", vmax, "> 0 (inf allowed)", vmax > 0.0),
+        ("v_min", vmin, "< 0 (-inf allowed)", vmin < 0.0),
+        ("a_max", amax, "> 0 (inf allowed)", amax > 0.0),
+        ("a_min", amin, "< 0 (-inf allowed)", amin < 0.0),
+        ("vf", vf, "within [v_min, v_max]", vmin <= vf <= vmax),
+        ("af", af, "within [a_min, a_max]", amin <= af <= amax),
+    ):
+        if not good:
+            raise ProblemError(f"`{names.get(name, name)}` must be {rule}: got {x!r}")
+    return vals  # finite values whose sum overflowed
+
+
+def _solve_one_compiled(vals: tuple[float, ...]) -> Profile | None:
+    """The profile of one validated row through the compiled kernel; None where the row needs the
+    general path (a rest-to-rest row, whose closed form lives in numpy, or a row without a profile,
+    whose message it builds)."""
+    kind, code, final_time, values = _solve_one(*vals)
+    if kind & 3 == _KIND_REST_TO_REST or not math.isfinite(final_time):
+        return None
+    structure = Structure.REST if kind & 3 == _KIND_REST else STRUCTURES[code]
+    x = np.array(vals[:6] + values)  # one allocation; the fields are views of it
+    return Profile(x[0:3], x[3:6], *vals[6:], structure, x[6:13], x[13:20], x[20:22], x[22:24])
+
+
 def solve_general(p0: float, v0: float, a0: float, pf: float, vf: float, af: float, jerk_max: float,
                   v_max: float = math.inf, v_min: float | None = None, a_max: float = math.inf,
                   a_min: float | None = None, *, names: dict | None = None) -> Profile:
-    """Time-optimal profile of one row (see :func:`solve_general_batch`)."""
+    """Time-optimal profile of one row (see :func:`solve_general_batch`).
+
+    With plain floats and the compiled kernel built, the row goes straight to the kernel (a few
+    microseconds, the numbers of the batch path); otherwise through :func:`solve_general_batch`.
+    """
+    if _solve_one is not None:
+        vals = _scalar_inputs((p0, v0, a0, pf, vf, af, jerk_max, v_max, v_min, a_max, a_min), names or {})
+        if vals is not None:
+            prof = _solve_one_compiled(vals)
+            if prof is not None:
+                return prof
     res = solve_general_batch(p0, v0, a0, pf, vf, af, jerk_max, v_max, v_min, a_max, a_min, names=names)
     if res.final_time.shape != (1,):
         raise ProblemError("solve_general() takes scalars; use solve_general_batch for arrays")
