@@ -509,3 +509,30 @@ def test_phase_sync_collinear_and_fallback():
     c = (0.0, 0.0, 0.0, 1.0, 0.3, 0.0, 1.0, 1.0, None, 1.0, None)  # not collinear with a
     s2 = jp.synchronize([a, c], mode="phase")
     assert s2.mode == "time" and "not collinear" in s2.message
+
+
+def test_one_instant_is_sampled_as_an_array_of_instants() -> None:
+    """``Profile.evaluate`` at one instant (a float: computed on Python floats) equals the array
+    path's row bit for bit -- at knots, inside arcs, at 0, at and beyond the final time, before 0 --
+    for braked, plateau and cruise profiles; and the cached knots are copies, not the cache."""
+    rng = np.random.default_rng(8)
+    cases = [(0.0, 0.3, 0.1, 1.0, 0.1, 0.0, 1.0, 0.8, -0.8, 0.5, -0.5),  # acceleration plateau
+             (0.0, 0.0, 0.0, 10.0, 0.0, 0.0, 1.0, 1.0, -0.5, 2.0, -1.0),  # cruise, asymmetric bounds
+             (0.0, 1.3, 0.0, 2.0, 0.2, 0.1, 1.0, 1.0, -1.0, 1.0, -1.0)]  # braked start
+    for row in cases:
+        prof = jp.solve_general(*row)
+        times, _ = prof.knots()
+        T = prof.final_time
+        instants = np.concatenate((times, rng.uniform(0.0, T, 40), [-1.0, 0.0, T, T * (1 + 1e-15), 2 * T,
+                                                                     np.nextafter(T, 0.0)]))
+        ref = prof.evaluate(instants)
+        for t, want in zip(instants.tolist(), ref):
+            np.testing.assert_array_equal(prof.evaluate(t), want[None, :])
+            np.testing.assert_array_equal(prof.evaluate(np.float64(t)), want[None, :])
+        for chunk in np.array_split(instants, 8):  # a few instants at once take the float path too
+            np.testing.assert_array_equal(prof.evaluate(chunk), prof.evaluate(np.tile(chunk, 3))[:chunk.size])
+        np.testing.assert_array_equal(prof.evaluate(list(instants[:5])), ref[:5])
+        assert prof.evaluate(math.nan).shape == (1, 4) and prof.evaluate([[0.5, 1.0]]).shape == (2, 4)
+        k_times, k_states = prof.knots()
+        k_states[:] = np.nan  # a caller's copy: the profile's own knots are untouched
+        np.testing.assert_array_equal(prof.evaluate(instants), ref)

@@ -10,12 +10,13 @@ target state itself, not an extrapolation.
 """
 from __future__ import annotations
 
+from bisect import bisect_right
 from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["propagate", "knots", "sample_arcs", "sample_rows", "position_range"]
+__all__ = ["propagate", "knots", "sample_arcs", "sample_instants", "sample_rows", "position_range"]
 
 Snap = tuple[float, float | None] | None
 """Exact ``(acceleration, velocity or None)`` an arc starts from, or None."""
@@ -88,6 +89,30 @@ def sample_arcs(durations: np.ndarray, jerks: np.ndarray, x0: ArrayLike, x_end: 
     out[tt < 0.0] = (*x0, 0.0)
     out[tt >= min(times[-1], float(np.sum(durations)))] = (*x_end, 0.0)  # the final time however it is summed
     return out
+
+
+def sample_instants(times: Sequence[float], states: Sequence[Sequence[float]], durations: Sequence[float],
+                    jerks: Sequence[float], t_end: float, x0: Sequence[float], x_end: Sequence[float],
+                    instants: Sequence[float]) -> np.ndarray:
+    """:func:`sample_arcs` at a few finite instants, on Python floats (equal bits, without numpy's
+    per-call cost): knots ``times``/``states`` as :func:`knots` returns them (as lists), ``t_end``
+    the instant from which the state is ``x_end`` (``min(times[-1], sum(durations))``)."""
+    rows = []
+    last = len(durations) - 1
+    for t in instants:
+        if t < 0.0:
+            rows.append((*x0, 0.0))
+            continue
+        if t >= t_end:
+            rows.append((*x_end, 0.0))
+            continue
+        k = min(max(bisect_right(times, t) - 1, 0), last)
+        dt = min(max(t - times[k], 0.0), durations[k])
+        p, v, a = states[k]
+        j = jerks[k]
+        dt2 = dt * dt
+        rows.append((p + v * dt + a * dt2 / 2.0 + j * (dt2 * dt) / 6.0, v + a * dt + j * dt2 / 2.0, a + j * dt, j))
+    return np.array(rows, dtype=float).reshape(len(rows), 4)
 
 
 def sample_rows(durations: np.ndarray, jerks: np.ndarray, x0: np.ndarray, x_end: np.ndarray, t: ArrayLike) -> np.ndarray:

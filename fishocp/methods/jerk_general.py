@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike
 
 from fishocp.core.errors import ProblemError
 
-from .jerk_arcs import Snap, knots, sample_arcs, sample_rows
+from .jerk_arcs import Snap, knots, sample_arcs, sample_instants, sample_rows
 from .jerk_rest import STRUCTURES, Structure
 from .jerk_rows import _KIND_REST, _KIND_REST_TO_REST, solve_rows
 
@@ -35,6 +35,11 @@ __all__ = ["Profile", "GeneralBatch", "solve_general", "solve_general_batch", "s
 
 FIELDS = ("p0", "v0", "a0", "pf", "vf", "af", "jerk_max", "v_max", "v_min", "a_max", "a_min")
 """Names of the inputs, as error messages name them (callers may map them to their own names)."""
+
+_PLAIN = frozenset((float, int, np.float64))
+"""Scalar types the one-row paths take as they are (anything else goes through numpy)."""
+_FEW_INSTANTS = 16
+"""Up to this many instants, :meth:`Profile.evaluate` samples on Python floats."""
 
 def _fail(name: str, rule: str, arr: np.ndarray, bad: np.ndarray, scalar: bool, names: dict) -> None:
     i = int(np.flatnonzero(bad)[0])
@@ -95,12 +100,17 @@ def prepare(p0, v0, a0, pf, vf, af, jerk_max, v_max, v_min, a_max, a_min, names:
     return shape, flat
 
 
-def target_reachable(vf, af, J, vmax, vmin) -> np.ndarray:
-    """Whether ``(vf, af)`` can be arrived at from inside the velocity bounds.
+def target_reachable(vf, af, J, vmax, vmin) -> np.ndarray | bool:
+    """Whether ``(vf, af)`` can be arrived at from inside the velocity bounds (elementwise; a
+    ``bool`` for five Python floats).
 
     Arriving with ``af > 0`` means the velocity was lower just before: at least
     ``vf - af^2/2J`` had to be passed; with ``af < 0`` at most ``vf + af^2/2J``.
     """
+    if all(type(x) is float for x in (vf, af, J, vmax, vmin)):  # one problem: the same operations on floats
+        e = af * af / (2.0 * J)
+        tol = 1e-12 * (abs(vf) + e + (vmax if math.isfinite(vmax) else 0.0) - (vmin if math.isfinite(vmin) else 0.0))
+        return not ((af > 0.0 and vf - e < vmin - tol) or (af < 0.0 and vf + e > vmax + tol))
     with np.errstate(invalid="ignore"):
         e = af * af / (2.0 * J)
         tol = 1e-12 * (np.abs(vf) + e + np.where(np.isfinite(vmax), vmax, 0.0) - np.where(np.isfinite(vmin), vmin, 0.0))
@@ -185,6 +195,15 @@ class Profile:
         times, states = knots(d, j, self.start, snaps)
         return d, j, snaps, times, states
 
+    @cached_property
+    def _instant_data(self) -> tuple:
+        """The knots as Python lists and the instant the target state holds from, for
+        :func:`~fishocp.methods.jerk_arcs.sample_instants`."""
+        d, j, _, times, states = self._arc_data
+        t_end = min(float(times[-1]), float(np.sum(d))) if d.size else 0.0
+        return (times.tolist(), states.tolist(), d.tolist(), j.tolist(), t_end, self.start.tolist(),
+                self.target.tolist())
+
     def knots(self) -> tuple[np.ndarray, np.ndarray]:
         """Arc boundary instants (s) and exactly propagated states ``(n_arcs + 1, 3)``."""
         times, states = self._arc_data[3:]
@@ -193,6 +212,14 @@ class Profile:
     def evaluate(self, t: ArrayLike) -> np.ndarray:
         """``(n_t, 4)`` position, velocity, acceleration, jerk (see :func:`~fishocp.methods.jerk_arcs.sample_arcs`)."""
         d, j, snaps, times, states = self._arc_data
+        if d.size:  # a few finite instants are sampled on Python floats (the same bits, faster)
+            if type(t) in _PLAIN:
+                instants = [float(t)] if math.isfinite(t) else None
+            else:
+                tt = np.asarray(t, dtype=float).ravel()
+                instants = tt.tolist() if tt.size <= _FEW_INSTANTS and np.isfinite(tt).all() else None
+            if instants is not None:
+                return sample_instants(*self._instant_data, instants)
         return sample_arcs(d, j, self.start, self.target, t, snaps, at_knots=(times, states))
 
     sample = evaluate
@@ -327,9 +354,6 @@ def _no_profile(shape, i: int, cols, braked, names: dict) -> None:
         f"no profile reaches the target within the bounds{where}: start (p0, v0, a0) = ({P0!r}, {V0!r}, {A0!r}), "
         f"target (pf, vf, af) = ({PF!r}, {VF!r}, {AF!r}), jerk_max={J!r}, v in [{VMIN!r}, {VMAX!r}], "
         f"a in [{AMIN!r}, {AMAX!r}]" + (" (after the brake pre-phase)" if braked[i] else ""))
-
-
-_PLAIN = frozenset((float, int, np.float64))
 
 
 def _scalar_inputs(raw: tuple, names: dict) -> tuple[float, ...] | None:

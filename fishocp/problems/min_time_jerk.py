@@ -127,11 +127,12 @@ class MinTimeJerk(Problem):
             if not lo <= value <= hi:
                 raise ProblemError(f"`{name}` = {value!r} {unit} lies outside the bounds [{lo!r}, {hi!r}]: "
                                    "the target must be a state the move may end in")
-        if self.start_state.tolist() == self.target_state.tolist():
+        if (self.start, self.start_velocity, self.start_acceleration) == (
+                self.target, self.target_velocity, self.target_acceleration):
             raise ProblemError(f"`target` must differ from `start` (both {self.start!r} with the same velocity and "
                                "acceleration): there is no move to plan")
-        if not bool(target_reachable(np.array(self.target_velocity), np.array(self.target_acceleration),
-                                     self.jerk_max, vmax, vmin)) or self.needs_brake:
+        if not target_reachable(float(self.target_velocity), float(self.target_acceleration), float(self.jerk_max),
+                                vmax, vmin) or self.needs_brake:
             self.profile()  # a ProblemError naming the field when no profile exists
 
     def to_dict(self) -> dict:
@@ -144,12 +145,12 @@ class MinTimeJerk(Problem):
     @property
     def velocity_bounds(self) -> tuple[float, float]:
         """``(v_min, v_max)``, m/s."""
-        return (-self.velocity_max if self.velocity_min is None else float(self.velocity_min)), float(self.velocity_max)
+        return (-float(self.velocity_max) if self.velocity_min is None else float(self.velocity_min)), float(self.velocity_max)
 
     @property
     def acceleration_bounds(self) -> tuple[float, float]:
         """``(a_min, a_max)``, m/s^2."""
-        lo = -self.acceleration_max if self.acceleration_min is None else float(self.acceleration_min)
+        lo = -float(self.acceleration_max) if self.acceleration_min is None else float(self.acceleration_min)
         return lo, float(self.acceleration_max)
 
     @property
