@@ -21,6 +21,10 @@ Run from the repository root::
    the compiled rest-to-rest kernel when the install built it (the header line says which;
    ``--numpy`` again times the numpy fallback).
 
+For scale, ruckig's ``calculate`` is also timed alone on inputs prepared beforehand (one
+``InputParameter`` per row): that is its compiled solve plus one Python call, without setting the
+inputs, so not a use case, and not the reference of the ratio.
+
 ``--threads N`` also times the mixed set split over ``N`` Python threads (the compiled kernel
 releases the GIL), against one thread on all rows.
 
@@ -106,6 +110,29 @@ def ruckig_loop(rows) -> tuple[np.ndarray, float]:
     return np.array(out), time.perf_counter() - t0
 
 
+def ruckig_inputs(rows) -> list:
+    """One prepared ``InputParameter`` per row, for timing ``calculate`` alone."""
+    out = []
+    for p0, v0, a0, pf, vf, af, J, vmax, vmin, amax, amin in rows:
+        inp = ruckig.InputParameter(1)
+        inp.current_position, inp.current_velocity, inp.current_acceleration = p0, v0, a0
+        inp.target_position, inp.target_velocity, inp.target_acceleration = pf, vf, af
+        inp.max_jerk, inp.max_velocity, inp.min_velocity = J, vmax, vmin
+        inp.max_acceleration, inp.min_acceleration = amax, amin
+        out.append(inp)
+    return out
+
+
+def ruckig_calculate_only(inputs) -> float:
+    """Wall time, s, of ``calculate`` over prepared inputs (ruckig's compiled solve plus one call each)."""
+    otg, traj = ruckig.Ruckig(1), ruckig.Trajectory(1)
+    calculate = otg.calculate
+    t0 = time.perf_counter()
+    for inp in inputs:
+        calculate(inp, traj)
+    return time.perf_counter() - t0
+
+
 def fmt(runs: list[float], scale: float, unit: str) -> str:
     return f"[all runs, {unit}: {', '.join(f'{t * scale:.1f}' for t in runs)}]"
 
@@ -137,15 +164,17 @@ def main() -> int:
     c = {k: v[keep] for k, v in c.items()}
     rows = ruckig_rows(c, np.arange(keep.size))
     res = batch_mixed(c)  # warm-up and the reference
-    ours, theirs = [], []
+    inputs = ruckig_inputs(rows)
+    ours, theirs, core = [], [], []
     for _ in range(a.repeats):
         t0 = time.perf_counter()
         batch_mixed(c)
         ours.append(time.perf_counter() - t0)
         durations, elapsed = ruckig_loop(rows)
         theirs.append(elapsed)
+        core.append(ruckig_calculate_only(inputs))
     n = keep.size
-    m_ours, m_theirs = statistics.median(ours) / n, statistics.median(theirs) / n
+    m_ours, m_theirs, m_core = statistics.median(ours) / n, statistics.median(theirs) / n, statistics.median(core) / n
     rel = np.abs(res.final_time - durations) / durations
     moving = np.count_nonzero((c["v0"] != 0) | (c["a0"] != 0) | (c["vf"] != 0) | (c["af"] != 0))
     braked = int(np.count_nonzero(res.brake_durations.sum(axis=1) > 0))
@@ -154,6 +183,8 @@ def main() -> int:
     print(f"  {'MinTimeJerk.batch (' + mixed_path + ')':<35}: {m_ours * 1e9:9.1f} ns/row {fmt(ours, 1e3, 'ms')}")
     print(f"  {'ruckig Ruckig(1).calculate loop':<35}: {m_theirs * 1e9:9.1f} ns/row {fmt(theirs, 1e3, 'ms')}")
     print(f"  -> throughput ratio batch / ruckig: {m_theirs / m_ours:.2f}x  (target >= 20x)")
+    print(f"  {'ruckig calculate alone':<35}: {m_core * 1e9:9.1f} ns/row {fmt(core, 1e3, 'ms')}  (inputs prepared "
+          f"beforehand, not a use case: the compiled solve plus one call; batch is {m_core / m_ours:.2f}x faster)")
     print(f"  durations vs ruckig: max relative difference {np.max(rel):.2e}, rows > {RTOL:g}: "
           f"{int(np.count_nonzero(rel > RTOL))}")
 

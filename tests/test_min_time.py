@@ -185,3 +185,13 @@ def test_fishocp_compare_is_printable_and_refuses_failed_solutions():
     failed = problem.solve("ipopt", max_iter=1)
     with pytest.raises(fishocp.ProblemError, match="sol_b"):
         fishocp.results.compare(a, failed)
+
+
+@pytest.mark.parametrize("bad", ["max_iter=5", [("max_iter", 5)], 3])
+def test_solver_options_must_be_a_table(bad) -> None:
+    """A mapping option given as anything else is refused by name, before any solve (checked on every
+    call, also after the option types of the backend were read once)."""
+    p = MinTimeJerk(0.0, 1.0, jerk_max=1.0, velocity_max=0.5)
+    for _ in range(2):
+        with pytest.raises(fishocp.ConfigError, match="`solver_options` must be a table"):
+            p.solve("ipopt", solver_options=bad)

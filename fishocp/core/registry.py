@@ -15,6 +15,7 @@ available backend.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import importlib.util
 import time
 from collections.abc import Callable, Mapping
@@ -254,22 +255,32 @@ def parse_options(cls: type, options: Mapping[str, Any], where: str = "solve()")
     return build(lambda: cls(**options), f"{where} options")
 
 
-def _check_tables(cls: type, options: Mapping[str, Any], where: str) -> None:
-    """Options declared as mappings (e.g. ``solver_options``) must be tables, not strings or arrays."""
+@functools.lru_cache(maxsize=None)
+def _mapping_options(cls: type) -> frozenset[str]:
+    """Names of the options of ``cls`` declared as mappings (computed once per options class)."""
     import collections.abc
+    import types
     import typing
 
     try:
         hints = typing.get_type_hints(cls)
     except Exception:  # noqa: BLE001 - unresolvable annotations: nothing to check
-        return
-    for name, value in options.items():
-        tp = hints.get(name)
+        return frozenset()
+    names = set()
+    for name, tp in hints.items():
         args = [a for a in typing.get_args(tp) if a is not type(None)] if typing.get_origin(tp) in (
-            typing.Union, getattr(__import__("types"), "UnionType", typing.Union)) else [tp]
-        mapping = any(typing.get_origin(a) in (dict, collections.abc.Mapping) or a in (dict, collections.abc.Mapping)
-                      for a in args)
-        if mapping and value is not None and not isinstance(value, Mapping):
+            typing.Union, types.UnionType) else [tp]
+        if any(typing.get_origin(a) in (dict, collections.abc.Mapping) or a in (dict, collections.abc.Mapping)
+               for a in args):
+            names.add(name)
+    return frozenset(names)
+
+
+def _check_tables(cls: type, options: Mapping[str, Any], where: str) -> None:
+    """Options declared as mappings (e.g. ``solver_options``) must be tables, not strings or arrays."""
+    mappings = _mapping_options(cls)
+    for name, value in options.items():
+        if name in mappings and value is not None and not isinstance(value, Mapping):
             raise ConfigError(f"{where}: option `{name}` must be a table of name = value "
                               f"(got {type(value).__name__} {str(value)[:40]!r})")
 
