@@ -45,6 +45,7 @@ def knots(durations: np.ndarray, jerks: np.ndarray, x0: ArrayLike,
     operations of :func:`propagate` in its order (equal bits), without numpy's per-call cost.
     """
     x0 = np.asarray(x0, dtype=float)
+    durations, jerks = np.asarray(durations, dtype=float), np.asarray(jerks, dtype=float)
     times = np.concatenate(([0.0], np.cumsum(durations)))
     p, v, a = 0.0, float(x0[1]), float(x0[2])
     rows = [[p, v, a]]
