@@ -39,7 +39,7 @@ from fishocp.core.status import Status
 from fishocp.core.validation import require_int, require_nonnegative, require_positive
 from fishocp.methods.lti.model import DiscreteLTI, as_model, weight_matrix
 from fishocp.methods.qp import QPSolver
-from fishocp.methods.qp_polish import polish
+from fishocp.methods.qp_polish import DELTAS, polish
 
 __all__ = ["LinearMPC", "MPCStep", "LinearPlan"]
 
@@ -426,7 +426,7 @@ class LinearMPC(CExport):
         w, status, objective = res.x, res.status, res.objective
         if status in _POLISHED and w is not None and res.y is not None:
             polished = None
-            for delta in (1e-9, 1e-7):      # the larger regularisation: dependent active rows
+            for delta in DELTAS:      # the larger regularisation: dependent active rows
                 polished = polish(self._H, self._q_now, self._Acon, lo, hi, w, res.y, eps_abs=self.eps,
                                   eps_rel=self.eps, delta=delta)
                 if polished is not None:

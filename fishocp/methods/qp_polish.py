@@ -33,12 +33,20 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-__all__ = ["polish"]
+__all__ = ["polish", "DELTAS", "REFINE", "ROUNDS"]
+
+DELTAS = (1e-9, 1e-7)
+"""Regularisations :meth:`fishocp.LinearMPC.step` tries in turn (the larger one: dependent active rows);
+the generated C MPC (:mod:`fishocp.io.codegen.mpc_polish`) uses the same in float64."""
+REFINE = 5
+"""Iterative-refinement steps against the unregularised KKT matrix (default of :func:`polish`)."""
+ROUNDS = 40
+"""Active-set corrections at most, one row a round (default of :func:`polish`)."""
 
 
 def polish(P: sp.spmatrix, q: np.ndarray, A: sp.spmatrix, l: np.ndarray, u: np.ndarray, w: np.ndarray,
-           y: np.ndarray, *, eps_abs: float, eps_rel: float, delta: float = 1e-9,
-           refine: int = 5, rounds: int = 40) -> tuple[np.ndarray, np.ndarray] | None:
+           y: np.ndarray, *, eps_abs: float, eps_rel: float, delta: float = DELTAS[0],
+           refine: int = REFINE, rounds: int = ROUNDS) -> tuple[np.ndarray, np.ndarray] | None:
     """The KKT point on the active set of ``(w, y)``, or ``None`` when it fails OSQP's certificate.
 
     Parameters

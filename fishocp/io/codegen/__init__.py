@@ -77,8 +77,8 @@ def generate(obj: Any, precision: Precision | str = Precision.FLOAT64, prefix: s
             getattr(obj, "affine_qp", None)):
         from .mpc import generate_mpc
 
-        _no_more(options)
-        return generate_mpc(obj, precision, prefix or "mpc")
+        _known(generate_mpc, options)
+        return generate_mpc(obj, precision, prefix or "mpc", **options)
     if hasattr(obj, "f") and hasattr(obj, "state_names"):
         from .models import generate_model
 

@@ -45,10 +45,11 @@ import numpy as np
 import scipy.sparse as sp
 
 from fishocp.core.errors import ProblemError
-from fishocp.core.validation import require_int
+from fishocp.core.validation import require_bool, require_int
 
 from .cwriter import CTypes, Precision, banner, c_array, c_identifier, guard_name
 from .library import LibraryFiles
+from .mpc_polish import POLISH_DELTAS, full_hessian, polish_dimension, polish_header, polish_source
 from .osqp_sources import OSQP_INFTY, osqp_sources
 
 __all__ = ["AffineQP", "affine_qp", "generate_mpc"]
@@ -236,11 +237,16 @@ def _settings(qp: AffineQP) -> dict[str, Any]:
     return {"adaptive_rho": 1, "adaptive_rho_interval": 50, **dict(qp.settings)}
 
 
-def generate_mpc(obj: Any, precision: Precision | str = Precision.FLOAT64, prefix: str = "mpc") -> LibraryFiles:
+def generate_mpc(obj: Any, precision: Precision | str = Precision.FLOAT64, prefix: str = "mpc", *,
+                 polish: bool = True) -> LibraryFiles:
     """The MPC library: ``<prefix>.h`` / ``<prefix>.c`` and OSQP's generated solver under ``osqp/``.
 
     Every global name of the library starts with ``<prefix>_`` (OSQP's own are renamed, see
     :mod:`.osqp_sources`), so MPCs generated with different prefixes link into one program.
+
+    With ``polish`` (default) a solve that OSQP stops short of its tolerance is polished on its
+    active set as :meth:`fishocp.LinearMPC.step` does (:mod:`.mpc_polish`; static RAM of
+    ``(n_variables + n_constraints)^2`` reals); ``polish=False`` leaves OSQP's result as it is.
 
     Raises
     ------
@@ -249,6 +255,7 @@ def generate_mpc(obj: Any, precision: Precision | str = Precision.FLOAT64, prefi
     """
     prec = Precision.parse(precision)
     prefix = c_identifier(prefix)
+    polish = require_bool("polish", polish)
     qp = affine_qp(obj)
     ct = CTypes(prec)
     R, P = f"{prefix}_real", prefix.upper()
@@ -299,7 +306,10 @@ def generate_mpc(obj: Any, precision: Precision | str = Precision.FLOAT64, prefi
          "/* as solve, with no previous input (the first sample after start-up, or after the actuator was",
          "   off): the rate bound of u_0 is left free and the u_prev entries of p are not read; the same",
          f"   warm-started workspace as {prefix}_solve (call {prefix}_reset first for a cold start) */",
-         f"int {prefix}_solve_free(const {R} p[{npar}], {R} out[{nout}], int *iterations);", "", f"#endif /* {g} */"]
+         f"int {prefix}_solve_free(const {R} p[{npar}], {R} out[{nout}], int *iterations);", ""]
+    polish = polish and nc > 0
+    h += [*polish_header(P, prefix, nv, nc, prec), ""] if polish else [f"#define {P}_POLISH 0", ""]
+    h.append(f"#endif /* {g} */")
     c = [banner(f"Linear MPC, parameter update and output map; see {prefix}.h.", GENERATOR),
          names_include, "",
          f'#include "{prefix}.h"', '#include "osqp.h"', f'#include "{prefix}_workspace.h"', "",
@@ -311,6 +321,8 @@ def generate_mpc(obj: Any, precision: Precision | str = Precision.FLOAT64, prefi
               f"static const int FREE_ROWS[{len(free)}] = {{{', '.join(map(str, free))}}};"]
     if qp.Gq is not None:
         c += ["/* q = q0 + Gq p */", c_array(R, "Q0", qp.q0, prec), c_array(R, "GQ", qp.Gq, prec)]
+    elif polish:
+        c += ["/* q (fixed) */", c_array(R, "Q0", qp.q0, prec)]
     c += ["/* out = Ow w + Op p */", c_array(R, "OW", qp.Ow, prec), c_array(R, "OP", qp.Op, prec), "",
           f"static OSQPFloat work_l[{nc}], work_u[{nc}];"]
     if qp.Gq is not None:
@@ -318,6 +330,7 @@ def generate_mpc(obj: Any, precision: Precision | str = Precision.FLOAT64, prefi
     c += [f"static OSQPFloat zero_x[{nv}], zero_y[{max(nc, 1)}];", "",
           f"void {prefix}_reset(void)", "{", f"    osqp_warm_start(&{prefix}_solver, zero_x, zero_y);", "}", "",
           f"void {prefix}_init(void)", "{", f"    {prefix}_reset();", "}", "",
+          *(polish_source(full_hessian(qp.P), qp.A, R, prec, prefix, P) if polish else []),
           f"static void affine(OSQPFloat *out, const {R} *v0, const {R} *G, const {R} *p, int rows)", "{",
           "    int i, j;", f"    {R} acc;", "    for (i = 0; i < rows; ++i) {", "        acc = v0[i];",
           f"        for (j = 0; j < {npar}; ++j) {{ acc += G[i * {npar} + j] * p[j]; }}", "        out[i] = acc;",
@@ -339,7 +352,16 @@ def generate_mpc(obj: Any, precision: Precision | str = Precision.FLOAT64, prefi
     else:
         c += [f"    if (osqp_update_data_vec(&{prefix}_solver, OSQP_NULL, work_l, work_u) != 0) {{ return {P}_UPDATE_FAILED; }}"]
     c += [f"    osqp_solve(&{prefix}_solver);", f"    status = {prefix}_solver.info->status_val;",
-          f"    w = {prefix}_solver.solution->x;",
+          f"    w = {prefix}_solver.solution->x;"]
+    if polish:
+        q_now = "work_q" if qp.Gq is not None else "Q0"
+        c += ["    fpol_last = 0;",
+              "    if (status == OSQP_SOLVED_INACCURATE || status == OSQP_MAX_ITER_REACHED) {",
+              f"        if (fpol_run({q_now}, work_l, work_u, w, {prefix}_solver.solution->y)) {{",
+              "            w = fpol_w;", "            status = OSQP_SOLVED;", "            fpol_last = 1;",
+              f"            osqp_warm_start(&{prefix}_solver, fpol_w, fpol_y);  /* the next solve starts here */",
+              "        }", "    }"]
+    c += [
           f"    for (i = 0; i < {nout}; ++i) {{", "        acc = 0;",
           f"        for (j = 0; j < {nv}; ++j) {{ acc += OW[i * {nv} + j] * w[j]; }}",
           f"        for (j = 0; j < {npar}; ++j) {{ acc += OP[i * {npar} + j] * p[j]; }}", "        out[i] = acc;",
@@ -362,7 +384,9 @@ def generate_mpc(obj: Any, precision: Precision | str = Precision.FLOAT64, prefi
             "description": qp.description, "n_variables": nv, "n_constraints": nc, "n_params": npar,
             "params": [[n, o, s] for n, o, s in offsets], "outputs": list(qp.outputs), "free_rows": list(free),
             "settings": {k: (float(v) if isinstance(v, float) else v) for k, v in settings.items()},
-            "status": status}
+            "status": status,
+            "polish": ({"kkt_dimension": polish_dimension(nv, nc), "deltas": list(POLISH_DELTAS[prec])}
+                       if polish else None)}
     return LibraryFiles(kind="mpc", prefix=prefix, precision=prec, files=files, sources=sources,
                         headers=(f"{prefix}.h",), include_dirs=(".", "osqp", "osqp/inc/public", "osqp/inc/private"),
                         info=info)
