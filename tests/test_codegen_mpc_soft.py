@@ -1,0 +1,154 @@
+"""The generated C MPC on a soft state box that must be violated: the polish of ``LinearMPC.step`` in C.
+
+The case of ``tests/test_linear_mpc_soft.py``: a double integrator (dt = 0.1 s), horizon 20,
+``Q = diag(1, 0.1)``, ``R = 0.01``, ``|u| <= 1``, soft velocity box ``|x_2| <= 0.5``
+(``soft_weight = 1e4``), starts drawn uniformly in ``[-3, 3] x [-1, 1]`` (seed 0), solved one after
+the other by one controller (so each solve is warm-started from the previous one, polished or not).
+OSQP alone stops at its iteration limit or ``solved_inaccurate`` on most sparse solves; Python then
+polishes the last iterate on its active set (``fishocp/methods/qp_polish.py``), and so does the
+generated C (``fishocp/io/codegen/mpc_polish.py``).
+
+Tolerances.  The status must be the same in every step.  Where both sides polished, both first
+inputs are the KKT point of the same active set solved with iterative refinement, so they agree to
+rounding: ``1e-9`` (measured: 3e-16).  Elsewhere at least one side is OSQP's own certified iterate,
+which with multipliers of the size of ``soft_weight`` is only ``eps``-accurate in the scaled
+residuals: the bound is ``50 eps``, the one of the other C-vs-Python MPC tests
+(``tests/test_codegen_mpc_models.py``); measured 6.3e-7 (sparse) and 2.8e-6 (condensed), while each
+side is up to 4e-5 from a tight solve (``eps = 1e-10``) on those steps.  On main's generator (no
+polish) the sparse run ends ``iteration_limit`` or ``optimal_inaccurate`` in 26 of the 40 steps that
+Python reports ``optimal``, and its first inputs differ by up to 9.6e-5.
+"""
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+import osqp
+import pytest
+from codegen_support import arr, compile_library, real
+
+from fishocp import LinearMPC, Status
+from fishocp.core.errors import ProblemError
+from fishocp.methods.qp import OSQP_STATUS
+
+_DI = {"A": [[1.0, 0.1], [0.0, 1.0]], "B": [[0.005], [0.1]], "C": [[1.0, 0.0]], "dt": 0.1}
+_NAMES = {int(s.value): s.name for s in osqp.SolverStatus}
+STARTS = {"sparse": 40, "condensed": 100}
+
+
+def _mpc(formulation):
+    return LinearMPC(_DI, 20, np.diag([1.0, 0.1]), 0.01, u_bounds=1.0, x_bounds=([-np.inf, -0.5], [np.inf, 0.5]),
+                     formulation=formulation)
+
+
+def _spy_polish(monkeypatch):
+    """Record whether each ``LinearMPC.step`` polished (a certified point came back)."""
+    import fishocp.control.linear_mpc as linear_mpc
+
+    calls: list[bool] = []
+    real_polish = linear_mpc.polish
+
+    def spy(*args, **kwargs):
+        out = real_polish(*args, **kwargs)
+        calls.append(out is not None)
+        return out
+
+    monkeypatch.setattr(linear_mpc, "polish", spy)
+    return calls
+
+
+def _c_step(so, R, x, u=None):
+    out, it = (R * 20)(), ctypes.c_int()
+    st = so.soft_solve(arr(R, np.r_[x, 0.0, 0.0, 0.0]), out, ctypes.byref(it))
+    polished = getattr(so, "soft_last_polished", None)     # absent from a library without the polish
+    return OSQP_STATUS[_NAMES[st]], np.array(out[:]), bool(polished and polished())
+
+
+def _compare(py_steps, c_steps, eps):
+    """Per-step agreement (see the module docstring); returns the counts and the largest differences."""
+    both, other = [], []
+    for (ps, pu, ppol), (cs, cu, cpol) in zip(py_steps, c_steps, strict=True):
+        assert cs is ps, (ps, cs, ppol, cpol)
+        (both if ppol and cpol else other).append(abs(cu[0] - pu[0]))
+    return both, other
+
+
+@pytest.mark.parametrize("formulation", ["sparse", "condensed"])
+def test_generated_c_polishes_as_linear_mpc_step(formulation, tmp_path, monkeypatch):
+    """Fixed-seed starts, one warm-started controller each side: same status, same first input."""
+    mpc = _mpc(formulation)
+    lib, so = compile_library(mpc, tmp_path, "float64", prefix="soft")
+    R = real("float64")
+    calls = _spy_polish(monkeypatch)
+    states = np.random.default_rng(0).uniform([-3.0, -1.0], [3.0, 1.0], size=(200, 2))[:STARTS[formulation]]
+    so.soft_init()
+    py_steps, c_steps = [], []
+    for x in states:
+        calls.clear()
+        step = mpc.step(x)
+        py_steps.append((step.status, step.plan.inputs.ravel(), any(calls)))
+        c_steps.append(_c_step(so, R, x))
+    both, other = _compare(py_steps, c_steps, mpc.eps)
+    n_py = sum(p for _, _, p in py_steps)
+    print(f"{formulation}: Python polished {n_py}, C {sum(c for _, _, c in c_steps)}, both {len(both)}; "
+          f"|u0 C - Python| both polished <= {max(both, default=0):.3g}, else <= {max(other, default=0):.3g}")
+    assert all(s is Status.OPTIMAL for s, _, _ in py_steps)
+    assert len(both) >= (20 if formulation == "sparse" else 1)          # the polish really ran, on both sides
+    assert max(both) <= 1e-9
+    assert max(other, default=0.0) <= 50 * mpc.eps
+    assert lib.info["polish"]["kkt_dimension"] == lib.info["n_variables"] + lib.info["n_constraints"]
+
+
+def test_closed_loop_from_outside_the_box_matches_python(tmp_path, monkeypatch):
+    """40 steps from beyond the box: the next solves start from the polished points on both sides."""
+    mpc = _mpc("sparse")
+    _, so = compile_library(mpc, tmp_path, "float64", prefix="soft")
+    R = real("float64")
+    calls = _spy_polish(monkeypatch)
+    A, B = np.array(_DI["A"]), np.array(_DI["B"])[:, 0]
+    x = np.array([2.0, -0.9])
+    so.soft_init()
+    py_steps, c_steps = [], []
+    for _ in range(40):
+        calls.clear()
+        step = mpc.step(x)
+        py_steps.append((step.status, step.plan.inputs.ravel(), any(calls)))
+        c_steps.append(_c_step(so, R, x))
+        x = A @ x + B * step.u[0]
+    both, other = _compare(py_steps, c_steps, mpc.eps)
+    print(f"closed loop: both polished {len(both)} (<= {max(both, default=0):.3g}), else {len(other)} "
+          f"(<= {max(other, default=0):.3g})")
+    assert len(both) >= 5
+    assert max(both) <= 1e-9 and max(other, default=0.0) <= 50 * mpc.eps
+
+
+def test_without_polish_the_c_keeps_osqps_status(tmp_path):
+    """``polish=False``: OSQP alone, as the generator did before; the steps Python certifies stay short of it."""
+    mpc = _mpc("sparse")
+    lib, so = compile_library(mpc, tmp_path, "float64", prefix="raw", polish=False)
+    src = (lib.directory / "raw.h").read_text()
+    assert "#define RAW_POLISH 0" in src and "raw_last_polished" not in src
+    assert lib.info["polish"] is None
+    R = real("float64")
+    states = np.random.default_rng(0).uniform([-3.0, -1.0], [3.0, 1.0], size=(200, 2))[:20]
+    so.raw_init()
+    short = 0
+    for x in states:
+        out = (R * 20)()
+        st = OSQP_STATUS[_NAMES[so.raw_solve(arr(R, np.r_[x, 0.0, 0.0, 0.0]), out, None)]]
+        short += st in (Status.ITERATION_LIMIT, Status.OPTIMAL_INACCURATE)
+    assert short >= 5
+
+
+def test_header_documents_the_worst_case_cost():
+    from fishocp.io.codegen import generate
+
+    mpc = _mpc("condensed")
+    lib = generate(mpc, prefix="cost")
+    h = lib.files["cost.h"]
+    nk = lib.info["n_variables"] + lib.info["n_constraints"]
+    assert f"#define COST_POLISH_KKT_DIM {nk}" in h and "#define COST_POLISH_ROUNDS 40" in h
+    assert "int cost_last_polished(void);" in h
+    assert f"static cost_real fpol_K[{nk * nk}];" in lib.files["cost.c"]
+    with pytest.raises(ProblemError, match="polish"):
+        generate(mpc, prefix="cost", polish="yes")
