@@ -32,6 +32,12 @@ Without a previous input (the first sample after start-up) ``<prefix>_solve_free
 leaves those rows open and does not read ``u_prev``, as ``LinearMPC.step(..., u_prev=None)``
 does; it runs on the same warm-started workspace as ``<prefix>_solve``.
 
+When OSQP stops short of its tolerance (``OSQP_SOLVED_INACCURATE``, ``OSQP_MAX_ITER_REACHED``:
+typically a soft state box that must be violated), the solve polishes OSQP's last iterate on its
+active set as :meth:`fishocp.LinearMPC.step` does (:mod:`.mpc_polish`) and returns
+``OSQP_SOLVED`` only for a point that passes OSQP's own termination test; ``polish=False``
+generates OSQP alone.
+
 OSQP's own external names are renamed to ``<prefix>_osqp_...`` (:mod:`.osqp_sources`), so
 MPC libraries generated with different prefixes link into one program.
 """
