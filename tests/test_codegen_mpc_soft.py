@@ -152,3 +152,31 @@ def test_header_documents_the_worst_case_cost():
     assert f"static cost_real fpol_K[{nk * nk}];" in lib.files["cost.c"]
     with pytest.raises(ProblemError, match="polish"):
         generate(mpc, prefix="cost", polish="yes")
+
+
+def test_float32_polish_certifies_every_step_and_its_points_are_the_optimum(tmp_path):
+    """float32 C (``eps = 1e-4``, the float32 tolerance of ``tests/test_codegen_mpc_models.py``): every step of
+    the first 60 starts ends ``OSQP_SOLVED`` (OSQP alone in float32: 53), and the polished first inputs are
+    within 1e-5 of a tight float64 solve (measured 1.2e-8; OSQP's own certified float32 and float64 iterates
+    are up to 3e-3 and 1.2e-2 away from it at this ``eps``)."""
+    mpc = LinearMPC(_DI, 20, np.diag([1.0, 0.1]), 0.01, u_bounds=1.0, x_bounds=([-np.inf, -0.5], [np.inf, 0.5]),
+                    eps=1e-4)
+    _, so = compile_library(mpc, tmp_path, "float32", prefix="soft")
+    R = real("float32")
+    states = np.random.default_rng(0).uniform([-3.0, -1.0], [3.0, 1.0], size=(200, 2))[:60]
+    so.soft_init()
+    polished = []
+    for x in states:
+        status, u, pol = _c_step(so, R, x)
+        assert status is Status.OPTIMAL
+        if pol:
+            polished.append((x, u[0]))
+    assert len(polished) >= 3
+    errs = []
+    for x, u0 in polished:
+        ref = LinearMPC(_DI, 20, np.diag([1.0, 0.1]), 0.01, u_bounds=1.0, x_bounds=([-np.inf, -0.5], [np.inf, 0.5]),
+                        eps=1e-10, max_iter=200_000).step(x)
+        assert ref.status is Status.OPTIMAL
+        errs.append(abs(u0 - ref.u[0]))
+    print(f"float32: {len(polished)} polished, |u0 - tight| <= {max(errs):.3g}")
+    assert max(errs) <= 1e-5
