@@ -344,6 +344,7 @@ def generate_mpc(obj: Any, precision: Precision | str = Precision.FLOAT64, prefi
           "/* update the vectors at p, solve warm-started, map the solution to the outputs */",
           f"static int solve_at(const {R} p[{npar}], int free_rate, {R} out[{nout}], int *iterations)", "{",
           "    int i, j;", f"    {R} acc;", "    const OSQPFloat *w;", "    OSQPInt status;",
+          *(["    fpol_last = 0;"] if polish else []),
           f"    affine(work_l, L0, GL, p, {nc});", f"    affine(work_u, U0, GU, p, {nc});"]
     if free:
         c += ["    if (free_rate) {",
@@ -361,8 +362,7 @@ def generate_mpc(obj: Any, precision: Precision | str = Precision.FLOAT64, prefi
           f"    w = {prefix}_solver.solution->x;"]
     if polish:
         q_now = "work_q" if qp.Gq is not None else "Q0"
-        c += ["    fpol_last = 0;",
-              "    if (status == OSQP_SOLVED_INACCURATE || status == OSQP_MAX_ITER_REACHED) {",
+        c += ["    if (status == OSQP_SOLVED_INACCURATE || status == OSQP_MAX_ITER_REACHED) {",
               f"        if (fpol_run({q_now}, work_l, work_u, w, {prefix}_solver.solution->y)) {{",
               "            w = fpol_w;", "            status = OSQP_SOLVED;", "            fpol_last = 1;",
               f"            osqp_warm_start(&{prefix}_solver, fpol_w, fpol_y);  /* the next solve starts here */",
