@@ -180,3 +180,42 @@ def test_float32_polish_certifies_every_step_and_its_points_are_the_optimum(tmp_
         errs.append(abs(u0 - ref.u[0]))
     print(f"float32: {len(polished)} polished, |u0 - tight| <= {max(errs):.3g}")
     assert max(errs) <= 1e-5
+
+
+_TWO_INPUTS = {"A": [[1.0, 0.1], [0.0, 0.9]], "B": [[0.1, 0.0], [0.05, 0.1]], "C": [[1.0, 0.0]], "dt": 0.1}
+
+
+@pytest.mark.parametrize(("formulation", "max_iter"), [("sparse", 50), ("condensed", 30)])
+def test_early_stops_are_polished_or_refused_exactly_as_in_python(formulation, max_iter, tmp_path, monkeypatch):
+    """Two inputs, input, rate and soft state boxes, a reference, and an iteration limit so low that every solve
+    stops short: the polish starts from a poor active set, adds and drops rows, and is refused in many steps.
+    C and Python take the same decisions from the same OSQP iterate: the same status in each of 50 steps
+    (measured: 27 and 10 certified, the rest ``iteration_limit`` on both sides; a refused step costs
+    Python 2 x 40 rounds, about 0.4 s, hence only 50) and the same first input
+    to rounding (measured 3e-16)."""
+    def make():
+        return LinearMPC(_TWO_INPUTS, 10, np.diag([10.0, 1.0]), 0.1 * np.eye(2), u_bounds=1.0, du_bounds=0.3,
+                         x_bounds=([-1.0, -0.4], [1.0, 0.4]), formulation=formulation, max_iter=max_iter)
+
+    mpc = make()
+    _, so = compile_library(mpc, tmp_path, "float64", prefix="early")
+    R = real("float64")
+    calls = _spy_polish(monkeypatch)
+    rng = np.random.default_rng(11)
+    so.early_init()
+    u_prev, outcomes, diffs = np.zeros(2), {"certified": 0, "refused": 0}, []
+    for _ in range(50):
+        x, r = rng.uniform(-2.0, 2.0, 2), np.array([rng.uniform(-1.0, 1.0), 0.0])
+        calls.clear()
+        step = mpc.step(x, r, u_prev=u_prev)
+        out = (R * 20)()
+        st = OSQP_STATUS[_NAMES[so.early_solve(arr(R, np.r_[x, u_prev, r, 0.0, 0.0]), out, None)]]
+        assert st is step.status and bool(so.early_last_polished()) == any(calls), (step.status, st)
+        assert step.status in (Status.OPTIMAL, Status.ITERATION_LIMIT)
+        outcomes["certified" if step.status is Status.OPTIMAL else "refused"] += 1
+        if step.status.has_solution:                       # OSQP's iterate otherwise: u is nan in Python
+            diffs.append(float(np.abs(np.array(out[:2]) - step.u).max()))
+            u_prev = step.u.copy()
+    print(f"{formulation}: {outcomes}, |u0 C - Python| <= {max(diffs):.3g}")
+    assert outcomes["certified"] >= 5 and outcomes["refused"] >= 5
+    assert max(diffs) <= 1e-9
