@@ -226,7 +226,8 @@ class LinearMPC(LinearQP, CExport):
         ``soft_weight`` -- the KKT system is solved on the active set of its last iterate
         (:func:`fishocp.methods.qp_polish.polish`); the step is ``optimal`` only if that point
         passes OSQP's own termination test, and the next solve starts from it.  ``iterations``
-        stays OSQP's count.
+        stays OSQP's count.  The generated C (:func:`fishocp.export_c`) polishes the same way
+        (:mod:`fishocp.io.codegen.mpc_polish`).
         """
         t0 = time.perf_counter()
         x = np.asarray(x, float).ravel()
