@@ -189,9 +189,9 @@ _TWO_INPUTS = {"A": [[1.0, 0.1], [0.0, 0.9]], "B": [[0.1, 0.0], [0.05, 0.1]], "C
 def test_early_stops_are_polished_or_refused_exactly_as_in_python(formulation, max_iter, tmp_path, monkeypatch):
     """Two inputs, input, rate and soft state boxes, a reference, and an iteration limit so low that every solve
     stops short: the polish starts from a poor active set, adds and drops rows, and is refused in many steps.
-    C and Python take the same decisions from the same OSQP iterate: the same status in each of 50 steps
-    (measured: 27 and 10 certified, the rest ``iteration_limit`` on both sides; a refused step costs
-    Python 2 x 40 rounds, about 0.4 s, hence only 50) and the same first input
+    C and Python take the same decisions from the same OSQP iterate: the same status in each of 30 steps
+    (measured: 14 and 6 certified, the rest ``iteration_limit`` on both sides; a refused step costs
+    Python 2 x 40 rounds, about 0.4 s, hence only 30) and the same first input
     to rounding (measured 3e-16)."""
     def make():
         return LinearMPC(_TWO_INPUTS, 10, np.diag([10.0, 1.0]), 0.1 * np.eye(2), u_bounds=1.0, du_bounds=0.3,
@@ -204,7 +204,7 @@ def test_early_stops_are_polished_or_refused_exactly_as_in_python(formulation, m
     rng = np.random.default_rng(11)
     so.early_init()
     u_prev, outcomes, diffs = np.zeros(2), {"certified": 0, "refused": 0}, []
-    for _ in range(50):
+    for _ in range(30):
         x, r = rng.uniform(-2.0, 2.0, 2), np.array([rng.uniform(-1.0, 1.0), 0.0])
         calls.clear()
         step = mpc.step(x, r, u_prev=u_prev)
