@@ -43,7 +43,7 @@ from fishocp.sim.channels import ChannelSpec
 from fishocp.sim.integrators import Method, step_function
 from fishocp.sim.sensors import PositionNoise, as_noise, heading_from_positions
 
-__all__ = ["LoopController", "LoopSettings", "SubTaskWindow", "RunTrace", "run_loop", "HeadingHold"]
+__all__ = ["LoopController", "LoopSettings", "camera_step", "SubTaskWindow", "RunTrace", "run_loop", "HeadingHold"]
 
 
 class HeadingHold(enum.StrEnum):
@@ -78,6 +78,34 @@ class SubTaskWindow:
     end: float
     psi_d: float
     rate: float | None = None
+
+
+_STEPS: dict[tuple[str, str, int], ca.Function] = {}
+"""RK2 camera-period steps of :class:`Fish2D` plants, by the exact text of (parameters, period, sub-steps)."""
+_STEPS_LIMIT = 64
+"""Steps kept at most (a sweep over many plants clears the cache rather than growing it)."""
+
+
+def camera_step(model: Any, camera_period: float, substeps: int) -> ca.Function:
+    """The RK2 step of ``model`` over one camera period (Sec. 4.2.3), built once per plant.
+
+    Building it costs about 9 ms (CasADi expressions of Eq. 3.8/3.29 and the thrust coefficients
+    of Eq. 3.16 from the EBT force), once per ``SteeringScenario.settings()`` call before; the
+    Function is immutable and depends only on the parameters of a :class:`Fish2D`, the period
+    (s) and the sub-steps, so a :class:`Fish2D` plant (exactly that class) is cached on their
+    ``repr`` -- exact: it tells ``0.1`` from ``0.1 + 1e-17``, ``-0.0`` from ``0.0`` and ``2`` from
+    ``2.0``.  Any other model gets a new step at every call.
+    """
+    if type(model) is not Fish2D:
+        return step_function(model, camera_period, Method.RK2, substeps)
+    key = (repr(model.params), float(camera_period).hex(), int(substeps))
+    step = _STEPS.get(key)
+    if step is None:
+        step = step_function(model, camera_period, Method.RK2, substeps)
+        if len(_STEPS) >= _STEPS_LIMIT:
+            _STEPS.clear()
+        _STEPS[key] = step
+    return step
 
 
 @dataclass(frozen=True)
@@ -124,8 +152,7 @@ class LoopSettings:
     def __post_init__(self) -> None:
         object.__setattr__(self, "heading_hold", HeadingHold(self.heading_hold))
         as_noise(self.position_noise)
-        step = step_function(self.model, 1.0 / self.camera_rate, Method.RK2, self.substeps)
-        object.__setattr__(self, "_step", step)
+        object.__setattr__(self, "_step", camera_step(self.model, 1.0 / self.camera_rate, self.substeps))
 
     @property
     def noise(self) -> PositionNoise:
