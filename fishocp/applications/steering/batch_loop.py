@@ -38,7 +38,7 @@ from fishocp.sim.channels import ChannelSpec
 from fishocp.sim.channels_batch import BatchChannel
 from fishocp.sim.exact import clip, ieee_remainder
 from fishocp.sim.kernel import PlantKernel, compile_kernel
-from fishocp.sim.sensors import PositionNoise
+from fishocp.sim.sensors import NoiseLaw, PositionNoise
 
 from .loop import HeadingHold, LoopSettings, RunTrace, SubTaskWindow
 
@@ -107,6 +107,17 @@ class BatchTrace:
                         subtask=self.subtask.copy(), xy=xy, mirror_gap=self.mirror_gap[r].copy(), extras=extras)
 
 
+def _noise_draws(noise: PositionNoise, gens: Sequence[np.random.Generator]) -> list[Callable[..., Any]]:
+    """Each run's ``noise.unit(g, out=...)`` as the generator's own bound method (the same draws, no wrapper call).
+
+    At every camera period of a lossy channel the runs draw their noise one by one (their streams
+    interleave it with the loss draws); the wrapper was about a quarter of that loop's cost.
+    """
+    if noise.law is NoiseLaw.UNIFORM:
+        return [g.random for g in gens]
+    return [g.standard_normal for g in gens]
+
+
 def draw_noise_blocks(gens: Sequence[np.random.Generator], samples: int, per: int,
                       noise: PositionNoise | None = None) -> np.ndarray:
     """All camera noise of runs over a channel that draws nothing: (R, 2 + 2 samples per) unscaled draws.
@@ -165,6 +176,10 @@ def run_loop_batch(factory: Callable[[], Any], settings: LoopSettings, windows: 
     if ch.random:
         Z = None
         first = np.array([noise.unit(g, 2) for g in gens]).reshape(R, 2).T  # (2, R)
+        draw = _noise_draws(noise, gens)
+        noise_buf = np.empty((R, 2 * per))
+        noise_rows = list(noise_buf)
+        distinct = len({id(g) for g in gens}) == R
     else:
         Z = noise_blocks if noise_blocks is not None else draw_noise_blocks(gens, n, per, noise)
         first = Z[:, 0:2].T
@@ -234,12 +249,18 @@ def run_loop_batch(factory: Callable[[], Any], settings: LoopSettings, windows: 
                 delivered = ch.send(attempt, t, None)
         if ch.random:
             # per run, in stream order: this sample's loss draws (when sending), then its camera noise
-            noise_k = np.empty((R, 2 * per))
-            for r, g in enumerate(gens):
-                if attempt is not None and attempt[r]:
-                    uniforms[r] = g.random(ch.n_uniform)
-                noise.unit(g, out=noise_k[r])
-            noise_k = noise_k.T
+            if distinct:  # the runs' streams are apart: the senders' loss draws first, then everyone's noise
+                if attempt is not None:
+                    for r in np.flatnonzero(attempt).tolist():
+                        gens[r].random(out=uniforms[r])  # ch.n_uniform draws
+                for fill, row in zip(draw, noise_rows):
+                    fill(out=row)
+            else:
+                for r, g in enumerate(gens):
+                    if attempt is not None and attempt[r]:
+                        uniforms[r] = g.random(ch.n_uniform)
+                    noise.unit(g, out=noise_rows[r])
+            noise_k = noise_buf.T
             if attempt is not None:
                 delivered = ch.send(attempt, t, uniforms)
         else:
