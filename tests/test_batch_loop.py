@@ -290,3 +290,52 @@ def test_table_4_1_mpc_number(root):
     assert result["mse_total"] == pytest.approx(0.03116892, abs=5e-9)
     assert result["triggers"] == pytest.approx(11.4)
     assert result["bias_violations"] == 0.0
+
+
+class _Recorder:
+    """A generator that logs the kind of every value drawn ('n' normal, 'u' uniform), in order."""
+
+    def __init__(self, seed):
+        self.g, self.log = np.random.default_rng(seed), []
+
+    def standard_normal(self, size=None, out=None):
+        values = self.g.standard_normal(size, out=out) if out is not None else self.g.standard_normal(size)
+        self.log += ["n"] * int(np.size(values))
+        return values
+
+    def random(self, size=None, out=None):
+        values = self.g.random(size, out=out) if out is not None else self.g.random(size)
+        self.log += ["u"] * int(np.size(values))
+        return values
+
+
+@pytest.mark.parametrize("channel", ["bernoulli", "gilbert_elliott", "composite"])
+def test_lossy_batch_draws_each_run_in_the_per_run_order(channel):
+    """Every run's stream, value by value: the batch draws what run_loop draws, in the same order."""
+    make = ControllerSpec(kind="petc", sigma=0.1).factory()
+    settings, windows = SCENARIO.settings(), SCENARIO.windows()
+    batch = [_Recorder([9, 0, r]) for r in range(3)]
+    run_loop_batch(make, settings, windows, CHANNELS[channel], batch)
+    for r, rec in enumerate(batch):
+        alone = _Recorder([9, 0, r])
+        run_loop(make(), settings, windows, CHANNELS[channel], alone)
+        assert rec.log == alone.log and "u" in rec.log
+
+
+def test_lossy_batch_with_a_shared_generator_keeps_the_interleaved_order():
+    """One generator object for every run: each sending run's loss draw comes right before its own noise."""
+    shared = _Recorder(4)
+    run_loop_batch(ControllerSpec(kind="pid").factory(), SCENARIO.settings(), SCENARIO.windows(),
+                   ChannelSpec("lossy", rate=2.0, loss=0.3), [shared, shared])
+    text = "".join(shared.log)
+    assert "un" in text and "uu" not in text
+
+
+@pytest.mark.parametrize("channel", ["bernoulli", "composite"])
+def test_uniform_noise_over_a_lossy_channel(channel):
+    from fishocp.sim.sensors import PositionNoise
+
+    settings = LoopSettings(model=Fish2D(Fish2DParams.seed_eq_3_29()), position_noise=PositionNoise(law="uniform",
+                                                                                                    bound=0.02))
+    assert compare(ControllerSpec(kind="petc").factory(), settings, SCENARIO.windows(), CHANNELS[channel],
+                   [[5, 1, r] for r in range(2)]) <= TOL
