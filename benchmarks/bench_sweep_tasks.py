@@ -122,9 +122,9 @@ def main() -> None:
         print(f"{c:5d} {tasks:5d}  {1e3 * d / total:7.4f}  ({1e3 * rest[('direct', c)] / total:.4f})  "
               f"{1e3 * s / total:7.4f}  ({1e3 * rest[('sweep', c)] / total:.4f})  {1e3 * own / total:7.4f}  "
               f"{100 * own / d:8.1f} %  {s / best:10.3f}")
-    print(f"reps of the sweep's CPU per chunk, s: " + "; ".join(f"{c}: {[round(v, 2) for v in cpu[('sweep', c)]]}"
+    print("reps of the sweep's CPU per chunk, s: " + "; ".join(f"{c}: {[round(v, 2) for v in cpu[('sweep', c)]]}"
                                                               for c in chunks))
-    print(f"reps of the direct CPU per chunk, s: " + "; ".join(f"{c}: {[round(v, 2) for v in cpu[('direct', c)]]}"
+    print("reps of the direct CPU per chunk, s: " + "; ".join(f"{c}: {[round(v, 2) for v in cpu[('direct', c)]]}"
                                                              for c in chunks))
     cluster = c1.cluster
     c1.close()
