@@ -13,6 +13,9 @@ from pathlib import Path
 from typing import ClassVar
 
 import pytest
+from hypothesis import given
+from hypothesis import settings as hsettings
+from hypothesis import strategies as st
 
 import fishocp
 from fishocp import ConfigError, ProblemError
@@ -22,6 +25,7 @@ from fishocp.core.registry import kinds, register_backend
 from fishocp.core.solution import Solution, SolveStats
 from fishocp.core.status import Status
 from fishocp.sim.channels import ChannelSpec
+from fishocp.sweep.runner import DEFAULT_CHUNK, MAX_DEFAULT_CHUNK, TARGET_TASKS, default_chunk, plan
 from fishocp.sweep.spec import SweepSpec, apply_overrides, derived_seed, parse_set
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -118,6 +122,34 @@ def test_resume_skips_finished_and_redoes_partial(tmp_path):
     assert _rows(again).equals(_rows(first))
     with pytest.raises(ConfigError, match="another sweep"):
         fishocp.sweep(SMALL, over={"controllers.0.sigma": [0.3]}, out=out)
+
+
+def test_resuming_with_another_chunk_names_the_one_to_give(tmp_path):
+    fishocp.sweep(SMALL, over={"controllers.0.sigma": [0.1]}, runs=2, chunk=1, workers=1, out=tmp_path / "o")
+    with pytest.raises(ConfigError, match="tasks of 1 runs: give chunk = 1"):
+        fishocp.sweep(SMALL, over={"controllers.0.sigma": [0.1]}, runs=2, chunk=2, workers=1, out=tmp_path / "o")
+
+
+@pytest.mark.parametrize(("points", "runs", "chunk"), [(20, 500, 1000), (4, 2000, 1000), (1, 64_000, 2000),
+                                                       (1, 100_000, 3000), (20, 10_000, 5000), (1, 10**7, 5000)])
+def test_default_chunk(points, runs, chunk):
+    assert default_chunk(points, runs) == chunk
+
+
+@hsettings(max_examples=200, deadline=None)
+@given(points=st.integers(1, 10_000), runs=st.integers(1, 10**6))
+def test_default_chunk_keeps_tasks_between_the_bounds_and_enough_of_them(points, runs):
+    chunk = default_chunk(points, runs)
+    assert DEFAULT_CHUNK <= chunk <= MAX_DEFAULT_CHUNK and chunk % 500 == 0
+    tasks = points * -(-runs // chunk)
+    assert tasks >= min(TARGET_TASKS, points * -(-runs // DEFAULT_CHUNK))   # as many as tasks of 1000, up to 32
+
+
+def test_plan_without_chunk_uses_the_default_and_records_it():
+    sweep_plan = plan(SMALL, SweepSpec({"controllers.0.sigma": [0.1]}, runs=64_000))
+    assert [t.last_run - t.first_run for t in sweep_plan.tasks] == [2000] * 32
+    assert sweep_plan.manifest["chunk"] == 2000 and sweep_plan.total_units == 64_000
+    assert len(plan(SMALL, SweepSpec({"controllers.0.sigma": [0.1]}, runs=64_000), chunk=1000).tasks) == 64
 
 
 def test_lazy_dataset(tmp_path):

@@ -10,7 +10,7 @@
     runs = 100                           # Monte Carlo runs per point (scenarios)
     seeds = "common"                     # or "independent"
     metric = "mse_total"                 # summarised and plotted
-    chunk = 1000                         # runs per task (steering scenarios)
+    chunk = 2000                         # runs per task (steering scenarios; default 1000-5000, ~32 tasks)
     group = 10                           # points per task (solved problems, warm-started along it)
     warm_start = true
 

@@ -7,6 +7,7 @@ part files are missing run on Dask and their rows are written as they finish.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -19,12 +20,33 @@ from fishocp.core.problem import Scenario
 from .spec import Mode, SeedMode, SweepPoint, SweepSpec, apply_overrides
 from .tasks import Job, Task
 
-__all__ = ["SweepPlan", "SweepRun", "plan", "execute", "sweep", "DEFAULT_CHUNK", "DEFAULT_GROUP"]
+__all__ = ["SweepPlan", "SweepRun", "plan", "execute", "sweep", "DEFAULT_CHUNK", "DEFAULT_GROUP",
+           "MAX_DEFAULT_CHUNK", "TARGET_TASKS", "default_chunk"]
 
 DEFAULT_CHUNK = 1000
-"""Runs per task of a steering scenario (a batch of the batched closed loop)."""
+"""Fewest runs per task of a steering scenario when no ``chunk`` is given (a batch of the batched closed loop)."""
+MAX_DEFAULT_CHUNK = 5000
+"""Most runs per task when no ``chunk`` is given (about 75 MB of batch arrays for a 25-s scenario)."""
+TARGET_TASKS = 32
+"""Tasks a steering sweep without a given ``chunk`` is cut into, at least (progress in steps of ~3 %, work for
+up to 32 workers), as long as tasks stay within [:data:`DEFAULT_CHUNK`, :data:`MAX_DEFAULT_CHUNK`] runs."""
 DEFAULT_GROUP = 10
 """Points per task of a solved problem (warm-started one from the next)."""
+
+
+def default_chunk(points: int, runs: int) -> int:
+    """Runs per task of a steering sweep of ``points`` points x ``runs`` runs when no ``chunk`` is given.
+
+    The batched closed loop has a cost per batch (about 0.1 s for the 25-s PETC step: numpy's
+    per-call cost of the plant kernel and controllers, whatever the batch size) besides its cost per
+    run, and a task adds Dask's and the part file's (about 20 ms), so larger tasks are cheaper per run
+    (benchmarks/RESULTS.md, sweep section: 1000 -> 2000 -> 5000 runs per task).  The default is
+    ``points * runs / TARGET_TASKS`` rounded down to a multiple of 500, within
+    [:data:`DEFAULT_CHUNK`, :data:`MAX_DEFAULT_CHUNK`]: small sweeps keep tasks of 1000 runs (the
+    previous fixed default) and at least :data:`TARGET_TASKS` tasks where tasks of 1000 give as many.
+    """
+    per = math.floor(points * runs / TARGET_TASKS / 500) * 500
+    return min(MAX_DEFAULT_CHUNK, max(DEFAULT_CHUNK, per))
 
 
 def _is_steering(problem: Any) -> bool:
@@ -86,7 +108,8 @@ def plan(problem: Any, spec: SweepSpec, *, solver: str | None = None, options: M
     solver, options
         Backend and options of a solved problem (default: the problem's best backend).
     chunk
-        Runs per task of a steering scenario (default :data:`DEFAULT_CHUNK`).
+        Runs per task of a steering scenario (default :func:`default_chunk`: 1000 to 5000 runs,
+        about :data:`TARGET_TASKS` tasks).
     group
         Points per task of a solved problem (default :data:`DEFAULT_GROUP`).
     warm_start
@@ -121,7 +144,7 @@ def plan(problem: Any, spec: SweepSpec, *, solver: str | None = None, options: M
         parse_options(backend.options, {**profile, **(options or {})}, where=f"solver {backend.name!r}")
     elif is_scenario and (solver not in (None, "simulate") or options):
         raise ConfigError(f"{type(problem).__name__} is a scenario: it takes no solver or solver options")
-    chunk = chunk or DEFAULT_CHUNK
+    chunk = chunk or default_chunk(len(points), spec.runs)
     group = group or DEFAULT_GROUP
     tasks: list[Task] = []
     units: dict[str, int] = {}

@@ -106,9 +106,12 @@ class Store:
                 raise ConfigError(f"--out {self.root}: unreadable {MANIFEST} ({exc})") from exc
             if old.get("fingerprint") != self.manifest["fingerprint"]:
                 self.close()
+                chunk = old.get("chunk")
+                hint = (f" (it was cut into tasks of {chunk} runs: give chunk = {chunk} to resume it)"
+                        if chunk is not None and chunk != self.manifest.get("chunk") else "")
                 raise ConfigError(f"--out {self.root} holds another sweep (of {old.get('file') or old.get('kind')!r}, "
-                                  f"keys {list(old.get('spec', {}).get('over', {}))}); use a new directory to start "
-                                  "this one, or the same arguments to resume that one")
+                                  f"keys {list(old.get('spec', {}).get('over', {}))}){hint}; use a new directory to "
+                                  "start this one, or the same arguments to resume that one")
         else:
             others = [p.name for p in self.root.iterdir() if p.name not in (".lock", ROWS)]
             if others or (self.rows.exists() and any(self.rows.iterdir())):
