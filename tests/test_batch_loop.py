@@ -339,3 +339,19 @@ def test_uniform_noise_over_a_lossy_channel(channel):
                                                                                                     bound=0.02))
     assert compare(ControllerSpec(kind="petc").factory(), settings, SCENARIO.windows(), CHANNELS[channel],
                    [[5, 1, r] for r in range(2)]) <= TOL
+
+
+def test_plant_kernels_are_cached_per_plant_and_bounded(monkeypatch):
+    import fishocp.applications.steering.batch_loop as bl
+
+    monkeypatch.setattr(bl, "_KERNELS", {})
+    monkeypatch.setattr(bl, "_KERNELS_LIMIT", 2)
+    plants = [Fish2DParams.seed_eq_3_29().replace(u_bar=u) for u in (0.15, 0.175, float(np.nextafter(0.175, 1)))]
+    kernels = [plant_kernel(LoopSettings(model=Fish2D(p))) for p in plants]
+    assert len(bl._KERNELS) <= 2 and len({id(k) for k in kernels}) == 3     # the last ulp is another plant
+    assert plant_kernel(LoopSettings(model=Fish2D(plants[2]))) is kernels[2]
+    x = [np.full(3, v) for v in (0.0, 0.1, 0.0, 0.01, 0.3, 0.05)]
+    for p, k in zip(plants, kernels):
+        step = LoopSettings(model=Fish2D(p))._step
+        out = np.asarray(step(np.array([v[0] for v in x]), np.array([2.0, 0.2])))
+        assert np.array_equal(np.array([s[0] for s in k.run(x, [np.full(3, 2.0), np.full(3, 0.2)], 1)[-1]]), out.ravel())

@@ -46,25 +46,30 @@ __all__ = ["BatchTrace", "run_loop_batch", "draw_noise_blocks", "plant_kernel"]
 
 _TWO_PI = 2 * math.pi
 _KERNELS: dict[Any, PlantKernel] = {}
+_KERNELS_LIMIT = 64
+"""Kernels kept at most (a sweep over many plants clears the cache rather than growing it)."""
 
 
 def plant_kernel(settings: LoopSettings) -> PlantKernel:
     """The numpy kernel of ``settings``' camera-period step (RK2 sub-steps), cached.
 
-    The cache key is what defines the step Function -- model class, its (frozen) parameters,
-    camera period and sub-steps -- so that every ``SteeringScenario.settings()`` call reuses
-    it; a model without hashable ``params`` is cached by its Function object.
+    The cache key is what defines the step Function -- model class, the exact text (``repr``) of its
+    parameters, camera period and sub-steps, as for :func:`~fishocp.applications.steering.loop.camera_step`
+    -- so that every ``SteeringScenario.settings()`` call reuses it; a model without ``params`` is
+    cached by its Function object.
     """
     model = settings.model
     step = settings._step
     try:
-        key: Any = (type(model), model.params, 1.0 / settings.camera_rate, settings.substeps)
-        hash(key)
-    except (AttributeError, TypeError):
+        key: Any = (type(model), repr(model.params), float(1.0 / settings.camera_rate).hex(), settings.substeps)
+    except AttributeError:
         key = ("function", id(step), step)
     kernel = _KERNELS.get(key)
     if kernel is None:
-        kernel = _KERNELS[key] = compile_kernel(step)
+        kernel = compile_kernel(step)
+        if len(_KERNELS) >= _KERNELS_LIMIT:
+            _KERNELS.clear()
+        _KERNELS[key] = kernel
     return kernel
 
 
