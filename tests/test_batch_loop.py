@@ -290,3 +290,68 @@ def test_table_4_1_mpc_number(root):
     assert result["mse_total"] == pytest.approx(0.03116892, abs=5e-9)
     assert result["triggers"] == pytest.approx(11.4)
     assert result["bias_violations"] == 0.0
+
+
+class _Recorder:
+    """A generator that logs the kind of every value drawn ('n' normal, 'u' uniform), in order."""
+
+    def __init__(self, seed):
+        self.g, self.log = np.random.default_rng(seed), []
+
+    def standard_normal(self, size=None, out=None):
+        values = self.g.standard_normal(size, out=out) if out is not None else self.g.standard_normal(size)
+        self.log += ["n"] * int(np.size(values))
+        return values
+
+    def random(self, size=None, out=None):
+        values = self.g.random(size, out=out) if out is not None else self.g.random(size)
+        self.log += ["u"] * int(np.size(values))
+        return values
+
+
+@pytest.mark.parametrize("channel", ["bernoulli", "gilbert_elliott", "composite"])
+def test_lossy_batch_draws_each_run_in_the_per_run_order(channel):
+    """Every run's stream, value by value: the batch draws what run_loop draws, in the same order."""
+    make = ControllerSpec(kind="petc", sigma=0.1).factory()
+    settings, windows = SCENARIO.settings(), SCENARIO.windows()
+    batch = [_Recorder([9, 0, r]) for r in range(3)]
+    run_loop_batch(make, settings, windows, CHANNELS[channel], batch)
+    for r, rec in enumerate(batch):
+        alone = _Recorder([9, 0, r])
+        run_loop(make(), settings, windows, CHANNELS[channel], alone)
+        assert rec.log == alone.log and "u" in rec.log
+
+
+def test_lossy_batch_with_a_shared_generator_keeps_the_interleaved_order():
+    """One generator object for every run: each sending run's loss draw comes right before its own noise."""
+    shared = _Recorder(4)
+    run_loop_batch(ControllerSpec(kind="pid").factory(), SCENARIO.settings(), SCENARIO.windows(),
+                   ChannelSpec("lossy", rate=2.0, loss=0.3), [shared, shared])
+    text = "".join(shared.log)
+    assert "un" in text and "uu" not in text
+
+
+@pytest.mark.parametrize("channel", ["bernoulli", "composite"])
+def test_uniform_noise_over_a_lossy_channel(channel):
+    from fishocp.sim.sensors import PositionNoise
+
+    settings = LoopSettings(model=Fish2D(Fish2DParams.seed_eq_3_29()), position_noise=PositionNoise(law="uniform",
+                                                                                                    bound=0.02))
+    assert compare(ControllerSpec(kind="petc").factory(), settings, SCENARIO.windows(), CHANNELS[channel],
+                   [[5, 1, r] for r in range(2)]) <= TOL
+
+
+def test_plant_kernels_are_cached_per_plant_and_bounded(monkeypatch):
+    import fishocp.applications.steering.batch_loop as bl
+
+    monkeypatch.setattr(bl, "_KERNELS", {})
+    monkeypatch.setattr(bl, "_KERNELS_LIMIT", 2)
+    plants = [Fish2DParams.seed_eq_3_29().replace(u_bar=u) for u in (0.15, 0.175, float(np.nextafter(0.175, 1)))]
+    kernels = [plant_kernel(LoopSettings(model=Fish2D(p))) for p in plants]
+    assert len(bl._KERNELS) <= 2 and len({id(k) for k in kernels}) == 3     # the last ulp is another plant
+    assert plant_kernel(LoopSettings(model=Fish2D(plants[2]))) is kernels[2]
+    x = [np.full(3, v) for v in (0.0, 0.1, 0.0, 0.01, 0.3, 0.05)]
+    for p, k in zip(plants, kernels):
+        step = LoopSettings(model=Fish2D(p))._step
+        out = np.asarray(step(np.array([v[0] for v in x]), np.array([2.0, 0.2])))
+        assert np.array_equal(np.array([s[0] for s in k.run(x, [np.full(3, 2.0), np.full(3, 0.2)], 1)[-1]]), out.ravel())
