@@ -114,6 +114,23 @@ def test_cli_scenario_controller_and_model(tmp_path, root):
     assert res.exit_code == 0 and (tmp_path / "bcd" / "bcd.h").exists()
 
 
+def test_cli_linear_mpc_scenario_is_its_controller(tmp_path, root):
+    """A ``linear_mpc`` problem file generates its LinearMPC (horizon 20 of the file, one input, three
+    states, rate bound and polish), the same library as ``export_c(scenario.controller())``."""
+    from fishocp.io.problem_files import read_problem_file
+
+    path = root / "problems" / "steering_linear_mpc.toml"
+    res = runner.invoke(app, ["codegen", str(path), "--out", str(tmp_path / "mpc"), "--json"])
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.output)
+    assert out["kind"] == "mpc"
+    manifest = json.loads((tmp_path / "mpc" / MANIFEST_NAME).read_text())
+    assert manifest["info"]["description"] == "LinearMPC (sparse, horizon 20, 3 states, 1 inputs)"
+    assert manifest["info"]["polish"]["kkt_dimension"] > 0
+    fishocp.export_c(read_problem_file(path).problem.controller(), tmp_path / "direct")
+    assert _files(tmp_path / "mpc") == _files(tmp_path / "direct")
+
+
 # ------------------------------------------------------------------ solution.export_c through the core registry
 def _files(directory):
     return {p.relative_to(directory).as_posix(): p.read_bytes() for p in sorted(directory.rglob("*")) if p.is_file()}

@@ -5,6 +5,8 @@
 * a steering scenario: one of its ``[[controllers]]`` (``--controller NAME|INDEX``; PETC
   robot and remote side, OSFC, PID, AHC, or the event-triggered MPC through OSQP), with the
   scenario's servo bound;
+* a ``linear_mpc`` scenario: its :class:`~fishocp.LinearMPC` (the QP through OSQP, with the
+  polish of soft-box steps);
 * a problem with a CasADi model (the BCD problems): the model's dynamics and RK4 step.
 
 Exit codes: 0 written, 2 bad input (unreadable file, a failed design, a kind that cannot
@@ -73,6 +75,8 @@ def codegen_target(path: str | Path, *, controller: str | None = None, gain_set:
         if entry.kind is ControllerKind.MPC:
             return entry.mpc(), {}
         return entry.factory()(), {"u_max": bound}
+    if getattr(type(problem), "kind", "") == "linear_mpc":  # a LinearMPC scenario: its controller, through OSQP
+        return problem.controller(), {}
     model = getattr(problem, "model", None)
     if model is not None and hasattr(model, "f") and hasattr(model, "state_names"):
         return model, {}

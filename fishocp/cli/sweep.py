@@ -62,7 +62,7 @@ def sweep(
     seeds: Annotated[str | None, typer.Option(help="common (same noise at every point) or independent (a derived seed per point)")] = None,
     workers: Annotated[int | None, typer.Option(help="Workers of the embedded Dask cluster (default: the cores available)")] = None,
     scheduler: Annotated[str | None, typer.Option(help="Address of an existing Dask scheduler, tcp://HOST:PORT")] = None,
-    chunk: Annotated[int | None, typer.Option(help="Runs per task (steering scenarios; default 1000)")] = None,
+    chunk: Annotated[int | None, typer.Option(help="Runs per task (steering scenarios; default: a 32nd of all runs, multiple of 500, 1000-5000)")] = None,
     group: Annotated[int | None, typer.Option(help="Points per task of solved problems (warm-started along it; default 10)")] = None,
     no_warm_start: Annotated[bool, typer.Option("--no-warm-start", help="Solve every point cold")] = False,
     solver: Annotated[str | None, typer.Option(help="Backend or solver profile for solved problems (overrides the file)")] = None,
