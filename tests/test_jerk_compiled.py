@@ -156,6 +156,13 @@ def test_kernel_refuses_wrong_buffers() -> None:
         ro = np.empty(n)
         ro.flags.writeable = False
         kernel.solve_rows(*cols, ro, *outs[1:])
+    row = (0.0, 0.3, 0.1, 1.0, 0.1, 0.0, 1.0, 0.8, -0.8, 0.5, -0.5)
+    with pytest.raises(ValueError, match="out"):
+        kernel.solve_one(np.empty(23), *row)
+    with pytest.raises(TypeError, match="11 floats"):
+        kernel.solve_one(np.empty(24), *row[:10])
+    with pytest.raises(TypeError):
+        kernel.solve_one(np.empty(24), *row[:10], "x")
 
 
 def test_broadcast_bounds_are_the_full_columns() -> None:

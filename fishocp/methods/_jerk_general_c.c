@@ -242,37 +242,31 @@ static PyObject *py_solve_rows(PyObject *Py_UNUSED(self), PyObject *args)
     Py_RETURN_NONE;
 }
 
-/* solve_one(p0, v0, a0, pf, vf, af, J, vmax, vmin, amax, amin) -> (kind, code, final_time, values): one
- * row of solve_rows from eleven floats (validated by the caller); values is a tuple of 18 floats, the
- * durations (7), jerks (7), brake durations (2) and brake jerks (2).  The same general_row as solve_rows:
- * equal numbers. */
+/* solve_one(out, p0, v0, a0, pf, vf, af, J, vmax, vmin, amax, amin) -> (kind, code, final_time): one row of
+ * solve_rows from eleven floats (validated by the caller) into out, a writable float64 buffer of 24 values:
+ * the start and target states (6), durations (7), jerks (7), brake durations (2) and brake jerks (2).  The
+ * same general_row as solve_rows: equal numbers. */
 static PyObject *py_solve_one(PyObject *Py_UNUSED(self), PyObject *const *args, Py_ssize_t nargs)
 {
-    if (nargs != 11) {
-        PyErr_SetString(PyExc_TypeError, "solve_one() takes 11 floats");
+    if (nargs != 12) {
+        PyErr_SetString(PyExc_TypeError, "solve_one() takes an output buffer and 11 floats");
         return NULL;
     }
     double in[11];
     for (int k = 0; k < 11; k++) {
-        in[k] = PyFloat_AsDouble(args[k]);
+        in[k] = PyFloat_AsDouble(args[k + 1]);
         if (in[k] == -1.0 && PyErr_Occurred())
             return NULL;
     }
-    double final_time, x[18];
-    int8_t code;
-    const int kind = general_row(in, &final_time, &code, x, x + 7, x + 14, x + 16);
-    PyObject *values = PyTuple_New(18);
-    if (values == NULL)
+    Py_buffer view;
+    if (get_array(args[0], &view, 1, "d", 24, 0, "out") < 0)
         return NULL;
-    for (int k = 0; k < 18; k++) {
-        PyObject *v = PyFloat_FromDouble(x[k]);
-        if (v == NULL) {
-            Py_DECREF(values);
-            return NULL;
-        }
-        PyTuple_SET_ITEM(values, k, v);
-    }
-    return Py_BuildValue("(iidN)", kind, (int)code, final_time, values);
+    double *x = (double *)view.buf, final_time;
+    int8_t code;
+    memcpy(x, in, 6 * sizeof(double));
+    const int kind = general_row(in, &final_time, &code, x + 6, x + 13, x + 20, x + 22);
+    PyBuffer_Release(&view);
+    return Py_BuildValue("(iid)", kind, (int)code, final_time);
 }
 
 static PyMethodDef methods[] = {
@@ -283,8 +277,8 @@ static PyMethodDef methods[] = {
      "solve_rows(p0, v0, a0, pf, vf, af, J, vmax, vmin, amax, amin, final_time, code, durations, jerks, "
      "brake_durations, brake_jerks, kind): the rows of jerk_general.solve_general_batch into the outputs."},
     {"solve_one", (PyCFunction)(void (*)(void))py_solve_one, METH_FASTCALL,
-     "solve_one(p0, v0, a0, pf, vf, af, J, vmax, vmin, amax, amin) -> (kind, code, final_time, values): one row "
-     "of solve_rows; values holds the durations (7), jerks (7), brake durations (2) and brake jerks (2)."},
+     "solve_one(out, p0, v0, a0, pf, vf, af, J, vmax, vmin, amax, amin) -> (kind, code, final_time): one row "
+     "of solve_rows into out (24 float64: start and target states, durations, jerks, brake durations and jerks)."},
     {NULL, NULL, 0, NULL},
 };
 

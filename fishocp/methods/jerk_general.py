@@ -13,7 +13,7 @@ numbers).  This module validates the inputs and builds the results; the rows are
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from functools import cached_property
 
 import numpy as np
@@ -150,6 +150,14 @@ class Profile:
     brake_durations: np.ndarray = field(default_factory=lambda: np.zeros(2))
     brake_jerks: np.ndarray = field(default_factory=lambda: np.zeros(2))
 
+    @classmethod
+    def _of(cls, *values) -> Profile:
+        """A profile of all twelve fields in order, without the dataclass's per-field frozen setattr
+        (the one-row fast path; the fields are the kernel's, already checked)."""
+        prof = object.__new__(cls)
+        prof.__dict__.update(zip(_PROFILE_FIELDS, values))
+        return prof
+
     @property
     def final_time(self) -> float:
         """Duration, s (brake included)."""
@@ -223,6 +231,9 @@ class Profile:
         return sample_arcs(d, j, self.start, self.target, t, snaps, at_knots=(times, states))
 
     sample = evaluate
+
+
+_PROFILE_FIELDS = tuple(f.name for f in fields(Profile))
 
 
 @dataclass(frozen=True, eq=False)
@@ -394,12 +405,12 @@ def _solve_one_compiled(vals: tuple[float, ...]) -> Profile | None:
     """The profile of one validated row through the compiled kernel; None where the row needs the
     general path (a rest-to-rest row, whose closed form lives in numpy, or a row without a profile,
     whose message it builds)."""
-    kind, code, final_time, values = _solve_one(*vals)
+    x = np.empty(24)  # start, target, durations, jerks, brake durations and jerks: the fields are views of it
+    kind, code, final_time = _solve_one(x, *vals)
     if kind & 3 == _KIND_REST_TO_REST or not math.isfinite(final_time):
         return None
     structure = Structure.REST if kind & 3 == _KIND_REST else STRUCTURES[code]
-    x = np.array(vals[:6] + values)  # one allocation; the fields are views of it
-    return Profile(x[0:3], x[3:6], *vals[6:], structure, x[6:13], x[13:20], x[20:22], x[22:24])
+    return Profile._of(x[0:3], x[3:6], *vals[6:], structure, x[6:13], x[13:20], x[20:22], x[22:24])
 
 
 def solve_general(p0: float, v0: float, a0: float, pf: float, vf: float, af: float, jerk_max: float,
