@@ -29,9 +29,10 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from fishocp.core.errors import ProblemError
+from fishocp.core.errors import ConfigError, ProblemError
 from fishocp.core.status import Status
-from fishocp.core.validation import require_bool, require_int, require_positive
+from fishocp.core.validation import as_real_array, require_bool, require_int, require_mapping, require_positive
+from fishocp.methods.lti.matrices import weight_matrix
 from fishocp.methods.nlp import ipopt_options, nlp_status
 from fishocp.models.base import rk4_step
 from fishocp.problems.ocp_inputs import bounds_pair, read_dynamics, vector
@@ -51,20 +52,8 @@ class NonlinearPlan:
 
 
 def _weight(name: str, value: Any, n: int) -> np.ndarray:
-    if value is None:
-        return np.zeros((n, n))
-    arr = np.asarray(value, float)
-    if arr.ndim == 0:
-        arr = float(arr) * np.eye(n)
-    elif arr.ndim == 1:
-        if arr.size != n:
-            raise ProblemError(f"`{name}` given as a diagonal must have {n} entries (got {arr.size})")
-        arr = np.diag(arr)
-    if arr.shape != (n, n) or not np.all(np.isfinite(arr)):
-        raise ProblemError(f"`{name}` must be a finite {n}x{n} matrix (got shape {arr.shape})")
-    if not np.allclose(arr, arr.T) or np.linalg.eigvalsh((arr + arr.T) / 2).min() < -1e-12 * max(1.0, np.abs(arr).max()):
-        raise ProblemError(f"`{name}` must be symmetric positive semidefinite")
-    return (arr + arr.T) / 2
+    """A positive semidefinite weight (scalar x I, diagonal or n x n matrix); ``None`` is zero."""
+    return np.zeros((n, n)) if value is None else weight_matrix(name, value, n, definite=False)
 
 
 class NonlinearMPC:
@@ -189,13 +178,21 @@ class NonlinearMPC:
                                     np.full(ns * (N + 1), np.inf)])
         self._nlp = {"x": w, "p": Pm, "f": cost, "g": ca.vertcat(*g)}
         self._max_iter, self._tol = max_iter, tol
-        self._extra = dict(solver_options or {})
+        self._extra = require_mapping("solver_options", solver_options)
         base = dict(mu_strategy="monotone", acceptable_tol=1e-6, bound_relax_factor=1e-8)
         opts = ipopt_options(tol, max_iter, warm_start=True, bound_push=1e-8, mu_init=1e-4, **{**base, **self._extra})
-        self._solver = ca.nlpsol("nmpc", "ipopt", self._nlp, opts)
+        self._solver = self._nlpsol("nmpc", "ipopt", opts)
         self._cold_solver: ca.Function | None = None
         self._rti_solver: ca.Function | None = None
         self.reset()
+
+    def _nlpsol(self, name: str, plugin: str, opts: dict[str, Any]) -> ca.Function:
+        """``casadi.nlpsol`` on the NMPC's NLP; IPOPT refusing an option is a ConfigError naming it."""
+        try:
+            return ca.nlpsol(name, plugin, self._nlp, opts)
+        except RuntimeError as exc:
+            given = sorted(self._extra)
+            raise ConfigError(f"`solver_options` {given} were refused by {plugin}: {str(exc).splitlines()[-1]}") from None
 
     @staticmethod
     def _scale(name: str, value: Any, n: int, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
@@ -220,7 +217,7 @@ class NonlinearMPC:
         if r is None:
             R_ = np.zeros((N + 1, nx))
         else:
-            R_ = np.asarray(r, float)
+            R_ = as_real_array("r", r)
             if R_.shape == (nx,):
                 R_ = np.tile(R_, (N + 1, 1))
             elif R_.shape != (N + 1, nx):
@@ -228,7 +225,7 @@ class NonlinearMPC:
         if u_ref is None:
             U_ = np.zeros((N, nu))
         else:
-            U_ = np.asarray(u_ref, float)
+            U_ = as_real_array("u_ref", u_ref)
             if U_.shape == (nu,):
                 U_ = np.tile(U_, (N, 1))
             elif U_.shape != (N, nu):
@@ -250,7 +247,7 @@ class NonlinearMPC:
         (for benchmarking the warm start; the warm start is left untouched).
         """
         t0 = time.perf_counter()
-        x = np.asarray(x, float).ravel()
+        x = as_real_array("x", x).ravel()
         if x.shape != (self.nx,):
             raise ProblemError(f"`x` must have {self.nx} entries (got {x.shape})")
         R_, U_ = self._refs(r, u_ref)
@@ -289,7 +286,7 @@ class NonlinearMPC:
         if self._cold_solver is None:
             base = dict(mu_strategy="monotone", acceptable_tol=1e-6, bound_relax_factor=1e-8)
             opts = ipopt_options(self._tol, self._max_iter, **{**base, **self._extra})
-            self._cold_solver = ca.nlpsol("nmpc_cold", "ipopt", self._nlp, opts)
+            self._cold_solver = self._nlpsol("nmpc_cold", "ipopt", opts)
         return self._cold_solver
 
     def _rti(self) -> ca.Function:
@@ -300,7 +297,7 @@ class NonlinearMPC:
                     "convexify_strategy": "regularize", "tol_pr": self._tol, "tol_du": self._tol,
                     "qpsol_options": {"print_iter": False, "print_header": False, "print_info": False,
                                       "error_on_fail": False}}
-            self._rti_solver = ca.nlpsol("nmpc_rti", "sqpmethod", self._nlp, opts)
+            self._rti_solver = self._nlpsol("nmpc_rti", "sqpmethod", opts)
         return self._rti_solver
 
     def _shift(self, w: np.ndarray) -> np.ndarray:

@@ -10,7 +10,8 @@ import numpy as np
 from .errors import ProblemError
 
 __all__ = ["require_finite", "require_positive", "require_nonnegative", "require_in", "require_real", "require_int",
-           "require_bool", "require_multiple", "as_real_array", "require_size", "MAX_STEPS", "MAX_SAMPLES"]
+           "require_bool", "require_multiple", "as_real_array", "require_size", "require_choice", "require_names",
+           "require_mapping", "MAX_STEPS", "MAX_SAMPLES"]
 
 MAX_STEPS = 50_000_000
 """Largest number of integration or control steps one solve or simulation may ask for (all runs together)."""
@@ -83,6 +84,9 @@ def require_multiple(name: str, value: float, unit: float, unit_name: str, *, mi
     """
     v = require_nonnegative(name, value) if minimum <= 0 else require_positive(name, value)
     ratio = v / unit
+    if not math.isfinite(ratio):
+        raise ProblemError(f"`{name}` = {value!r} must be a whole multiple of {unit_name} = {unit!r} "
+                           "(it is too large to count)")
     count = round(ratio)
     if count < minimum or abs(ratio - count) > rtol * max(1.0, ratio):
         raise ProblemError(f"`{name}` = {value!r} must be a whole multiple of {unit_name} = {unit!r}")
@@ -102,13 +106,24 @@ def require_in(name: str, value: Any, low: float, high: float, *, closed: tuple[
 
 
 def as_real_array(name: str, value: Any, *, finite: bool = True) -> np.ndarray:
-    """A float array with no NaN (and no inf when ``finite``)."""
+    """A float array with no NaN (and no inf when ``finite``).
+
+    Complex entries, strings, booleans given as the whole value, ragged nestings and objects
+    that are not numbers are refused (numpy would drop an imaginary part with a warning and
+    turn ``True`` into 1.0).
+    """
+    if value is None or isinstance(value, (bool, np.bool_, str, bytes)):
+        raise ProblemError(f"`{name}` must be an array of real numbers (got {value!r})")
     try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
+        raw = np.asarray(value)
+        complex_entries = raw.dtype.kind == "c"
+        arr = None if complex_entries else raw.astype(float) if raw.dtype.kind != "O" else np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError) as exc:
         raise ProblemError(f"`{name}` must be an array of real numbers (got {value!r})") from exc
+    if arr is None:
+        raise ProblemError(f"`{name}` must be real (got complex entries: {value!r})")
     if np.isnan(arr).any():
-        raise ProblemError(f"`{name}` must not contain NaN")
+        raise ProblemError(f"`{name}` must have finite entries, not NaN" if finite else f"`{name}` must not contain NaN")
     if finite and not np.isfinite(arr).all():
         raise ProblemError(f"`{name}` must be finite")
     return arr
@@ -140,3 +155,45 @@ def require_size(name: str, count: float, limit: int, what: str = "steps") -> in
         raise ProblemError(f"{name} ask(s) for {shown} {what}; at most {limit} are allowed (reduce the duration, "
                            "rate or size)")
     return int(math.ceil(count))
+
+
+def require_choice(name: str, value: Any, choices: Any) -> str:
+    """One of the strings ``choices`` (an enum's values or a tuple); returns it.
+
+    Anything else -- another string, a number, an array, ``None`` -- is refused with the
+    allowed values in the message (``value in choices`` on an array would raise numpy's
+    "truth value is ambiguous").
+    """
+    allowed = [getattr(c, "value", c) for c in choices]
+    if not isinstance(value, str) or value not in allowed:
+        raise ProblemError(f"`{name}` must be one of {allowed} (got {value!r})")
+    return value
+
+
+def require_names(name: str, value: Any, size: int | None = None) -> tuple[str, ...]:
+    """A sequence of strings (signal names), ``size`` of them when given; returns a tuple.
+
+    A single string is refused (it would be read as its characters).
+    """
+    if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
+        raise ProblemError(f"`{name}` must be a list of strings (got {value!r})")
+    bad = [v for v in value if not isinstance(v, str)]
+    if bad:
+        raise ProblemError(f"`{name}` must be a list of strings (got {bad[0]!r} among {value!r})")
+    if size is not None and len(value) != size:
+        raise ProblemError(f"`{name}` must have {size} entries (got {len(value)})")
+    return tuple(value)
+
+
+def require_mapping(name: str, value: Any) -> dict[str, Any]:
+    """``None`` (empty) or a mapping with string keys (solver options by name); returns a dict copy."""
+    from collections.abc import Mapping
+
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping):
+        raise ProblemError(f"`{name}` must be a mapping of option names to values (got {value!r})")
+    bad = [k for k in value if not isinstance(k, str)]
+    if bad:
+        raise ProblemError(f"`{name}` keys must be option names (strings) (got {bad[0]!r})")
+    return dict(value)

@@ -40,7 +40,15 @@ import numpy as np
 
 from fishocp.core.errors import ConfigError, ProblemError
 from fishocp.core.problem import FILE_META_KEYS, Problem
-from fishocp.core.validation import require_bool, require_int, require_nonnegative, require_positive
+from fishocp.core.validation import (
+    require_bool,
+    require_choice,
+    require_int,
+    require_names,
+    require_nonnegative,
+    require_positive,
+)
+from fishocp.methods.lti.matrices import weight_matrix
 from fishocp.methods.min_time_ocp import MinTimeOCP
 from fishocp.methods.ocp_spec import OCPSpec
 from fishocp.methods.ocp_transcription import INTEGRATORS, METHODS, SCHEMES
@@ -163,17 +171,14 @@ class OCP(Problem):
 
     def __post_init__(self) -> None:
         require_int("intervals", self.intervals, minimum=1, maximum=100_000)
-        if self.method not in METHODS:
-            raise ProblemError(f"`method` must be one of {list(METHODS)} (got {self.method!r})")
-        if self.integrator not in INTEGRATORS:
-            raise ProblemError(f"`integrator` must be one of {list(INTEGRATORS)} (got {self.integrator!r})")
-        if self.scheme not in SCHEMES:
-            raise ProblemError(f"`scheme` must be one of {list(SCHEMES)} (got {self.scheme!r})")
+        require_choice("method", self.method, METHODS)
+        require_choice("integrator", self.integrator, INTEGRATORS)
+        require_choice("scheme", self.scheme, SCHEMES)
         require_int("degree", self.degree, minimum=1, maximum=9)
         if self.steps is not None:
             require_int("steps", self.steps, minimum=1, maximum=10_000)
         require_bool("discrete", self.discrete)
-        if self.objective not in OBJECTIVES:
+        if not isinstance(self.objective, str) or self.objective not in OBJECTIVES:
             raise ProblemError(f"`objective` must be one of {list(OBJECTIVES)} (got {self.objective!r}); "
                                "other costs go in `lagrange`, `mayer`, `Q`/`R` or `input_rate_weight`")
         require_positive("time_weight", self.time_weight)
@@ -238,6 +243,9 @@ class OCP(Problem):
         lagrange = self._lagrange(sx, su, sp, st, search)
         mayer = expression_function(self.mayer, "mayer", (sx, sp, sT), ["x", "p", "T"], scalar=True, search=search)
         path = expression_function(self.path, "path", (sx, su, sp, st), ["x", "u", "p", "t"], search=search)
+        for bounds, owner in (("path_bounds", "path"), ("terminal_bounds", "terminal")):
+            if getattr(self, bounds) is not None and getattr(self, owner) is None:
+                raise ProblemError(f"`{bounds}` given without `{owner}`: there is no constraint for them to bound")
         lbg = ubg = np.zeros(0)
         if path is not None:
             ng = path.size1_out(0)
@@ -252,12 +260,10 @@ class OCP(Problem):
         x_scale, x_offset = self._state_scale(nx, x_lb, x_ub, x0_lb, x0_ub, xf_lb, xf_ub)
         u_scale = _positive_scale("u_scale", self.u_scale, nu) if self.u_scale is not None else _scale_from(u_lb, u_ub, nu)
         p_scale = _scale_from(p_lb, p_ub, npar, fallback=p_guess)
-        names = (self.state_names or d.state_names, self.input_names or d.input_names,
-                 self.parameter_names or tuple(f"p{i}" for i in range(npar)))
-        for label, given, n in (("state_names", names[0], nx), ("input_names", names[1], nu),
-                                ("parameter_names", names[2], npar)):
-            if len(given) != n:
-                raise ProblemError(f"`{label}` must have {n} entries (got {len(given)})")
+        names = (_or_default(self.state_names, d.state_names), _or_default(self.input_names, d.input_names),
+                 _or_default(self.parameter_names, tuple(f"p{i}" for i in range(npar))))
+        names = tuple(require_names(label, given, n) for label, given, n in
+                      (("state_names", names[0], nx), ("input_names", names[1], nu), ("parameter_names", names[2], npar)))
         if self.objective == "none" and lagrange is None and mayer is None and self.input_rate_weight == 0:
             raise ProblemError("the problem has no objective: give `objective = 'min_time'`, `lagrange`, `mayer`, "
                                "`Q`/`R` or `input_rate_weight`")
@@ -275,8 +281,10 @@ class OCP(Problem):
 
     def _parameters(self, npar: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if npar == 0:
-            if self.parameters is not None and len(np.atleast_1d(self.parameters)):
+            if self.parameters is not None and (not hasattr(self.parameters, "__len__") or len(self.parameters)):
                 raise ProblemError("`parameters` given but the dynamics take no parameter p")
+            if self.p_bounds is not None:
+                raise ProblemError(f"`p_bounds` given ({self.p_bounds!r}) but the dynamics take no parameter p")
             return np.zeros(0), np.zeros(0), np.zeros(0)
         values = vector("parameters", self.parameters, npar, allow_none=False, finite=True) \
             if self.parameters is not None else None
@@ -336,9 +344,9 @@ class OCP(Problem):
 
     def _guess_function(self):
         g = self.guess
-        if g is None or g == "linear":
+        if g is None or (isinstance(g, str) and g == "linear"):
             return None
-        if g == "constant":
+        if isinstance(g, str) and g == "constant":
             def constant(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
                 s = self.spec
                 x = np.where(np.isfinite(s.x0_lb), s.x0_lb, 0.0)
@@ -440,13 +448,18 @@ def _from_toml(value: Any) -> Any:
     return value
 
 
+def _or_default(given: Any, default: tuple[str, ...]) -> Any:
+    """``default`` for names not given (``None``, ``()`` or ``[]``), else what was given (checked later)."""
+    return default if given is None or (isinstance(given, (tuple, list)) and len(given) == 0) else given
+
+
 def _size_hint(a: Any, b: Any, bounds: Any) -> int | None:
     for v in (a, b):
-        if v is not None and not np.isscalar(v):
+        if v is not None and not np.isscalar(v) and hasattr(v, "__len__"):
             return len(v)
     if bounds is not None and hasattr(bounds, "__len__") and len(bounds) == 2:
         for side in bounds:
-            if side is not None and not np.isscalar(side):
+            if side is not None and not np.isscalar(side) and hasattr(side, "__len__"):
                 return len(side)
     return None
 
@@ -488,20 +501,8 @@ def _positive_scale(name: str, value: Any, n: int) -> np.ndarray:
 
 
 def _weight(name: str, value: Any, n: int) -> np.ndarray:
-    arr = np.asarray(value, float)
-    if arr.ndim == 0:
-        arr = float(arr) * np.eye(n)
-    elif arr.ndim == 1:
-        if arr.size != n:
-            raise ProblemError(f"`{name}` given as a diagonal must have {n} entries (got {arr.size})")
-        arr = np.diag(arr)
-    if arr.shape != (n, n):
-        raise ProblemError(f"`{name}` must be {n}x{n} (got shape {arr.shape})")
-    if not np.all(np.isfinite(arr)):
-        raise ProblemError(f"`{name}` must have finite entries")
-    if not np.allclose(arr, arr.T) or np.linalg.eigvalsh((arr + arr.T) / 2).min() < -1e-12 * max(1.0, np.abs(arr).max()):
-        raise ProblemError(f"`{name}` must be symmetric positive semidefinite")
-    return (arr + arr.T) / 2
+    """A positive semidefinite tracking weight: scalar (x I), diagonal or n x n matrix."""
+    return weight_matrix(name, value, n, definite=False)
 
 
 def _reference(name: str, value: Any, t: ca.SX, n: int) -> ca.SX:

@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from fishocp.core.errors import ProblemError
-from fishocp.core.validation import require_int
+from fishocp.core.validation import require_choice, require_int
 from fishocp.models.base import Model
 
 from .integrators import Method, Simulation, check_inputs, step_function
@@ -59,8 +59,7 @@ def simulate_batch(model: Model, x0: ArrayLike, inputs: ArrayLike, dt: float,
     method = Method(method)
     if engine is None:
         engine = "casadi" if method is Method.CVODES else "numpy"
-    if engine not in ("numpy", "casadi"):
-        raise ProblemError(f"`engine` must be 'numpy' or 'casadi' (got {engine!r})")
+    require_choice("engine", engine, ("numpy", "casadi"))
     if engine == "numpy":
         if method is Method.CVODES:
             raise ProblemError("`engine` 'numpy' needs a fixed-step `method` (rk2 or rk4), not cvodes")

@@ -49,6 +49,7 @@ def step_function(model: Model, dt: float, method: Method | str = Method.RK2, su
     -----
     RK2 (Heun): ``k1 = f(x, u)``, ``k2 = f(x + h k1, u)``, ``x+ = x + h (k1 + k2) / 2``.
     """
+    require_model("model", model)
     dt = require_positive("dt", dt)
     require_int('substeps', substeps, minimum=1)
     try:
@@ -94,8 +95,17 @@ class Simulation:
     u: np.ndarray
 
 
+def require_model(name: str, model: object) -> Model:
+    """``model`` is a :class:`~fishocp.models.base.Model` (what the integrators read ``f``, ``nx``, ``nu`` of)."""
+    if not isinstance(model, Model):
+        raise ProblemError(f"`{name}` must be a fishocp Model (fishocp.models.*, or a subclass of "
+                           f"fishocp.models.base.Model) (got {type(model).__name__}: {model!r})")
+    return model
+
+
 def check_inputs(model: Model, x0: ArrayLike, inputs: ArrayLike, batched: bool) -> tuple[np.ndarray, np.ndarray]:
     """Validate ``x0`` and ``inputs`` shapes: ``(nx,)``/``(n_steps, nu)`` or batched with a leading run axis."""
+    require_model("model", model)
     x0 = as_real_array("x0", x0)
     inputs = as_real_array("inputs", inputs)
     want_x, want_u = (2, 3) if batched else (1, 2)

@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from fishocp.core.errors import ProblemError
+from fishocp.core.validation import as_real_array
 
 __all__ = ["Convention", "Matrix", "as_matrix", "matrix_tuple", "weight_matrix"]
 
@@ -69,10 +70,7 @@ def as_matrix(name: str, value: Any, shape: tuple[int, int] | None = None, *,
     ProblemError
         Not real, not finite, more than two dimensions, or the wrong shape.
     """
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ProblemError(f"`{name}` must be a real matrix (got {value!r})") from None
+    arr = as_real_array(name, value)
     if arr.ndim == 0:
         arr = arr.reshape(1, 1)
     elif arr.ndim == 1:
@@ -110,7 +108,7 @@ def weight_matrix(name: str, value: Any, size: int, *, definite: bool) -> np.nda
     ProblemError
         Wrong size, not symmetric, or not (semi)definite; the message gives the smallest eigenvalue.
     """
-    arr = np.asarray(value, dtype=float) if not isinstance(value, np.ndarray) else value.astype(float)
+    arr = as_real_array(name, value)
     if not np.isfinite(arr).all():
         raise ProblemError(f"`{name}` must have finite entries (got {value!r})")
     if arr.ndim == 0:

@@ -57,9 +57,9 @@ class GainSet:
     source: str = ""
 
     def __post_init__(self) -> None:
+        check_name("gain_sets.name", self.name)
         if not self.name:
             raise ProblemError("`gain_sets.name` must be a non-empty C identifier (got '')")
-        check_name("gain_sets.name", self.name)
         if self.K is None:
             raise ProblemError(f"`{self.name}.K` is required: the state-feedback gain (m, n) to analyse (got None)")
         object.__setattr__(self, "convention", Convention.parse(self.convention, f"{self.name}.convention"))

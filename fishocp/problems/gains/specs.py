@@ -19,7 +19,7 @@ import numpy as np
 
 from fishocp.core.errors import ProblemError
 from fishocp.core.serialize import jsonable
-from fishocp.core.validation import require_finite, require_in, require_int, require_positive
+from fishocp.core.validation import as_real_array, require_finite, require_in, require_int, require_positive
 from fishocp.methods.lti.design import continuous_spec_poles
 from fishocp.methods.lti.model import LTIModel, Matrix, as_matrix, weight_matrix
 
@@ -86,9 +86,9 @@ def _check_count(field: str, poles: tuple[complex, ...], size: int) -> None:
 
 def _canonical(field: str, value: Any) -> Any:
     """A weight as float (× I), tuple (diagonal) or tuple of tuples, with finite entries."""
-    arr = np.asarray(value, dtype=float) if not isinstance(value, bool) else None
-    if arr is None or arr.dtype.kind not in "fiu":
+    if isinstance(value, (bool, np.bool_)):
         raise ProblemError(f"`{field}` must be a real scalar, diagonal or matrix (got {value!r})")
+    arr = as_real_array(field, value, finite=False)
     if not np.isfinite(arr).all():
         raise ProblemError(f"`{field}` must have finite entries (got {value!r})")
     if arr.ndim == 0:
