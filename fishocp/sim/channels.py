@@ -267,6 +267,9 @@ class Composite(Channel):
     parts: tuple[Channel, ...] = ()
 
     def __post_init__(self) -> None:
+        if not isinstance(self.parts, (list, tuple)):
+            raise ProblemError(f"`parts` must be a sequence of channels (got {self.parts!r})")
+        object.__setattr__(self, "parts", tuple(self.parts))
         for p in self.parts:
             if not isinstance(p, Channel):
                 raise ProblemError(f"`parts` must hold channels (got {p!r})")
@@ -302,8 +305,8 @@ class ChannelSpec:
     parts: tuple[Channel, ...] = field(default=(), init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        if not self.name:
-            raise ProblemError("`channels.name` must be non-empty (got '')")
+        if not isinstance(self.name, str) or not self.name:
+            raise ProblemError(f"`channels.name` must be a non-empty string (got {self.name!r})")
         parts: list[Channel] = []
         if self.rate is not None:
             if require_finite("channels.rate", self.rate) <= 0:

@@ -154,7 +154,8 @@ class LoopMargins:
 
 
 def loop_margins(loop: LoopMatrices, m: int, dt: float) -> LoopMargins | None:
-    """Margins of the return ratio at the plant input; None for several inputs or no feedback."""
+    """Margins of the return ratio at the plant input; None for several inputs, no feedback, or a return
+    ratio too large to evaluate in floating point."""
     import warnings
 
     import control
@@ -167,6 +168,9 @@ def loop_margins(loop: LoopMatrices, m: int, dt: float) -> LoopMargins | None:
     ret = control.ss(A_o, B_o, -C_o, np.zeros((m, m)), dt)
     with warnings.catch_warnings():  # python-control warns when a margin does not exist
         warnings.simplefilter("ignore")
-        gm, pm, sm, wpc, wgc, _ = control.stability_margins(ret)
+        try:
+            gm, pm, sm, wpc, wgc, _ = control.stability_margins(ret)
+        except (np.linalg.LinAlgError, ValueError, FloatingPointError, OverflowError):
+            return None  # the return ratio overflows (gains ~1e150 and beyond): no margin is computable
     return LoopMargins(gain_margin=float(gm), phase_margin=float(pm), stability_margin=float(sm),
                        phase_crossover=float(wpc), gain_crossover=float(wgc))
