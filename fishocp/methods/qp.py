@@ -15,8 +15,9 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from fishocp.core.errors import ConfigError
+from fishocp.core.errors import ConfigError, ProblemError
 from fishocp.core.status import Status, map_status
+from fishocp.core.validation import as_real_array
 
 __all__ = ["OSQP_STATUS", "QPResult", "QPSolver", "solve_qp"]
 
@@ -94,6 +95,9 @@ class QPSolver:
 
     Raises
     ------
+    ProblemError
+        ``P``, ``q``, ``A``, ``l``, ``u`` not real, not finite (``l``, ``u`` may be infinite), of
+        sizes that do not match, or ``l > u``.
     ConfigError
         OSQP refused the data or a setting (its message is kept).
     """
@@ -101,15 +105,27 @@ class QPSolver:
     def __init__(self, P: Any, q: np.ndarray, A: Any, l: np.ndarray, u: np.ndarray, **settings: Any) -> None:
         import osqp
 
-        self.n = int(np.shape(q)[0])
-        self._P = sp.triu(sp.csc_matrix(P), format="csc")
+        q = as_real_array("q", q)
+        if q.ndim != 1:
+            raise ProblemError(f"`q` must be a vector (n,) (got shape {q.shape})")
+        self.n = n = q.shape[0]
+        P = _matrix("P", P, (n, n))
+        A = _matrix("A", A, None, columns=n)
+        m = A.shape[0]
+        l, u = (as_real_array(name, v, finite=False) for name, v in (("l", l), ("u", u)))
+        for name, v in (("l", l), ("u", u)):
+            if v.shape != (m,):
+                raise ProblemError(f"`{name}` must have one entry per row of `A`, ({m},) (got shape {v.shape})")
+        if np.any(l > u):
+            i = int(np.flatnonzero(l > u)[0])
+            raise ProblemError(f"`l`[{i}] = {l[i]!r} exceeds `u`[{i}] = {u[i]!r}")
+        self._P = sp.triu(P, format="csc")
         self._P_full = (self._P + self._P.T - sp.diags(self._P.diagonal())).tocsr()
-        self._q = np.asarray(q, float).copy()
+        self._q = q.copy()
         self._solver = osqp.OSQP()
         try:
-            self._solver.setup(self._P, self._q, sp.csc_matrix(A), np.asarray(l, float), np.asarray(u, float),
-                               **{**_DEFAULTS, **settings})
-        except (ValueError, TypeError, osqp.OSQPException) as exc:  # OSQPException carries OSQP's error code
+            self._solver.setup(self._P, self._q, A, l, u, **{**_DEFAULTS, **settings})
+        except (ValueError, TypeError, AssertionError, osqp.OSQPException) as exc:  # OSQPException: OSQP's code
             raise ConfigError(f"OSQP refused the QP or its settings: {type(exc).__name__} {exc}") from exc
         self._names = {s.value: s.name for s in osqp.SolverStatus}
 
@@ -142,6 +158,25 @@ class QPSolver:
             status = Status.SOLVER_ERROR
         y = None if res.y is None else np.asarray(res.y, float)
         return QPResult(x, y, status, native, int(res.info.iter), elapsed, objective)
+
+
+def _matrix(name: str, value: Any, shape: tuple[int, int] | None, *, columns: int | None = None) -> sp.csc_matrix:
+    """A finite real matrix, dense or scipy-sparse, of ``shape`` (or with ``columns`` columns), as CSC."""
+    if sp.issparse(value):
+        if value.dtype.kind not in "fiu":
+            raise ProblemError(f"`{name}` must be a real matrix (got a sparse matrix of dtype {value.dtype})")
+        mat = sp.csc_matrix(value, dtype=float)
+        if not np.isfinite(mat.data).all():
+            raise ProblemError(f"`{name}` must have finite entries")
+    else:
+        arr = as_real_array(name, value)
+        if arr.ndim != 2:
+            raise ProblemError(f"`{name}` must be a matrix (got shape {arr.shape})")
+        mat = sp.csc_matrix(arr)
+    want = shape if shape is not None else (mat.shape[0], columns)
+    if mat.shape != want:
+        raise ProblemError(f"`{name}` must have shape {want} (got {mat.shape})")
+    return mat
 
 
 def solve_qp(P: Any, q: np.ndarray, A: Any, l: np.ndarray, u: np.ndarray, *, x0: np.ndarray | None = None,

@@ -1,0 +1,569 @@
+"""Hostile input to the Python API of the generic pieces: only fishocp errors escape, a ProblemError
+names the field it is about, and no result says ok/optimal unless its certificate holds.
+
+Each entry point gets a valid call with one argument replaced by a drawn hostile value (wrong types,
+NaN/inf, negative/zero/huge sizes, wrong shapes, empty and ragged arrays, complex numbers, strings,
+None, booleans, mappings).  The draws are derandomised (the suite's "default" hypothesis profile);
+the per-example deadline is generous (a hostile size that makes a call run for tens of seconds is a
+finding, a loaded machine is not).  Certificates are checked against independent truths: the
+spectral radius of ``A - B K`` from numpy, the Lyapunov inequality, the closed-form minimum time of
+the double integrator.  Inputs that once escaped as raw exceptions are listed in ``REGRESSIONS``.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+import warnings
+from datetime import timedelta
+
+import casadi as ca
+import control
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+import fishocp
+from fishocp.core.errors import FishocpError, NoSolution, ProblemError
+from fishocp.core.status import Status
+
+FUZZ = settings(max_examples=40, deadline=timedelta(seconds=20), suppress_health_check=[HealthCheck.too_slow])
+FEW = settings(max_examples=12, deadline=timedelta(seconds=20), suppress_health_check=[HealthCheck.too_slow])
+
+FIXED = [None, True, False, "abc", "", "free", 0, -1, 1e308, -1e308, 1e-308, math.nan, math.inf, -math.inf, 1j,
+         [], [[]], [[1.0, 2.0], [3.0]], [1.0, "x"], [math.nan], [None, None], {"a": 1}, object(), (1.0,),
+         np.array([]), np.ones((2, 3)), np.ones((2, 2, 2)), np.array([1j, 2.0]), np.full(2, np.nan),
+         np.eye(2) * -1.0, np.int64(-3), np.float32(math.nan), b"bytes", 10**400]
+
+
+def hostile() -> st.SearchStrategy:
+    """Values no argument of the generic API should turn into a traceback."""
+    floats = st.floats(allow_nan=True, allow_infinity=True)
+    return st.one_of(
+        st.sampled_from(FIXED),
+        floats,
+        st.integers(min_value=-10**30, max_value=10**30),
+        st.text(max_size=6),
+        st.complex_numbers(allow_nan=True, allow_infinity=True),
+        st.lists(st.one_of(floats, st.none(), st.text(max_size=2), st.booleans()), max_size=4),
+        st.lists(st.lists(floats, max_size=3), max_size=3),
+        hnp.arrays(np.float64, hnp.array_shapes(min_dims=0, max_dims=3, min_side=0, max_side=4), elements=floats),
+        st.dictionaries(st.text(max_size=3), floats, max_size=2),
+    )
+
+
+def names_field(message: str, field: str, *, quoted: bool = True) -> bool:
+    """Whether a back-quoted name in ``message`` is ``field`` or a path ending/starting with it
+    (``quoted=False``: the name anywhere in the message)."""
+    for span in re.findall(r"`([^`]*)`", message) if quoted else [message]:
+        if re.search(rf"(?<![\w]){re.escape(field)}(?![\w])", span):
+            return True
+    return False
+
+
+def call_hostile(call, field: str, *, aliases: tuple[str, ...] = (), quoted: bool = True):
+    """Run ``call``; a fishocp error is fine (a ProblemError must name ``field``), anything else fails."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            return call()
+        except ProblemError as exc:
+            assert any(names_field(str(exc), f, quoted=quoted) for f in (field, *aliases)), \
+                f"ProblemError does not name `{field}`: {exc}"
+        except FishocpError:
+            pass
+    return None
+
+
+# ---------------------------------------------------------------- models the entry points share
+def _double_integrator() -> ca.Function:
+    x, u = ca.SX.sym("x", 2), ca.SX.sym("u", 1)
+    return ca.Function("f", [x, u], [ca.vertcat(x[1], u)])
+
+
+F = _double_integrator()
+A_D = np.array([[1.0, 0.1], [0.0, 1.0]])
+B_D = np.array([[0.005], [0.1]])
+DSYS = control.ss(A_D, B_D, np.eye(2), np.zeros((2, 1)), 0.1)
+
+
+# ---------------------------------------------------------------- fishocp.OCP
+OCP_BASE = dict(dynamics=F, x0=[0.0, 0.0], xf=[1.0, 0.0], u_bounds=([-1.0], [1.0]), objective="min_time",
+                intervals=10)
+OCP_FIELDS = sorted({*OCP_BASE, "x_bounds", "x0_bounds", "xf_bounds", "p_bounds", "parameters", "time_weight", "Q",
+                     "R", "reference", "input_reference", "input_rate_weight", "path", "path_bounds", "terminal",
+                     "terminal_bounds", "final_time", "time_bounds", "time_guess", "method", "integrator", "steps",
+                     "degree", "scheme", "discrete", "dt", "x_scale", "u_scale", "x_offset", "guess", "state_names",
+                     "input_names", "parameter_names", "lagrange", "mayer"})
+# a bound or weight is reported with the field it belongs to, or the field it needs
+OCP_ALIASES = {"reference": ("Q",), "input_reference": ("R",), "path_bounds": ("path",),
+               "terminal_bounds": ("terminal",), "x0": ("x_bounds", "x0_bounds"), "xf": ("x_bounds", "xf_bounds"),
+               "time_guess": ("time_bounds",), "time_bounds": ("time_guess", "final_time"),
+               "final_time": ("time_bounds",), "objective": ("final_time", "lagrange"), "discrete": ("dt",),
+               "dt": ("discrete",), "x_bounds": ("x0", "xf"), "x0_bounds": ("x0",), "xf_bounds": ("xf",),
+               "u_bounds": ("x0", "xf"), "parameters": ("p_bounds",), "p_bounds": ("parameters",),
+               "method": ("discrete",), "dynamics": ("x0", "u_bounds")}
+
+
+@FUZZ
+@given(field=st.sampled_from(OCP_FIELDS), value=hostile())
+def test_ocp_constructor(field, value):
+    call_hostile(lambda: fishocp.OCP(**{**OCP_BASE, field: value}), field, aliases=OCP_ALIASES.get(field, ()))
+
+
+OCP_GOOD = fishocp.OCP(**OCP_BASE)
+
+
+@FEW
+@given(field=st.sampled_from(["intervals", "max_iter", "tol", "refine", "solver_options"]), value=hostile())
+def test_ocp_solve_options(field, value):
+    sol = call_hostile(lambda: OCP_GOOD.solve("ipopt", **{field: value}), field)
+    if sol is not None and sol.ok:
+        assert sol.residuals().ok(1e-5), sol.residuals()
+
+
+# ---------------------------------------------------------------- NonlinearMPC
+NMPC_BASE = dict(dynamics=F, dt=0.1, horizon=4, Q=np.eye(2), R=[[1.0]], u_bounds=(-1.0, 1.0), max_iter=30)
+NMPC_FIELDS = sorted({*NMPC_BASE, "P", "R_rate", "x_bounds", "soft_x_bounds", "soft_weight", "x_scale", "u_scale",
+                      "steps", "discrete", "rti", "tol", "solver_options"})
+
+
+@FUZZ
+@given(field=st.sampled_from(NMPC_FIELDS), value=hostile())
+def test_nonlinear_mpc_constructor(field, value):
+    aliases = {"u_bounds": ("u_scale",), "x_bounds": ("x_scale",), "soft_x_bounds": ("x_scale",)}.get(field, ())
+    call_hostile(lambda: fishocp.NonlinearMPC(**{**NMPC_BASE, field: value}), field, aliases=aliases)
+
+
+NMPC = fishocp.NonlinearMPC(**NMPC_BASE)
+
+
+@FUZZ
+@given(field=st.sampled_from(["x", "r", "u_ref"]), value=hostile())
+def test_nonlinear_mpc_step(field, value):
+    args = {"x": [0.1, 0.0], "r": None, "u_ref": None, field: value}
+    step = call_hostile(lambda: NMPC.step(args["x"], args["r"], args["u_ref"]), field)
+    if step is not None and step.ok:
+        assert np.all(np.abs(step.u) <= 1.0 + 1e-9) and np.isfinite(step.u).all()
+
+
+# ---------------------------------------------------------------- LinearMPC (weights and model: shared validation)
+LMPC_BASE = dict(model=DSYS, horizon=5, Q=np.eye(2), R=[[1.0]], u_bounds=(-1.0, 1.0))
+
+
+@FUZZ
+@given(field=st.sampled_from(["model", "horizon", "Q", "R", "P", "soft_weight"]), value=hostile())
+def test_linear_mpc_model_and_weights(field, value):
+    model = LMPC_BASE["model"] if field != "model" else value
+    kw = {k: v for k, v in {**LMPC_BASE, field: value}.items() if k != "model"}
+    call_hostile(lambda: fishocp.LinearMPC(model, **kw), field, aliases=("dt",) if field == "model" else ())
+
+
+LINEAR_MPC_OPEN = "fishocp/control/linear_mpc.py (not this module's to fix): "
+
+
+@pytest.mark.parametrize("make", [
+    pytest.param(lambda: fishocp.LinearMPC(DSYS, horizon=5, Q=1.0, R=1.0, u_bounds=[1.0, "x"]), id="u_bounds-string"),
+    pytest.param(lambda: fishocp.LinearMPC(DSYS, horizon=5, Q=1.0, R=1.0, u_bounds=np.ones((2, 3))), id="u_bounds-2x3"),
+    pytest.param(lambda: fishocp.LinearMPC(DSYS, horizon=5, Q=1.0, R=1.0, du_bounds=[[1, 2], [3]]), id="du_bounds-ragged"),
+    pytest.param(lambda: fishocp.LinearMPC(DSYS, horizon=5, Q=1.0, R=1.0, x_bounds=np.ones((2, 3))), id="x_bounds-2x3"),
+    pytest.param(lambda: fishocp.LinearMPC(DSYS, horizon=5, Q=1.0, R=1.0, feedback="abc"), id="feedback-string"),
+    pytest.param(lambda: fishocp.LinearMPC(DSYS, horizon=5, Q=1.0, R=1.0).step("abc"), id="step-x-string"),
+    pytest.param(lambda: fishocp.LinearMPC(DSYS, horizon=5, Q=1.0, R=1.0).step([0.0, 0.0], {"a": 1}), id="step-r-dict"),
+])
+@pytest.mark.xfail(reason=LINEAR_MPC_OPEN + "raw ValueError/TypeError from np.asarray on bounds, feedback and step "
+                   "arguments", raises=(TypeError, ValueError), strict=False)
+def test_linear_mpc_arguments_open(make):
+    with pytest.raises(FishocpError):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            make()
+
+
+@pytest.mark.xfail(reason=LINEAR_MPC_OPEN + "a NaN measured state is solved (status iteration_limit) instead of "
+                   "refused", strict=False)
+def test_linear_mpc_nan_state_is_refused():
+    mpc = fishocp.LinearMPC(DSYS, horizon=5, Q=1.0, R=1.0, u_bounds=(-1.0, 1.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with pytest.raises(ProblemError, match="`x"):
+            mpc.step([math.nan, 0.0])
+
+
+# ---------------------------------------------------------------- gain synthesis and analysis
+def _spec(cls, base):
+    return cls, base
+
+
+SPECS = [_spec(fishocp.Poles, dict(poles=[0.5, 0.6])), _spec(fishocp.LQR, dict(Q=1.0, R=1.0, N=None)),
+         _spec(fishocp.ContinuousSpec, dict(settling_time=1.0, damping=1.0, fast_factor=5.0, tolerance=0.02)),
+         _spec(fishocp.Kalman, dict(W=1.0, V=1.0, noise="state")),
+         _spec(fishocp.TimeVaryingKalman, dict(W=1.0, V=1.0, horizon=1.0, points=5)),
+         _spec(fishocp.PartialPoles, dict(poles=[0.5], alpha=0.9)), _spec(fishocp.ContinuousPoles, dict(poles=[-1.0, -2.0])),
+         _spec(fishocp.Discretisation, dict(dt=0.1))]
+SPEC_FIELDS = [(cls, f) for cls, base in SPECS for f in base]
+
+
+@FUZZ
+@given(case=st.sampled_from(SPEC_FIELDS), value=hostile())
+def test_gain_specs(case, value):
+    cls, field = case
+    base = dict(SPECS)[cls]
+    call_hostile(lambda: cls(**{**base, field: value}), field)
+
+
+GS_FIELDS = ["model", "feedback", "observer", "integral", "reference_gain", "convention", "allow_unstable",
+             "lyapunov_Q", "name", "dt", "discretise"]
+
+
+@FUZZ
+@given(field=st.sampled_from(GS_FIELDS), value=hostile())
+def test_gain_synthesis(field, value):
+    base = dict(model=DSYS, feedback=fishocp.LQR(Q=1.0, R=1.0))
+    aliases = {"model": ("dt",), "dt": ("model",), "integral": ("feedback",), "discretise": ("model",)}.get(field, ())
+    sol = call_hostile(lambda: fishocp.GainSynthesis(**{**base, field: value}).solve(), field, aliases=aliases)
+    if sol is not None and sol.status is Status.OPTIMAL and sol.P is not None:
+        _assert_lyapunov(sol)
+
+
+@FUZZ
+@given(field=st.sampled_from(["model", "K", "L", "H", "Kd", "convention", "lyapunov_Q", "name", "dt"]),
+       value=hostile())
+def test_analyse_gains(field, value):
+    kw = {"model": DSYS, "K": [[1.0, 1.0]], field: value}
+    aliases = {"model": ("dt",), "dt": ("model",), "name": ("gain_sets.name",)}.get(field, ())
+    sol = call_hostile(lambda: fishocp.analyse_gains(**kw), field, aliases=aliases)
+    if sol is not None and getattr(sol, "P", None) is not None:
+        _assert_lyapunov(sol)
+
+
+def _assert_lyapunov(sol) -> None:
+    """A claimed Lyapunov certificate of a state-feedback loop holds: P > 0 and (A-BK)' P (A-BK) - P < 0."""
+    if sol.L is not None or sol.H is not None or sol.model.continuous:
+        return
+    A, B, _, _ = sol.model.matrices()
+    Acl = A - B @ sol.gain
+    P = np.asarray(sol.P)
+    assert np.linalg.eigvalsh((P + P.T) / 2).min() > 0
+    assert np.linalg.eigvalsh(Acl.T @ P @ Acl - P).max() < 0
+    assert np.abs(np.linalg.eigvals(Acl)).max() < 1
+
+
+matrices2 = hnp.arrays(np.float64, (2, 2), elements=st.floats(-2.0, 2.0))
+inputs2 = hnp.arrays(np.float64, (2, 1), elements=st.floats(-2.0, 2.0))
+
+
+@FUZZ
+@given(A=matrices2, B=inputs2)
+def test_lqr_is_optimal_only_with_a_stable_loop(A, B):
+    """Any (A, B), uncontrollable and unstable ones included: refused, or optimal with rho(A - BK) < 1."""
+    sys = control.ss(A, B, np.eye(2), np.zeros((2, 1)), 0.1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            sol = fishocp.GainSynthesis(model=sys, feedback=fishocp.LQR(Q=1.0, R=1.0)).solve()
+        except ProblemError as exc:
+            assert "feedback" in str(exc)
+            return
+    if sol.status is Status.OPTIMAL:
+        assert np.abs(np.linalg.eigvals(A - B @ sol.gain)).max() < 1
+        _assert_lyapunov(sol)
+    else:
+        assert not sol.ok or not sol.stable
+
+
+@FUZZ
+@given(A=matrices2, B=inputs2, K=hnp.arrays(np.float64, (1, 2), elements=st.floats(-1e3, 1e3)))
+def test_analysis_stability_matches_numpy(A, B, K):
+    sys = control.ss(A, B, np.eye(2), np.zeros((2, 1)), 0.1)
+    radius = np.abs(np.linalg.eigvals(A - B @ K)).max()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sol = fishocp.analyse_gains(sys, K)
+    if abs(radius - 1) > 1e-6:
+        assert sol.stable == (radius < 1)
+    if sol.P is not None:
+        _assert_lyapunov(sol)
+    else:
+        assert not sol.stable or radius > 1 - 1e-6
+
+
+# ---------------------------------------------------------------- identification
+_RNG = np.random.default_rng(0)
+U_ID = _RNG.standard_normal(200)
+Y_ID = np.convolve(U_ID, [0.0, 1.0, 0.5])[:200]
+
+
+@FUZZ
+@given(field=st.sampled_from(["u", "y", "order", "dt", "horizon", "feedthrough", "center"]), value=hostile())
+def test_moesp(field, value):
+    kw = {"u": U_ID, "y": Y_ID, "order": 2, "dt": 1.0, field: value}
+    aliases = {"u": ("y",), "y": ("u",), "order": ("u", "horizon"), "horizon": ("order",)}.get(field, ())
+    call_hostile(lambda: fishocp.moesp(**kw), field, aliases=aliases)
+
+
+# ---------------------------------------------------------------- simulation and channels
+def _sim_base():
+    from fishocp.models.triple_integrator import TripleIntegrator
+
+    return dict(model=TripleIntegrator(), x0=np.zeros(3), inputs=np.ones((4, 1)), dt=0.1, method="rk4", substeps=1)
+
+
+@FUZZ
+@given(field=st.sampled_from(["model", "x0", "inputs", "dt", "method", "substeps"]), value=hostile(),
+       batched=st.booleans())
+def test_simulate(field, value, batched):
+    from fishocp.sim import simulate, simulate_batch
+
+    base = _sim_base()
+    if batched:
+        base.update(x0=np.zeros((2, 3)), inputs=np.ones((2, 4, 1)))
+    run = simulate_batch if batched else simulate
+    aliases = ("inputs",) if field == "x0" else ("x0",) if field == "inputs" else ()
+    out = call_hostile(lambda: run(**{**base, field: value}), field, aliases=aliases)
+    if out is not None:
+        assert np.isfinite(out.t).all()
+
+
+def _channel_cases():
+    from fishocp.sim import channels as ch
+
+    out = []
+    for cls in (ch.ConstantRate, ch.BernoulliLoss, ch.GilbertElliott, ch.FixedDelay, ch.ChannelSpec):
+        base = {f.name: f.default for f in dataclasses.fields(cls) if f.init}
+        out += [(cls, base, f) for f in base]
+    out.append((ch.Composite, {"parts": (ch.Perfect(),)}, "parts"))
+    return out
+
+
+CHANNELS = _channel_cases()
+
+
+@FUZZ
+@given(case=st.sampled_from(range(len(CHANNELS))), value=hostile())
+def test_channels(case, value):
+    cls, base, field = CHANNELS[case]
+
+    def run():
+        made = cls(**{**base, field: value})
+        channel = made.channel() if hasattr(made, "channel") else made
+        session = channel.session(np.random.default_rng(0), 0.5)
+        return [session.send(0.5 * k) for k in range(4)]
+
+    call_hostile(run, field, aliases=(f"channels.{field}",))
+
+
+# ---------------------------------------------------------------- the QP layer (MPC and bounded least squares)
+QP_BASE = dict(P=np.eye(2), q=np.zeros(2), A=np.eye(2), l=-np.ones(2), u=np.ones(2))
+
+
+@FUZZ
+@given(field=st.sampled_from(sorted(QP_BASE)), value=hostile())
+def test_solve_qp(field, value):
+    from fishocp.methods.qp import solve_qp
+
+    res = call_hostile(lambda: solve_qp(**{**QP_BASE, field: value}), field, aliases=("A", "q"))
+    if res is not None and res.status is Status.OPTIMAL:
+        l, u = np.asarray(QP_BASE["l"] if field != "l" else value, float), np.asarray(QP_BASE["u"] if field != "u" else value, float)
+        A = np.asarray(QP_BASE["A"] if field != "A" else value, float)
+        assert np.all(A @ res.x >= l - 1e-3) and np.all(A @ res.x <= u + 1e-3)
+
+
+# ---------------------------------------------------------------- MinTimeJerk.batch / synchronized (read-only here)
+BATCH_BASE = dict(start=np.zeros(3), target=np.ones(3), jerk_max=1.0, velocity_max=1.0, acceleration_max=1.0)
+BATCH_FIELDS = [*BATCH_BASE, "start_velocity", "start_acceleration", "target_velocity", "target_acceleration",
+                "velocity_min", "acceleration_min"]
+
+
+@FUZZ
+@given(field=st.sampled_from(BATCH_FIELDS), value=hostile(), mask=st.booleans())
+def test_min_time_batch(field, value, mask):
+    kw = {**BATCH_BASE, field: value, "on_error": "mask" if mask else "raise"}
+    # the batch names its fields without back quotes ("got start (0,), target (3,)")
+    res = call_hostile(lambda: fishocp.MinTimeJerk.batch(**kw), field, aliases=tuple(BATCH_FIELDS), quoted=False)
+    if res is not None:
+        assert np.all(np.isfinite(res.final_time[res.ok]))
+
+
+JERK_OPEN = "fishocp/problems/min_time_jerk* and methods/jerk_sync.py (the lead's, read-only here): "
+_AXES = [fishocp.MinTimeJerk(0.0, 1.0, jerk_max=1.0), fishocp.MinTimeJerk(0.0, 2.0, jerk_max=1.0)]
+
+
+@pytest.mark.parametrize("make", [
+    pytest.param(lambda: fishocp.MinTimeJerk.batch(**BATCH_BASE, on_error=np.array([])), id="batch-on_error-array"),
+    pytest.param(lambda: fishocp.MinTimeJerk.synchronized(None), id="synchronized-axes-None"),
+    pytest.param(lambda: fishocp.MinTimeJerk.synchronized(3.0), id="synchronized-axes-float"),
+    pytest.param(lambda: fishocp.MinTimeJerk.synchronized(_AXES, np.ones(2)), id="synchronized-mode-array"),
+])
+@pytest.mark.xfail(reason=JERK_OPEN + "raw TypeError (axes not iterable) / ValueError (array truth value)",
+                   raises=(TypeError, ValueError), strict=False)
+def test_min_time_jerk_arguments_open(make):
+    with pytest.raises(FishocpError):
+        make()
+
+
+@FUZZ
+@given(value=hostile())
+def test_synchronized_axes_and_mode(value):
+    if not isinstance(value, (list, tuple, str, dict, np.ndarray)) or isinstance(value, np.ndarray) and value.ndim == 0:
+        return  # non-iterables: the open cases above
+    # "axis 0 must be a MinTimeJerk": the index, unquoted
+    call_hostile(lambda: fishocp.MinTimeJerk.synchronized(value), "axes", aliases=("axis",), quoted=False)
+    if isinstance(value, str):
+        call_hostile(lambda: fishocp.MinTimeJerk.synchronized(_AXES, value), "mode")
+
+
+# ---------------------------------------------------------------- results: a failed solve has no numbers
+def _failed_solutions():
+    ocp = fishocp.OCP(**OCP_BASE)
+    infeasible = fishocp.OCP(dynamics=F, x0=[0.0, 0.0], xf=[1.0, 0.0], u_bounds=([-1.0], [1.0]), final_time=0.1,
+                             intervals=10, input_rate_weight=1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return {"iteration_limit": ocp.solve("ipopt", max_iter=1), "infeasible": infeasible.solve("ipopt"),
+                "jerk_iteration_limit": fishocp.MinTimeJerk(0.0, 1.0, jerk_max=1.0).solve("ipopt", max_iter=1)}
+
+
+@pytest.fixture(scope="module")
+def failed():
+    return _failed_solutions()
+
+
+@pytest.mark.parametrize("name", ["iteration_limit", "infeasible", "jerk_iteration_limit"])
+@pytest.mark.parametrize("ask", ["sample", "residuals", "plot", "kinematics"])
+def test_a_failed_result_has_no_numbers(failed, name, ask):
+    sol = failed[name]
+    assert not sol.ok and sol.x is None and sol.final_time is None
+    if ask == "kinematics" and not callable(getattr(sol.problem, "kinematics", None)):
+        return  # a general OCP has no kinematics at all (AttributeError by design, see TrajectorySolution)
+    call = {"sample": lambda: sol.sample([0.1]), "residuals": sol.residuals, "plot": sol.plot,
+            "kinematics": lambda: sol.kinematics([0.1])}[ask]
+    with pytest.raises(NoSolution, match=sol.status.value):
+        call()
+
+
+@FUZZ
+@given(t=hostile())
+def test_sampling_a_good_result_at_hostile_times(t):
+    out = call_hostile(lambda: OCP_GOOD_SOLUTION.sample(t), "t")
+    if out is not None:
+        assert np.isfinite(out.states).all()
+
+
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore")
+    OCP_GOOD_SOLUTION = OCP_GOOD.solve("ipopt")
+
+
+# ---------------------------------------------------------------- optimal means the certificate holds
+@FEW
+@given(distance=st.floats(1e-3, 1e3), u_max=st.floats(1e-2, 1e2), sign=st.sampled_from([-1.0, 1.0]))
+def test_min_time_double_integrator_optimal_means_the_closed_form(distance, u_max, sign):
+    """Rest to rest, |u| <= u_max: T = 2 sqrt(d / u_max) (bang-bang); an `optimal` status must give it."""
+    ocp = fishocp.OCP(dynamics=F, x0=[0.0, 0.0], xf=[sign * distance, 0.0], u_bounds=([-u_max], [u_max]),
+                      objective="min_time", intervals=20)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sol = ocp.solve("ipopt")
+    if sol.status is Status.OPTIMAL:
+        assert sol.final_time == pytest.approx(2 * math.sqrt(distance / u_max), rel=1e-5)
+    else:
+        assert sol.status is not Status.OPTIMAL
+
+
+@FEW
+@given(x0=hnp.arrays(np.float64, (2,), elements=st.floats(-1e6, 1e6)))
+def test_mpc_steps_that_are_ok_respect_their_bounds(x0):
+    lin = fishocp.LinearMPC(DSYS, horizon=8, Q=np.eye(2), R=[[1.0]], u_bounds=(-0.5, 0.5))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        steps = [lin.step(x0), NMPC.step(x0)]
+    for bound, step in zip((0.5, 1.0), steps):
+        if step.ok:
+            assert np.all(np.abs(step.u) <= bound + 1e-6)
+        else:
+            assert step.plan is None or not step.status.has_solution or step.status.is_inaccurate
+
+
+# ---------------------------------------------------------------- inputs that once escaped as raw exceptions
+def _ocp(**kw):
+    return lambda: fishocp.OCP(**{**OCP_BASE, **kw})
+
+
+def _nmpc(**kw):
+    return lambda: fishocp.NonlinearMPC(**{**NMPC_BASE, **kw})
+
+
+def _sim(**kw):
+    from fishocp.sim import simulate
+
+    return lambda: simulate(**{**_sim_base(), **kw})
+
+
+def _qp(**kw):
+    from fishocp.methods.qp import solve_qp
+
+    return lambda: solve_qp(**{**QP_BASE, **kw})
+
+
+REGRESSIONS = [
+    # (id, call, error class, the back-quoted field the message must name)
+    ("ocp-Q-string", _ocp(Q="abc"), ProblemError, "Q"),
+    ("ocp-R-ragged", _ocp(R=[[1, 2], [3]]), ProblemError, "R"),
+    ("ocp-method-array", _ocp(method=np.array([])), ProblemError, "method"),
+    ("ocp-objective-array", _ocp(objective=np.ones(2)), ProblemError, "objective"),
+    ("ocp-state_names-number", _ocp(state_names=3.0), ProblemError, "state_names"),
+    ("ocp-guess-array", _ocp(guess=np.ones(3)), ProblemError, "guess"),
+    ("ocp-x0-object", _ocp(x0=object()), ProblemError, "x0"),
+    ("ocp-parameters-ragged", _ocp(parameters=[[1, 2], [3]]), ProblemError, "parameters"),
+    ("ocp-p_bounds-without-parameters", _ocp(p_bounds=([0.0], [1.0])), ProblemError, "p_bounds"),
+    ("ocp-path_bounds-without-path", _ocp(path_bounds=(0.0, 1.0)), ProblemError, "path_bounds"),
+    ("ocp-terminal_bounds-without-terminal", _ocp(terminal_bounds=(0.0, 1.0)), ProblemError, "terminal_bounds"),
+    ("nmpc-Q-string", _nmpc(Q="abc"), ProblemError, "Q"),
+    ("nmpc-R_rate-complex", _nmpc(R_rate=1j), ProblemError, "R_rate"),
+    ("nmpc-solver_options-number", _nmpc(solver_options=3), ProblemError, "solver_options"),
+    ("nmpc-solver_options-unknown", _nmpc(solver_options={"no_such_option": 1}), fishocp.ConfigError,
+     "solver_options"),
+    ("nmpc-step-x-string", lambda: NMPC.step("abc"), ProblemError, "x"),
+    ("nmpc-step-x-nan", lambda: NMPC.step([math.nan, 0.0]), ProblemError, "x"),
+    ("nmpc-step-r-dict", lambda: NMPC.step([0.0, 0.0], {"a": 1}), ProblemError, "r"),
+    ("nmpc-step-u_ref-ragged", lambda: NMPC.step([0.0, 0.0], None, [[1, 2], [3]]), ProblemError, "u_ref"),
+    ("lmpc-Q-string", lambda: fishocp.LinearMPC(DSYS, horizon=3, Q="abc", R=1.0), ProblemError, "Q"),
+    ("lqr-Q-string", lambda: fishocp.LQR(Q="abc", R=1.0), ProblemError, "feedback.Q"),
+    ("lqr-N-ragged", lambda: fishocp.LQR(Q=1.0, R=1.0, N=[[1, 2], [3]]), ProblemError, "feedback.N"),
+    ("kalman-W-complex", lambda: fishocp.Kalman(W=1j, V=1.0), ProblemError, "observer.W"),
+    ("gains-lyapunov_Q-string", lambda: fishocp.GainSynthesis(model=DSYS, feedback=fishocp.LQR(Q=1.0, R=1.0),
+                                                              lyapunov_Q="abc"), ProblemError, "lyapunov_Q"),
+    ("analyse-name-array", lambda: fishocp.analyse_gains(DSYS, [[1.0, 1.0]], name=np.ones(2)), ProblemError,
+     "gain_sets.name"),
+    ("analyse-K-1e200", lambda: fishocp.analyse_gains(DSYS, [[1e200, 1e200]]).stable, None, ""),
+    ("simulate-model-None", _sim(model=None), ProblemError, "model"),
+    ("simulate-x0-complex", _sim(x0=np.array([1j, 0, 0])), ProblemError, "x0"),
+    ("simulate_batch-engine-array", lambda: fishocp.sim.simulate_batch(
+        **{**_sim_base(), "x0": np.zeros((1, 3)), "inputs": np.ones((1, 4, 1)), "engine": np.ones(2)}),
+     ProblemError, "engine"),
+    ("fixed-delay-1e308", lambda: fishocp.sim.channels.FixedDelay(1e308).session(np.random.default_rng(0), 0.5),
+     ProblemError, "delay"),
+    ("channel-spec-name-array", lambda: fishocp.sim.channels.ChannelSpec(name=np.ones(2)), ProblemError,
+     "channels.name"),
+    ("composite-parts-None", lambda: fishocp.sim.channels.Composite(None), ProblemError, "parts"),
+    ("qp-P-string", _qp(P="abc"), ProblemError, "P"),
+    ("qp-q-scalar", _qp(q=0.0), ProblemError, "q"),
+    ("qp-q-matrix", _qp(q=-np.eye(2)), ProblemError, "q"),
+    ("qp-A-1d", _qp(A=np.ones(2)), ProblemError, "A"),
+    ("qp-l-above-u", _qp(l=np.ones(2), u=-np.ones(2)), ProblemError, "l"),
+]
+
+
+@pytest.mark.parametrize("call, error, field", [pytest.param(c, e, f, id=i) for i, c, e, f in REGRESSIONS])
+def test_regressions(call, error, field):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        if error is None:  # once raised, now answers
+            call()
+            return
+        with pytest.raises(error) as info:
+            call()
+    assert names_field(str(info.value), field), str(info.value)
