@@ -459,18 +459,40 @@ with warnings.catch_warnings():
 
 # ---------------------------------------------------------------- optimal means the certificate holds
 @FEW
-@given(distance=st.floats(1e-3, 1e3), u_max=st.floats(1e-2, 1e2), sign=st.sampled_from([-1.0, 1.0]))
-def test_min_time_double_integrator_optimal_means_the_closed_form(distance, u_max, sign):
-    """Rest to rest, |u| <= u_max: T = 2 sqrt(d / u_max) (bang-bang); an `optimal` status must give it."""
+@given(distance=st.floats(1e-3, 1e3), u_max=st.floats(1e-2, 1e2), sign=st.sampled_from([-1.0, 1.0]),
+       solver=st.sampled_from(["ipopt", "sqpmethod"]))
+def test_min_time_double_integrator_optimal_means_the_closed_form(distance, u_max, sign, solver):
+    """Rest to rest, |u| <= u_max: T = 2 sqrt(d / u_max) (bang-bang); an `optimal` status must give it, and
+    any status with a solution must re-integrate."""
     ocp = fishocp.OCP(dynamics=F, x0=[0.0, 0.0], xf=[sign * distance, 0.0], u_bounds=([-u_max], [u_max]),
                       objective="min_time", intervals=20)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        sol = ocp.solve("ipopt")
+        sol = ocp.solve(solver)
     if sol.status is Status.OPTIMAL:
         assert sol.final_time == pytest.approx(2 * math.sqrt(distance / u_max), rel=1e-5)
-    else:
-        assert sol.status is not Status.OPTIMAL
+        assert sol.residuals().ok(1e-5)
+    if sol.status.has_solution:
+        r = sol.residuals()
+        assert r.dynamics_defect < 1e-2 and r.input_violation < 1e-2 * u_max, (sol.status, r)
+
+
+@pytest.mark.parametrize("change", [dict(xf=[1e12, 0.0]), dict(u_bounds=([0.0], [0.0])), dict(time_bounds=(0.0, 1e-3)),
+                                    dict(x0=[1e300, 0.0], xf=[1e300 + 1.0, 0.0])],
+                         ids=["unreachable-far", "no-input", "time-bound-too-short", "huge-start"])
+@pytest.mark.parametrize("solver", ["ipopt", "sqpmethod"])
+def test_a_point_that_violates_the_constraints_is_no_solution(change, solver):
+    """sqpmethod stopped ('Search_Direction_Becomes_Too_Small') at points violating the dynamics by 0.1 and the
+    input bound by 0.5; they came back as optimal_inaccurate and, after a failed refinement, as `feasible`."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sol = fishocp.OCP(**{**OCP_BASE, **change}).solve(solver)
+    assert not sol.ok
+    if sol.status.has_solution:
+        r = sol.residuals()
+        assert r.dynamics_defect < 1e-2 and r.input_violation < 1e-2, (sol.status, r)
+    if sol.status is Status.FEASIBLE:
+        assert sol.residuals().ok(1e-4)
 
 
 @FEW
@@ -521,6 +543,10 @@ REGRESSIONS = [
     ("ocp-p_bounds-without-parameters", _ocp(p_bounds=([0.0], [1.0])), ProblemError, "p_bounds"),
     ("ocp-path_bounds-without-path", _ocp(path_bounds=(0.0, 1.0)), ProblemError, "path_bounds"),
     ("ocp-terminal_bounds-without-terminal", _ocp(terminal_bounds=(0.0, 1.0)), ProblemError, "terminal_bounds"),
+    ("ocp-fatrop-unknown-option", lambda: OCP_GOOD.solve("fatrop", solver_options={"no_such_option": 1}),
+     fishocp.ConfigError, "solver_options"),
+    ("ocp-ipopt-unknown-option", lambda: OCP_GOOD.solve("ipopt", solver_options={"no_such_option": 1}),
+     fishocp.ConfigError, "solver_options"),
     ("nmpc-Q-string", _nmpc(Q="abc"), ProblemError, "Q"),
     ("nmpc-R_rate-complex", _nmpc(R_rate=1j), ProblemError, "R_rate"),
     ("nmpc-solver_options-number", _nmpc(solver_options=3), ProblemError, "solver_options"),

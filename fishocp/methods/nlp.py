@@ -1,6 +1,7 @@
 """One place that calls CasADi's NLP solvers and maps their return codes to :class:`Status`."""
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -120,6 +121,22 @@ class NLPResult:
 DEFAULT_TIME_LIMIT = 300.0
 """Default wall-time limit of one NLP solve, s (raise it with the ``time_limit`` option)."""
 
+INFEASIBLE_POINT = 1e-2
+"""Largest constraint violation (of the scaled NLP, bounds and ``g``) a point reported with a solution
+may have: IPOPT's default ``acceptable_constr_viol_tol``.  Beyond it the status says no solution,
+whatever the solver returned (sqpmethod stops with ``Search_Direction_Becomes_Too_Small`` at points
+that violate the dynamics by 0.1)."""
+
+
+def constraint_violation(nlp: NLP, w: np.ndarray, g: np.ndarray) -> float:
+    """Largest violation of ``lbw <= w <= ubw`` and ``lbg <= g <= ubg`` (0 when all hold; inf for NaN)."""
+    parts = [np.maximum(nlp.lbw - w, 0.0), np.maximum(w - nlp.ubw, 0.0), np.maximum(nlp.lbg - g, 0.0),
+             np.maximum(g - nlp.ubg, 0.0)]
+    values = np.concatenate([np.ravel(v) for v in parts])
+    if np.isnan(values).any() or np.isnan(w).any() or np.isnan(g).any():
+        return math.inf
+    return float(values.max(initial=0.0))
+
 
 def solve_nlp(nlp: NLP, w0: np.ndarray, plugin: str, *, tol: float, max_iter: int,
               plugin_options: Mapping[str, Any] | None = None, lam_g0: np.ndarray | None = None,
@@ -161,7 +178,8 @@ def solve_nlp(nlp: NLP, w0: np.ndarray, plugin: str, *, tol: float, max_iter: in
         try:
             solver = ca.nlpsol("fishocp_nlp", plugin, problem, opts)
         except RuntimeError as exc:
-            raise ConfigError(f"{plugin}: could not build the solver: {exc}") from exc
+            given = f" with `solver_options` {sorted(plugin_options)}" if plugin_options else ""
+            raise ConfigError(f"{plugin}: could not build the solver{given}: {exc}") from exc
         if cache is not None:
             cache[key] = solver
     args: dict[str, Any] = dict(x0=w0, lbx=nlp.lbw, ubx=nlp.ubw, lbg=nlp.lbg, ubg=nlp.ubg)
@@ -171,16 +189,29 @@ def solve_nlp(nlp: NLP, w0: np.ndarray, plugin: str, *, tol: float, max_iter: in
     try:
         out = solver(**args)
     except RuntimeError as exc:
+        text = str(exc)
+        if plugin_options and ("option not supported" in text or "type mismatch" in text):
+            # fatrop reads its options on the first call, not when it is built: a refused user option
+            # is the same configuration mistake IPOPT reports at build time
+            raise ConfigError(f"`solver_options` {sorted(plugin_options)} were refused by {plugin}: "
+                              f"{text.splitlines()[-1]}") from None
         return NLPResult(np.asarray(w0, float), np.zeros(nlp.g.shape[0]), Status.SOLVER_ERROR, "exception",
-                         None, time.perf_counter() - start, str(exc))
+                         None, time.perf_counter() - start, text)
     wall = time.perf_counter() - start
     stats = solver.stats()
     native = str(stats.get("return_status", "unknown"))
     status = nlp_status(plugin, native)
     iterations = stats.get("iter_count")
-    return NLPResult(np.asarray(out["x"], float).ravel(), np.asarray(out["lam_g"], float).ravel(), status, native,
-                     int(iterations) if iterations is not None else None, wall, _describe(plugin, native),
-                     float(out["f"]))
+    w = np.asarray(out["x"], float).ravel()
+    message = _describe(plugin, native)
+    if status.has_solution:
+        violation = constraint_violation(nlp, w, np.asarray(out["g"], float).ravel())
+        if not violation <= INFEASIBLE_POINT:
+            status = Status.SOLVER_ERROR
+            message += (f"; the point returned violates the constraints by {violation:.3g} (scaled), more than "
+                        f"{INFEASIBLE_POINT:g}: it is no solution")
+    return NLPResult(w, np.asarray(out["lam_g"], float).ravel(), status, native,
+                     int(iterations) if iterations is not None else None, wall, message, float(out["f"]))
 
 
 def _describe(plugin: str, native: str) -> str:

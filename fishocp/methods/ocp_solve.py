@@ -223,6 +223,13 @@ def _worst(a: Status, b: Status) -> Status:
     return a if _RANK.index(a) >= _RANK.index(b) else b
 
 
+def _uncertified(status: Status) -> Status:
+    """The status of a trajectory whose optimality is not certified: ``feasible`` when the solve it came
+    from converged (its constraints hold), else that solve's own (inaccurate) status -- an
+    ``optimal_inaccurate`` grid solution is not known to be feasible."""
+    return Status.FEASIBLE if status is Status.OPTIMAL else _worst(status, Status.OPTIMAL_INACCURATE)
+
+
 # ---------------------------------------------------------------------------- grid solve
 EXPAND_LIMIT = 20_000
 """Largest transcription (stage instructions x intervals) solved as an expanded SX NLP.
@@ -383,7 +390,7 @@ def _refine_min_time(spec: OCPSpec, st: SolveSettings, plugin: str, g: _Grid, st
         extras["refined"] = True
         arcs = [a for a in arcs if a.duration > 0.0]
     else:
-        status = Status.FEASIBLE
+        status = _uncertified(g.res.status)
         message = f"{g.res.message}; refinement {verdict}: kept the grid solution (switching times grid-bound)"
     xf_ref = np.where(np.isnan(mt.xf), mt.xf_lb, mt.xf)
     direction = float(np.sign(np.nan_to_num(xf_ref[0] - mt.x0[0])) or 1.0) * _input_sign(mt)
@@ -391,10 +398,10 @@ def _refine_min_time(spec: OCPSpec, st: SolveSettings, plugin: str, g: _Grid, st
     T = float(t_nodes[-1])
     if verdict == "ok" and not _verified(spec, mt, refined["result"], refined["transcription"], t_nodes, u_nodes,
                                          _interval_laws(refined["transcription"])):
-        status = Status.FEASIBLE
+        status = _uncertified(status)
         message += "; the refined trajectory does not re-integrate within 1e-4 (scaled): not certified"
     elif verdict == "ok" and (cut := dense_violation(mt, flow, t_nodes)) > 1e-6:
-        status = Status.FEASIBLE
+        status = _uncertified(status)
         message += f"; the refined trajectory violates a constraint between nodes by {cut:.2g} (scaled): not certified"
     return OCPResult(status, message, native, iterations, extras, t=t_nodes, x=x_nodes, u=u_nodes, p=g.p,
                      objective=spec.time_weight * T, flow=flow, arcs=tuple(arcs),

@@ -42,11 +42,12 @@ def format_modes(modes: Any) -> str:
 
 def _complex_poles(field: str, values: Any) -> tuple[complex, ...]:
     """Normalise poles given as numbers, complex numbers or ``[re, im]`` pairs."""
-    if isinstance(values, (str, bytes, dict)) or not hasattr(values, "__iter__") or np.ndim(values) == 0:
+    if isinstance(values, (str, bytes, dict)) or not hasattr(values, "__iter__") or \
+            (isinstance(values, np.ndarray) and values.ndim == 0):
         raise ProblemError(f"`{field}` must be a list of poles (got {values!r})")
     out = []
     for v in values:
-        if isinstance(v, (list, tuple, np.ndarray)) and np.ndim(v) >= 1 and len(v) == 2 \
+        if isinstance(v, (list, tuple, np.ndarray)) and not (isinstance(v, np.ndarray) and v.ndim == 0) and len(v) == 2 \
                 and not isinstance(v[0], (list, tuple)):
             re_, im_ = require_finite(f"{field} (real part)", v[0]), require_finite(f"{field} (imaginary part)", v[1])
             out.append(complex(re_, im_))
