@@ -192,6 +192,34 @@ def test_linear_mpc_nan_state_is_refused():
             mpc.step([math.nan, 0.0])
 
 
+# ---------------------------------------------------------------- controllers for discrete LTI plants, their batched twins
+def _controllers():
+    from fishocp.control import AHC, OSFC, PETC, PID
+    from fishocp.control.osfc import OSFC43
+
+    return {"PETC": (PETC, ["gains", "sigma", "model", "initial_send"]), "OSFC": (OSFC, ["gains", "model"]),
+            "OSFC43": (OSFC43, ["gains", "model"]), "PID": (PID, ["gains"]), "AHC": (AHC, ["gains"])}
+
+
+CONTROLLERS = _controllers()
+
+
+@FUZZ
+@given(case=st.sampled_from([(name, f) for name, (_, fields) in CONTROLLERS.items() for f in fields]), value=hostile())
+def test_controllers(case, value):
+    name, field = case
+    call_hostile(lambda: CONTROLLERS[name][0](**{field: value}), field)
+
+
+@FEW
+@given(name=st.sampled_from(sorted(CONTROLLERS)), field=st.sampled_from(["runs", "samples"]), value=hostile())
+def test_batched_twins(name, field, value):
+    from fishocp.control.batch import batch_controller
+
+    sizes = {"runs": 2, "samples": 5, field: value}
+    call_hostile(lambda: batch_controller(CONTROLLERS[name][0](), sizes["runs"], sizes["samples"]), field)
+
+
 # ---------------------------------------------------------------- gain synthesis and analysis
 def _spec(cls, base):
     return cls, base
@@ -547,6 +575,17 @@ REGRESSIONS = [
      fishocp.ConfigError, "solver_options"),
     ("ocp-ipopt-unknown-option", lambda: OCP_GOOD.solve("ipopt", solver_options={"no_such_option": 1}),
      fishocp.ConfigError, "solver_options"),
+    ("ocp-dynamics-callable-raises", _ocp(dynamics=lambda *a: {}["boom"]), ProblemError, "dynamics"),
+    ("ocp-path-callable-raises", _ocp(path=lambda *a: {}["boom"]), ProblemError, "path"),
+    ("ocp-reference-callable-raises", _ocp(objective="none", final_time=1.0, Q=1.0, reference=lambda t: {}["boom"]),
+     ProblemError, "reference"),
+    ("ocp-reference-Function-wrong-size", _ocp(objective="none", final_time=1.0, Q=1.0,
+                                               reference=(lambda t: ca.Function("r", [t], [t]))(ca.SX.sym("t"))),
+     ProblemError, "reference"),
+    ("ocp-guess-raises", lambda: fishocp.OCP(**{**OCP_BASE, "guess": lambda t: {}["boom"]}).solve("ipopt"),
+     ProblemError, "guess"),
+    ("ocp-guess-wrong-shape", lambda: fishocp.OCP(**{**OCP_BASE, "guess": lambda t: (np.zeros(3), np.zeros(3))}
+                                                  ).solve("ipopt"), ProblemError, "guess"),
     ("nmpc-Q-string", _nmpc(Q="abc"), ProblemError, "Q"),
     ("nmpc-R_rate-complex", _nmpc(R_rate=1j), ProblemError, "R_rate"),
     ("nmpc-solver_options-number", _nmpc(solver_options=3), ProblemError, "solver_options"),
@@ -575,6 +614,12 @@ REGRESSIONS = [
     ("channel-spec-name-array", lambda: fishocp.sim.channels.ChannelSpec(name=np.ones(2)), ProblemError,
      "channels.name"),
     ("composite-parts-None", lambda: fishocp.sim.channels.Composite(None), ProblemError, "parts"),
+    ("petc-gains-list", lambda: fishocp.PETC(gains=[1.0, 2.0]), ProblemError, "gains"),
+    ("osfc-gains-array", lambda: fishocp.OSFC(gains=np.ones(3)), ProblemError, "gains"),
+    ("pid-gains-number", lambda: fishocp.PID(gains=0.5), ProblemError, "gains"),
+    ("petc-model-string", lambda: fishocp.PETC(model="steering_seed"), ProblemError, "model"),
+    ("batch-runs-negative", lambda: __import__("fishocp.control.batch", fromlist=["x"]).batch_controller(
+        fishocp.PETC(), -1, 10), ProblemError, "runs"),
     ("qp-P-string", _qp(P="abc"), ProblemError, "P"),
     ("qp-q-scalar", _qp(q=0.0), ProblemError, "q"),
     ("qp-q-matrix", _qp(q=-np.eye(2)), ProblemError, "q"),

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from fishocp.core.errors import ProblemError
+from fishocp.core.validation import require_int, require_size
 from fishocp.methods.lti.model import DiscreteLTI
 from fishocp.sim.exact import row_dot, row_matvec, row_norm
 
@@ -253,6 +254,10 @@ class BatchErrorFeedback(_BatchHeld):
         self.has_previous = np.ones(self.R, bool)
 
 
+MAX_HISTORY = 1_000_000_000
+"""Largest ``runs x samples`` a batched twin keeps histories for (one float64 history is then 8 GB)."""
+
+
 def batch_controller(proto: Any, runs: int, samples: int) -> Any:
     """The batched twin of the fresh per-run loop controller ``proto`` for ``runs`` runs of ``samples`` samples.
 
@@ -260,7 +265,8 @@ def batch_controller(proto: Any, runs: int, samples: int) -> Any:
     ------
     ProblemError
         ``proto`` has no batched twin (a controller class other than PETC, OSFC, OSFC43, PID, AHC
-        and the event-triggered MPC loop).
+        and the event-triggered MPC loop); ``runs`` or ``samples`` not an integer >= 1, or
+        ``runs x samples`` above :data:`MAX_HISTORY`.
     """
     from .batch_mpc import BatchMPC
     from .mpc.loop import EventTriggeredMPCLoop
@@ -271,5 +277,8 @@ def batch_controller(proto: Any, runs: int, samples: int) -> Any:
              PID: BatchErrorFeedback, AHC: BatchErrorFeedback}
     twin = twins.get(type(proto))
     if twin is not None:
+        runs = require_int("runs", runs, minimum=1)
+        samples = require_int("samples", samples, minimum=1)
+        require_size("`runs` x `samples`", runs * samples, MAX_HISTORY, "history entries")
         return twin(proto, runs, samples)
     raise ProblemError(f"no batched twin for controller {type(proto).__name__}; use engine='loop'")

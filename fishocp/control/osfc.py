@@ -19,7 +19,7 @@ import numpy as np
 
 from fishocp.core.errors import ProblemError
 from fishocp.core.exporters import CExport
-from fishocp.core.validation import require_finite
+from fishocp.core.validation import require_finite, require_instance
 from fishocp.methods.lti.model import DiscreteLTI, seed_steering_model
 
 from .petc import Observer, Packet, PETCGains, straight_state
@@ -67,8 +67,8 @@ class OSFC(HeldInput, CExport):
 
     def __init__(self, gains: PETCGains | None = None, model: DiscreteLTI | None = None) -> None:
         super().__init__()
-        self.gains = gains or PETCGains.seed()
-        self.model = model or seed_steering_model()
+        self.gains = require_instance("gains", gains, PETCGains) if gains is not None else PETCGains.seed()
+        self.model = require_instance("model", model, DiscreteLTI) if model is not None else seed_steering_model()
         self.observer = Observer(self.gains, self.model)
 
     def reset(self, k: int, y: float) -> None:
@@ -143,8 +143,8 @@ class OSFC43(HeldInput):
 
     def __init__(self, gains: OSFC43Gains | None = None, model: DiscreteLTI | None = None) -> None:
         super().__init__()
-        self.gains = gains or OSFC43Gains()
-        self.model = model or seed_steering_model()
+        self.gains = require_instance("gains", gains, OSFC43Gains) if gains is not None else OSFC43Gains()
+        self.model = require_instance("model", model, DiscreteLTI) if model is not None else seed_steering_model()
         self.observer = Observer(self.gains.observer_gains(), self.model)
         self.K = np.array(self.gains.K)
         self.psi_d = 0.0

@@ -31,7 +31,7 @@ import numpy as np
 
 from fishocp.core.errors import ProblemError
 from fishocp.core.exporters import CExport
-from fishocp.core.validation import require_bool, require_finite, require_nonnegative
+from fishocp.core.validation import require_bool, require_finite, require_instance, require_nonnegative
 from fishocp.methods.lti.model import DiscreteLTI, seed_steering_model
 
 __all__ = ["PETCGains", "Packet", "PredictorSide", "Observer", "PETC", "straight_state", "siso_matrices"]
@@ -277,8 +277,8 @@ class PETC(MirroredRemote, CExport):
 
     def __init__(self, gains: PETCGains | None = None, sigma: float = 0.2, model: DiscreteLTI | None = None,
                  initial_send: bool = False) -> None:
-        self.gains = gains or PETCGains.seed()
-        self.model = model or seed_steering_model()
+        self.gains = require_instance("gains", gains, PETCGains) if gains is not None else PETCGains.seed()
+        self.model = require_instance("model", model, DiscreteLTI) if model is not None else seed_steering_model()
         self.sigma = require_nonnegative("sigma", sigma)
         self.initial_send = require_bool("initial_send", initial_send)
         self.observer = Observer(self.gains, self.model)

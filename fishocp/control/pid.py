@@ -15,7 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from fishocp.core.exporters import CExport
-from fishocp.core.validation import require_finite
+from fishocp.core.validation import require_finite, require_instance
 from fishocp.models.flow_fish import AHCGains
 
 from .osfc import HeldInput
@@ -88,7 +88,7 @@ class PID(_ErrorFeedback):
     name = "PID"
 
     def __init__(self, gains: PIDGains | None = None) -> None:
-        g = gains or PIDGains.seed()
+        g = require_instance("gains", gains, PIDGains) if gains is not None else PIDGains.seed()
         super().__init__(g.kp, g.ki, g.kd, sign=1.0)
 
 
@@ -107,5 +107,5 @@ class AHC(_ErrorFeedback):
     name = "AHC"
 
     def __init__(self, gains: AHCGains | None = None) -> None:
-        g = gains or AHCGains.seed()
+        g = require_instance("gains", gains, AHCGains) if gains is not None else AHCGains.seed()
         super().__init__(g.kp, g.ki, 0.0, sign=-1.0)

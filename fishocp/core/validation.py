@@ -11,7 +11,7 @@ from .errors import ProblemError
 
 __all__ = ["require_finite", "require_positive", "require_nonnegative", "require_in", "require_real", "require_int",
            "require_bool", "require_multiple", "as_real_array", "require_size", "require_choice", "require_names",
-           "require_mapping", "MAX_STEPS", "MAX_SAMPLES"]
+           "require_mapping", "require_instance", "MAX_STEPS", "MAX_SAMPLES"]
 
 MAX_STEPS = 50_000_000
 """Largest number of integration or control steps one solve or simulation may ask for (all runs together)."""
@@ -197,3 +197,18 @@ def require_mapping(name: str, value: Any) -> dict[str, Any]:
     if bad:
         raise ProblemError(f"`{name}` keys must be option names (strings) (got {bad[0]!r})")
     return dict(value)
+
+
+def require_instance(name: str, value: Any, kind: type | tuple[type, ...], default: Any = None) -> Any:
+    """``value`` if it is a ``kind`` (``default`` when ``value`` is ``None`` and a default is given).
+
+    For objects such as gain sets and models, where ``value or default`` would accept anything
+    truthy and fail later with an AttributeError (or ask numpy for an array's truth value).
+    """
+    if value is None and default is not None:
+        return default
+    if not isinstance(value, kind):
+        kinds = kind if isinstance(kind, tuple) else (kind,)
+        wanted = " or ".join(k.__name__ for k in kinds)
+        raise ProblemError(f"`{name}` must be a {wanted} (got {type(value).__name__}: {value!r})")
+    return value

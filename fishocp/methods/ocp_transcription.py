@@ -169,16 +169,27 @@ class Transcription:
         guess = guess or s.guess
         if guess is not None:
             x, u = guess(t)
-            x = np.asarray(x, float).reshape(n + 1, s.nx)
-            u = np.asarray(u, float).reshape(-1, s.nu)[:n]
+            x = _guess_rows("x", x, (n + 1, s.nx))
+            u = _guess_rows("u", u, (-1, s.nu))[:n]
             xc = None
             if self.n_colloc:
                 tc = t[:-1, None] + (T / n) * self.tau[None, 1:]
-                xc = np.asarray(guess(tc.ravel())[0], float).reshape(n, self.degree, s.nx)
+                xc = _guess_rows("x", guess(tc.ravel())[0], (n * self.degree, s.nx)).reshape(n, self.degree, s.nx)
         else:
             x, u = straight_line(s, t), np.tile(_mid(s.u_lb, s.u_ub), (n, 1))
             xc = None
         return self.pack(T, x, u, None, xc)
+
+
+def _guess_rows(which: str, value: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """The ``x`` or ``u`` of a user's ``guess(t)`` as rows ``shape`` (one per time; -1: any number)."""
+    arr = np.asarray(value, float)
+    rows, cols = shape
+    if arr.size == 0 or arr.size % cols or (rows != -1 and arr.size != rows * cols):
+        want = f"({'len(t)' if rows == -1 else rows}, {cols})"
+        raise ProblemError(f"`guess` must return {which} of shape {want} for the times it is given (got shape "
+                           f"{arr.shape})")
+    return arr.reshape(rows, cols)
 
 
 def _mid(lb: np.ndarray, ub: np.ndarray) -> np.ndarray:

@@ -41,6 +41,7 @@ import numpy as np
 from fishocp.core.errors import ConfigError, ProblemError
 from fishocp.core.problem import FILE_META_KEYS, Problem
 from fishocp.core.validation import (
+    as_real_array,
     require_bool,
     require_choice,
     require_int,
@@ -362,7 +363,7 @@ class OCP(Problem):
                 return x, u
             return from_solution
         if callable(g):
-            return g
+            return _checked_guess(g)
         raise ProblemError(f"`guess` must be 'linear', 'constant', a callable t -> (x, u) or a solution (got {g!r})")
 
     # ------------------------------------------------------------------ Problem protocol
@@ -448,6 +449,20 @@ def _from_toml(value: Any) -> Any:
     return value
 
 
+def _checked_guess(guess: Any) -> Any:
+    """The user's ``guess(t) -> (x, u)``, called through a check: what it raises or returns in the wrong
+    form is a ProblemError naming `guess` (the transcriptions read arrays (len(t), nx), (len(t), nu))."""
+
+    def checked(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        try:
+            out = guess(t)
+            x, u = out
+        except Exception as exc:
+            raise ProblemError(f"`guess` t -> (x, u) failed on {len(t)} times: {type(exc).__name__}: {exc}") from exc
+        return as_real_array("guess (x)", x, finite=False), as_real_array("guess (u)", u, finite=False)
+    return checked
+
+
 def _or_default(given: Any, default: tuple[str, ...]) -> Any:
     """``default`` for names not given (``None``, ``()`` or ``[]``), else what was given (checked later)."""
     return default if given is None or (isinstance(given, (tuple, list)) and len(given) == 0) else given
@@ -509,14 +524,21 @@ def _reference(name: str, value: Any, t: ca.SX, n: int) -> ca.SX:
     if value is None:
         return ca.SX.zeros(n)
     if callable(value) and not isinstance(value, ca.Function):
-        out = value(t)
-        out = ca.vertcat(*out) if isinstance(out, (list, tuple)) else out
+        try:
+            out = value(t)
+            out = ca.vertcat(*out) if isinstance(out, (list, tuple)) else out
+        except Exception as exc:
+            raise ProblemError(f"`{name}` r(t) must build {n} CasADi expressions of the symbol t; calling it failed: "
+                               f"{type(exc).__name__}: {exc}") from exc
         if isinstance(out, np.ndarray):
             out = ca.SX(out)
         if not isinstance(out, (ca.SX, ca.DM, ca.MX)) or out.numel() != n:
             raise ProblemError(f"`{name}` r(t) must return {n} CasADi expressions of t")
         return ca.vec(out)
     if isinstance(value, ca.Function):
+        if value.n_in() != 1 or value.numel_in(0) != 1 or value.n_out() < 1 or value.numel_out(0) != n:
+            raise ProblemError(f"`{name}` Function {value.name()!r} must map the time t (1 input, scalar) to {n} "
+                               f"values (got {value.n_in()} input(s), first output of {value.numel_out(0) if value.n_out() else 0})")
         return ca.vec(value(t))
     return ca.DM(vector(name, value, n, allow_none=False, finite=True))
 

@@ -145,9 +145,9 @@ def _call_on_symbols(fn: Callable, symbols: tuple, name: str, minimum: int = 1) 
     try:
         out = fn(*symbols[:k])
     except Exception as exc:
-        raise ProblemError(f"`{name}` must build CasADi expressions from symbols; calling it on "
-                           f"{', '.join(str(s.name()) if hasattr(s, 'name') else 'sym' for s in symbols[:k])} failed: "
-                           f"{type(exc).__name__}: {exc}") from exc
+        shapes = ", ".join(f"{s.shape[0]}x{s.shape[1]}" for s in symbols[:k])
+        raise ProblemError(f"`{name}` must build CasADi expressions from symbols; calling it on CasADi symbols of "
+                           f"sizes ({shapes}) failed: {type(exc).__name__}: {exc}") from exc
     if isinstance(out, (list, tuple)):
         try:
             out = ca.vertcat(*out)
