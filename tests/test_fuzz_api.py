@@ -383,6 +383,18 @@ def test_channels(case, value):
     call_hostile(run, field, aliases=(f"channels.{field}",))
 
 
+@FUZZ
+@given(field=st.sampled_from(["rate", "noise", "indices", "t", "x", "dt", "rng"]), value=hostile())
+def test_position_sensor(field, value):
+    from fishocp.sim.sensors import PositionSensor
+
+    made = {"rate": 10.0, "noise": 0.01, "indices": (0, 2)}
+    measured = {"t": np.linspace(0.0, 1.0, 11), "x": np.zeros((11, 3)), "dt": 0.1, "rng": 0}
+    (made if field in made else measured)[field] = value
+    aliases = {"t": ("x",), "x": ("t",), "dt": ("1/rate",), "rate": ("1/rate",), "indices": ("x",)}.get(field, ())
+    call_hostile(lambda: PositionSensor(**made).measure(**measured), field, aliases=aliases)
+
+
 # ---------------------------------------------------------------- the QP layer (MPC and bounded least squares)
 QP_BASE = dict(P=np.eye(2), q=np.zeros(2), A=np.eye(2), l=-np.ones(2), u=np.ones(2))
 

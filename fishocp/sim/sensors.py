@@ -42,8 +42,8 @@ def as_generator(rng: np.random.Generator | int) -> np.random.Generator:
     """An explicit Generator, or one seeded from an integer (no global state)."""
     if isinstance(rng, np.random.Generator):
         return rng
-    if isinstance(rng, bool) or not isinstance(rng, (int, np.integer)):
-        raise ProblemError(f"`rng` must be a numpy Generator or an integer seed (got {rng!r})")
+    if isinstance(rng, (bool, np.bool_)) or not isinstance(rng, (int, np.integer)) or rng < 0:
+        raise ProblemError(f"`rng` must be a numpy Generator or an integer seed >= 0 (got {rng!r})")
     return np.random.default_rng(int(rng))
 
 
@@ -171,6 +171,10 @@ class PositionSensor:
     def __post_init__(self) -> None:
         require_positive("rate", self.rate)
         as_noise(self.noise, "noise")
+        if not isinstance(self.indices, (tuple, list)) or len(self.indices) != 2:
+            raise ProblemError(f"`indices` must be the two state positions of X and Y (got {self.indices!r})")
+        object.__setattr__(self, "indices", tuple(require_int(f"indices[{i}]", v, minimum=0)
+                                                  for i, v in enumerate(self.indices)))
 
     def stride(self, dt: float) -> int:
         """Simulation steps per sensor sample; ``1 / rate`` must be a multiple of ``dt``."""
@@ -185,8 +189,12 @@ class PositionSensor:
             Sample times ``(n_s,)`` and noisy positions ``(..., n_s, 2)``, m.
         """
         k = self.stride(dt)
-        t = np.asarray(t, float)[::k]
-        xy = np.asarray(x, float)[..., ::k, :][..., list(self.indices)]
+        t, x = as_real_array("t", t), as_real_array("x", x)
+        if t.ndim != 1 or x.ndim < 2 or x.shape[-2] != t.shape[0] or x.shape[-1] <= max(self.indices):
+            raise ProblemError(f"`x` must have shape (..., len(t), nx) with nx > {max(self.indices)} (the `indices`) "
+                               f"for `t` of shape (n_t,) (got x {x.shape}, t {t.shape})")
+        t = t[::k]
+        xy = x[..., ::k, :][..., list(self.indices)]
         gen = as_generator(rng)
         if not isinstance(self.noise, PositionNoise):  # a plain standard deviation: sigma * standard normals
             return t, xy + self.noise * gen.standard_normal(xy.shape)
