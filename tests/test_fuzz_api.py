@@ -484,6 +484,19 @@ def test_a_failed_result_has_no_numbers(failed, name, ask):
         call()
 
 
+def test_a_failed_gain_design_has_no_numbers():
+    """A design python-control cannot finish (Q = 1e300, R = 1e-300) keeps no gains: residuals() once
+    returned a GainResiduals of Nones, as if there were something checked."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        plant = control.ss(A_D, np.array([[0.0], [0.1]]), np.eye(2), np.zeros((2, 1)), 0.1)
+        sol = fishocp.GainSynthesis(model=plant, feedback=fishocp.LQR(Q=1e300, R=1e-300)).solve()
+    assert sol.status is Status.SOLVER_ERROR and not sol.ok and sol.gain is None and sol.P is None
+    for ask in (sol.residuals, sol.systems, sol.plot):
+        with pytest.raises(NoSolution, match="solver_error"):
+            ask()
+
+
 @FUZZ
 @given(t=hostile())
 def test_sampling_a_good_result_at_hostile_times(t):

@@ -208,9 +208,16 @@ class GainSolution(Solution, CExport):
         return None if lyap is None else lyap.sigma_bound
 
     def residuals(self) -> GainResiduals:
-        """Recompute the checks from the gains (independent of how they were designed)."""
+        """Recompute the checks from the gains (independent of how they were designed).
+
+        Raises
+        ------
+        NoSolution
+            The design failed: there are no gains to check.
+        """
+        self._require_gains()
         cert = self.certificates
-        if cert is None or self.K is None:
+        if cert is None:
             return GainResiduals()
         pole = None if self.requested_poles is None else _matched_distance(cert.closed_loop_poles, self.requested_poles)
         obs = None
