@@ -35,7 +35,7 @@ FEW = settings(max_examples=12, deadline=timedelta(seconds=20), suppress_health_
 FIXED = [None, True, False, "abc", "", "free", 0, -1, 1e308, -1e308, 1e-308, math.nan, math.inf, -math.inf, 1j,
          [], [[]], [[1.0, 2.0], [3.0]], [1.0, "x"], [math.nan], [None, None], {"a": 1}, object(), (1.0,),
          np.array([]), np.ones((2, 3)), np.ones((2, 2, 2)), np.array([1j, 2.0]), np.full(2, np.nan),
-         np.eye(2) * -1.0, np.int64(-3), np.float32(math.nan), b"bytes", 10**400]
+         np.eye(2) * -1.0, np.int64(-3), np.float32(math.nan), b"bytes", 10**400, np.array(0.0), np.array("x")]
 
 
 def hostile() -> st.SearchStrategy:
@@ -645,6 +645,11 @@ REGRESSIONS = [
     ("petc-model-string", lambda: fishocp.PETC(model="steering_seed"), ProblemError, "model"),
     ("batch-runs-negative", lambda: __import__("fishocp.control.batch", fromlist=["x"]).batch_controller(
         fishocp.PETC(), -1, 10), ProblemError, "runs"),
+    ("ocp-x0-0d-array-is-a-scalar", _ocp(x0=np.array(0.0)), None, ""),
+    ("ocp-u_bounds-0d-array", _ocp(u_bounds=np.array(0.0)), ProblemError, "u_bounds"),
+    ("ocp-parameters-0d-array", _ocp(parameters=np.array(0.0)), ProblemError, "parameters"),
+    ("channel-rate-10**400", lambda: fishocp.sim.channels.ConstantRate(10**400), ProblemError, "rate"),
+    ("qp-q-empty", _qp(q=[]), ProblemError, "q"),
     ("qp-P-string", _qp(P="abc"), ProblemError, "P"),
     ("qp-q-scalar", _qp(q=0.0), ProblemError, "q"),
     ("qp-q-matrix", _qp(q=-np.eye(2)), ProblemError, "q"),

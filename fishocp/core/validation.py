@@ -24,7 +24,10 @@ def require_real(name: str, value: Any) -> float:
     """A real number (not bool, not NaN); returns it as float."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ProblemError(f"`{name}` must be a real number (got {value!r})")
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:
+        raise ProblemError(f"`{name}` is too large for a float (got an integer of {len(str(value))} digits)") from None
     if math.isnan(v):
         raise ProblemError(f"`{name}` must not be NaN (got {value!r})")
     return v

@@ -106,8 +106,8 @@ class QPSolver:
         import osqp
 
         q = as_real_array("q", q)
-        if q.ndim != 1:
-            raise ProblemError(f"`q` must be a vector (n,) (got shape {q.shape})")
+        if q.ndim != 1 or q.size == 0:
+            raise ProblemError(f"`q` must be a non-empty vector (n,) (got shape {q.shape})")
         self.n = n = q.shape[0]
         P = _matrix("P", P, (n, n))
         A = _matrix("A", A, None, columns=n)
@@ -175,7 +175,7 @@ def _matrix(name: str, value: Any, shape: tuple[int, int] | None, *, columns: in
         mat = sp.csc_matrix(arr)
     want = shape if shape is not None else (mat.shape[0], columns)
     if mat.shape != want:
-        raise ProblemError(f"`{name}` must have shape {want} (got {mat.shape})")
+        raise ProblemError(f"`{name}` must have shape {want}, {want[1]} columns like `q` (got {mat.shape})")
     return mat
 
 

@@ -282,7 +282,7 @@ class OCP(Problem):
 
     def _parameters(self, npar: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if npar == 0:
-            if self.parameters is not None and (not hasattr(self.parameters, "__len__") or len(self.parameters)):
+            if self.parameters is not None and (not _sized(self.parameters) or len(self.parameters)):
                 raise ProblemError("`parameters` given but the dynamics take no parameter p")
             if self.p_bounds is not None:
                 raise ProblemError(f"`p_bounds` given ({self.p_bounds!r}) but the dynamics take no parameter p")
@@ -470,13 +470,20 @@ def _or_default(given: Any, default: tuple[str, ...]) -> Any:
 
 def _size_hint(a: Any, b: Any, bounds: Any) -> int | None:
     for v in (a, b):
-        if v is not None and not np.isscalar(v) and hasattr(v, "__len__"):
+        if _sized(v):
             return len(v)
-    if bounds is not None and hasattr(bounds, "__len__") and len(bounds) == 2:
+    if _sized(bounds) and len(bounds) == 2:
         for side in bounds:
-            if side is not None and not np.isscalar(side) and hasattr(side, "__len__"):
+            if _sized(side):
                 return len(side)
     return None
+
+
+def _sized(value: Any) -> bool:
+    """A sequence or an array of at least one dimension (not a string, not a 0-d array)."""
+    if value is None or np.isscalar(value) or isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
+        return False
+    return not (isinstance(value, np.ndarray) and value.ndim == 0)
 
 
 def _boundary_box(name: str, fixed: np.ndarray, box: Any, x_lb: np.ndarray, x_ub: np.ndarray

@@ -218,8 +218,8 @@ def vector(name: str, value: Any, size: int, *, allow_none: bool = True, finite:
     ProblemError
         Wrong length, not numbers, or non-finite where finite entries are needed.
     """
-    if np.isscalar(value) or value is None:
-        value = [value] * size
+    if np.isscalar(value) or value is None or (isinstance(value, np.ndarray) and value.ndim == 0):
+        value = [value.item() if isinstance(value, np.ndarray) else value] * size
     try:
         items = list(value)
     except TypeError as exc:
@@ -260,7 +260,8 @@ def bounds_pair(name: str, value: Any, size: int, *, need_finite: bool = False) 
     if value is None:
         lb, ub = np.full(size, -np.inf), np.full(size, np.inf)
     else:
-        if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
+        if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or np.ndim(value) == 0 and \
+                isinstance(value, np.ndarray) or len(value) != 2:
             raise ProblemError(f"`{name}` must be a pair (lower, upper) (got {value!r})")
         lb = vector(f"{name}[0]", value[0], size)
         ub = vector(f"{name}[1]", value[1], size)
