@@ -19,7 +19,7 @@ import numpy as np
 
 from fishocp.core.errors import ProblemError
 from fishocp.core.serialize import jsonable
-from fishocp.core.validation import require_finite, require_in, require_int, require_positive
+from fishocp.core.validation import as_real_array, require_finite, require_in, require_int, require_positive
 from fishocp.methods.lti.design import continuous_spec_poles
 from fishocp.methods.lti.model import LTIModel, Matrix, as_matrix, weight_matrix
 
@@ -42,11 +42,13 @@ def format_modes(modes: Any) -> str:
 
 def _complex_poles(field: str, values: Any) -> tuple[complex, ...]:
     """Normalise poles given as numbers, complex numbers or ``[re, im]`` pairs."""
-    if isinstance(values, (str, bytes)) or not hasattr(values, "__iter__"):
+    if isinstance(values, (str, bytes, dict)) or not hasattr(values, "__iter__") or \
+            (isinstance(values, np.ndarray) and values.ndim == 0):
         raise ProblemError(f"`{field}` must be a list of poles (got {values!r})")
     out = []
     for v in values:
-        if isinstance(v, (list, tuple, np.ndarray)) and len(v) == 2 and not isinstance(v[0], (list, tuple)):
+        if isinstance(v, (list, tuple, np.ndarray)) and not (isinstance(v, np.ndarray) and v.ndim == 0) and len(v) == 2 \
+                and not isinstance(v[0], (list, tuple)):
             re_, im_ = require_finite(f"{field} (real part)", v[0]), require_finite(f"{field} (imaginary part)", v[1])
             out.append(complex(re_, im_))
         elif isinstance(v, (complex, np.complexfloating)):
@@ -86,9 +88,9 @@ def _check_count(field: str, poles: tuple[complex, ...], size: int) -> None:
 
 def _canonical(field: str, value: Any) -> Any:
     """A weight as float (× I), tuple (diagonal) or tuple of tuples, with finite entries."""
-    arr = np.asarray(value, dtype=float) if not isinstance(value, bool) else None
-    if arr is None or arr.dtype.kind not in "fiu":
+    if isinstance(value, (bool, np.bool_)):
         raise ProblemError(f"`{field}` must be a real scalar, diagonal or matrix (got {value!r})")
+    arr = as_real_array(field, value, finite=False)
     if not np.isfinite(arr).all():
         raise ProblemError(f"`{field}` must have finite entries (got {value!r})")
     if arr.ndim == 0:
