@@ -161,9 +161,6 @@ def test_linear_mpc_model_and_weights(field, value):
     call_hostile(lambda: fishocp.LinearMPC(model, **kw), field, aliases=("dt",) if field == "model" else ())
 
 
-LINEAR_MPC_OPEN = "fishocp/control/linear_mpc.py (not this module's to fix): "
-
-
 @pytest.mark.parametrize("make", [
     pytest.param(lambda: fishocp.LinearMPC(DSYS, horizon=5, Q=1.0, R=1.0, u_bounds=[1.0, "x"]), id="u_bounds-string"),
     pytest.param(lambda: fishocp.LinearMPC(DSYS, horizon=5, Q=1.0, R=1.0, u_bounds=np.ones((2, 3))), id="u_bounds-2x3"),
@@ -173,17 +170,13 @@ LINEAR_MPC_OPEN = "fishocp/control/linear_mpc.py (not this module's to fix): "
     pytest.param(lambda: fishocp.LinearMPC(DSYS, horizon=5, Q=1.0, R=1.0).step("abc"), id="step-x-string"),
     pytest.param(lambda: fishocp.LinearMPC(DSYS, horizon=5, Q=1.0, R=1.0).step([0.0, 0.0], {"a": 1}), id="step-r-dict"),
 ])
-@pytest.mark.xfail(reason=LINEAR_MPC_OPEN + "raw ValueError/TypeError from np.asarray on bounds, feedback and step "
-                   "arguments", raises=(TypeError, ValueError), strict=False)
-def test_linear_mpc_arguments_open(make):
+def test_linear_mpc_arguments_are_named(make):
     with pytest.raises(FishocpError):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             make()
 
 
-@pytest.mark.xfail(reason=LINEAR_MPC_OPEN + "a NaN measured state is solved (status iteration_limit) instead of "
-                   "refused", strict=False)
 def test_linear_mpc_nan_state_is_refused():
     mpc = fishocp.LinearMPC(DSYS, horizon=5, Q=1.0, R=1.0, u_bounds=(-1.0, 1.0))
     with warnings.catch_warnings():
@@ -427,7 +420,6 @@ def test_min_time_batch(field, value, mask):
         assert np.all(np.isfinite(res.final_time[res.ok]))
 
 
-JERK_OPEN = "fishocp/problems/min_time_jerk* and methods/jerk_sync.py (the lead's, read-only here): "
 _AXES = [fishocp.MinTimeJerk(0.0, 1.0, jerk_max=1.0), fishocp.MinTimeJerk(0.0, 2.0, jerk_max=1.0)]
 
 
@@ -437,9 +429,7 @@ _AXES = [fishocp.MinTimeJerk(0.0, 1.0, jerk_max=1.0), fishocp.MinTimeJerk(0.0, 2
     pytest.param(lambda: fishocp.MinTimeJerk.synchronized(3.0), id="synchronized-axes-float"),
     pytest.param(lambda: fishocp.MinTimeJerk.synchronized(_AXES, np.ones(2)), id="synchronized-mode-array"),
 ])
-@pytest.mark.xfail(reason=JERK_OPEN + "raw TypeError (axes not iterable) / ValueError (array truth value)",
-                   raises=(TypeError, ValueError), strict=False)
-def test_min_time_jerk_arguments_open(make):
+def test_min_time_jerk_arguments_are_named(make):
     with pytest.raises(FishocpError):
         make()
 

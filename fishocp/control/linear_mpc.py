@@ -40,7 +40,7 @@ import scipy.sparse as sp
 from fishocp.core.errors import ProblemError
 from fishocp.core.exporters import CExport
 from fishocp.core.status import Status
-from fishocp.core.validation import require_int, require_nonnegative, require_positive
+from fishocp.core.validation import as_real_array, require_int, require_nonnegative, require_positive
 from fishocp.methods.lti.model import DiscreteLTI, as_model, weight_matrix
 from fishocp.methods.qp import QPSolver
 from fishocp.methods.qp_polish import DELTAS, polish
@@ -161,7 +161,7 @@ class LinearMPC(LinearQP, CExport):
         self.formulation = formulation
         self.K = None
         if feedback is not None:
-            K = np.atleast_2d(np.asarray(feedback, float))
+            K = np.atleast_2d(as_real_array("feedback", feedback))
             if K.shape != (nu, nx) or not np.all(np.isfinite(K)):
                 raise ProblemError(f"`feedback` must be a finite {nu}x{nx} gain (got shape {K.shape})")
             if formulation != "condensed":
@@ -186,7 +186,7 @@ class LinearMPC(LinearQP, CExport):
         N, nx, nu = self.N, self.nx, self.nu
         R_ = None
         if r is not None:
-            ra = np.asarray(r, float)
+            ra = as_real_array("r", r)
             if ra.shape == (nx,):
                 R_ = np.tile(ra, (N + 1, 1))
             elif ra.shape == (N + 1, nx):
@@ -195,7 +195,7 @@ class LinearMPC(LinearQP, CExport):
                 raise ProblemError(f"`r` must have shape ({nx},) or ({N + 1}, {nx}) (got {ra.shape})")
         U_ = None
         if u_ref is not None:
-            ua = np.asarray(u_ref, float)
+            ua = as_real_array("u_ref", u_ref)
             if ua.shape == (nu,):
                 U_ = np.tile(ua, (N, 1))
             elif ua.shape == (N, nu):
@@ -230,7 +230,7 @@ class LinearMPC(LinearQP, CExport):
         (:mod:`fishocp.io.codegen.mpc_polish`).
         """
         t0 = time.perf_counter()
-        x = np.asarray(x, float).ravel()
+        x = as_real_array("x", x).ravel()  # a NaN or inf state is refused, not solved
         if x.shape != (self.nx,):
             raise ProblemError(f"`x` must have {self.nx} entries (got {x.shape})")
         R_, U_ = (None, None) if r is None and u_ref is None else self._references(r, u_ref)
@@ -242,7 +242,9 @@ class LinearMPC(LinearQP, CExport):
                 lo, hi = self._l0.copy(), self._u0.copy()
                 lo[start:start + n], hi[start:start + n] = -np.inf, np.inf
             else:
-                up = np.atleast_1d(np.asarray(u_prev, float))
+                up = np.atleast_1d(as_real_array("u_prev", u_prev)).ravel()
+                if up.shape != (self.nu,):
+                    raise ProblemError(f"`u_prev` must have {self.nu} entries (got {up.shape})")
                 shift = shift + self._F @ up
                 lo, hi = self._l0, self._u0
         else:

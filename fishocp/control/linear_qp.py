@@ -16,7 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from fishocp.core.errors import ProblemError
-from fishocp.core.validation import require_positive
+from fishocp.core.validation import as_real_array, require_positive
 from fishocp.methods.lti.model import weight_matrix
 
 __all__ = ["LinearQP", "box_bounds"]
@@ -32,12 +32,13 @@ def box_bounds(name: str, value: Any, n: int) -> tuple[np.ndarray, np.ndarray] |
         lo, hi = value
     except (TypeError, ValueError) as exc:
         raise ProblemError(f"`{name}` must be a scalar bound or a pair (lower, upper) (got {value!r})") from exc
-    lb = np.broadcast_to(np.asarray(lo, float), (n,)).copy() if np.ndim(lo) <= 1 else None
-    ub = np.broadcast_to(np.asarray(hi, float), (n,)).copy() if np.ndim(hi) <= 1 else None
-    if lb is None or ub is None or lb.shape != (n,) or ub.shape != (n,):
-        raise ProblemError(f"`{name}` bounds must have {n} entries (got {value!r})")
-    if np.isnan(lb).any() or np.isnan(ub).any():
-        raise ProblemError(f"`{name}` must not contain NaN")
+    sides = []
+    for side in (lo, hi):
+        a = as_real_array(name, side, finite=False)  # NaN, strings, complex and ragged entries refused by name
+        if a.ndim > 1 or a.size not in (1, n):
+            raise ProblemError(f"`{name}` bounds must have {n} entries (got {value!r})")
+        sides.append(np.broadcast_to(a.reshape(-1), (n,)).copy())
+    lb, ub = sides
     if np.any(lb > ub):
         raise ProblemError(f"`{name}`: lower bound exceeds upper bound ({lb.tolist()} > {ub.tolist()})")
     return lb, ub

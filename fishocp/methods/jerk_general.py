@@ -314,7 +314,7 @@ def solve_general_batch(p0, v0, a0, pf, vf, af, jerk_max, v_max=math.inf, v_min=
     ProblemError
         Invalid input (names the field, the index and the value), or a row without a profile.
     """
-    if on_error not in ("raise", "mask"):
+    if not isinstance(on_error, str) or on_error not in ("raise", "mask"):
         raise ProblemError(f"`on_error` must be 'raise' or 'mask' (got {on_error!r})")
     shape, (P0, V0, A0, PF, VF, AF, J, VMAX, VMIN, AMAX, AMIN) = prepare(
         p0, v0, a0, pf, vf, af, jerk_max, v_max, v_min, a_max, a_min, names)
@@ -339,7 +339,7 @@ def solve_prepared(shape: tuple, cols, *, on_error: str = "raise", names: dict |
     ProblemError
         With ``on_error="raise"``, a row without a profile (named as by :func:`solve_general_batch`).
     """
-    if on_error not in ("raise", "mask"):
+    if not isinstance(on_error, str) or on_error not in ("raise", "mask"):
         raise ProblemError(f"`on_error` must be 'raise' or 'mask' (got {on_error!r})")
     final_time, code, durations, jerks, brake_durations, brake_jerks, braked = solve_rows(cols)
     ok = np.isfinite(final_time)

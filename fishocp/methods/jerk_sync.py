@@ -220,7 +220,7 @@ def synchronize(axes: Sequence[Sequence[float | None]], mode: str = "time", min_
     ProblemError
         Invalid input or mode, or an axis without a profile.
     """
-    if mode not in ("time", "phase"):
+    if not isinstance(mode, str) or mode not in ("time", "phase"):
         raise ProblemError(f"`mode` must be 'time' or 'phase' (got {mode!r})")
     norm = []
     for i, ax in enumerate(axes):

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -210,7 +210,11 @@ def synchronize_axes(axes: Sequence[MinTimeJerk], mode: str = "time") -> Synchro
         axis's profile leaves its position limits.
     """
     started = time.perf_counter()
+    if isinstance(axes, (str, bytes, MinTimeJerk)) or not isinstance(axes, Iterable):
+        raise ProblemError(f"`axes` must be a sequence of MinTimeJerk problems (got {type(axes).__name__}: {axes!r})")
     axes = list(axes)
+    if not isinstance(mode, str) or mode not in ("time", "phase"):
+        raise ProblemError(f"`mode` must be 'time' or 'phase' (got {mode!r})")
     if not axes:
         raise ProblemError("`axes` must hold at least one MinTimeJerk problem")
     for i, ax in enumerate(axes):

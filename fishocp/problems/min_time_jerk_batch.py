@@ -148,7 +148,7 @@ def batch(cls: type, start: ArrayLike, target: ArrayLike, jerk_max: ArrayLike, v
         Empty or mismatched inputs, a value breaking its rule (field and index named), a row
         whose start state equals its target state, a row without a profile.
     """
-    if on_error not in ("raise", "mask"):
+    if not isinstance(on_error, str) or on_error not in ("raise", "mask"):
         raise ProblemError(f"`on_error` must be 'raise' or 'mask' (got {on_error!r})")
     moving = {"start_velocity": start_velocity, "start_acceleration": start_acceleration,
               "target_velocity": target_velocity, "target_acceleration": target_acceleration}
