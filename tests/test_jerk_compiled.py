@@ -235,3 +235,7 @@ def test_one_row_fast_path_takes_what_the_batch_path_takes() -> None:
         assert str(fast.value) == str(general.value), k
     with pytest.raises(ProblemError, match="must be a number"):
         jerk_general.solve_general(*row[:3], "far", *row[4:])
+    with pytest.raises(ProblemError, match="`p0` must be a number"):  # an int beyond the float range
+        jerk_general.solve_general(10**400, *row[1:])
+    with pytest.raises(ProblemError, match="`v_max` must be a number"):
+        jerk_general.solve_general_batch(*row[:7], [1.0, 10**400], None, *row[9:])

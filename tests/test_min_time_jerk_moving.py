@@ -364,3 +364,17 @@ def test_batch_refuses_an_unknown_on_error(moving):
     extra = {"start_velocity": [0.1]} if moving else {}
     with pytest.raises(ProblemError, match="`on_error` must be 'raise' or 'mask' .got 'bogus'."):
         MinTimeJerk.batch([0.0], [1.0], 1.0, 1.0, 1.0, on_error="bogus", **extra)
+
+
+@pytest.mark.parametrize("moving", [False, True], ids=["rest to rest", "moving"])
+@pytest.mark.parametrize("field, value", [("velocity_max", [1.0, 10**400]), ("velocity_max", "x"),
+                                          ("acceleration_max", 10**400), ("jerk_max", 10**400),
+                                          ("start", [0.0, 10**400])])
+def test_batch_names_a_bound_that_is_no_float(moving, field, value):
+    """A bound beyond the float range or not a number is named as itself -- also where its mirror
+    is the symmetric lower bound (it was an OverflowError / ValueError from the mirror)."""
+    kw = {"start": [0.0, 0.0], "target": 1.0, "jerk_max": 1.0, field: value}
+    if moving:
+        kw["start_velocity"] = 0.1
+    with pytest.raises(ProblemError, match=f"`{field}` must be a number"):
+        MinTimeJerk.batch(**kw)

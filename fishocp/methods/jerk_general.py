@@ -59,16 +59,15 @@ def prepare(p0, v0, a0, pf, vf, af, jerk_max, v_max, v_min, a_max, a_min, names:
         A value breaks its rule: names the field, the first bad index and the value.
     """
     names = names or {}
-    if v_min is None:
-        v_min = -np.asarray(v_max, dtype=float)
-    if a_min is None:
-        a_min = -np.asarray(a_max, dtype=float)
     raw = (p0, v0, a0, pf, vf, af, jerk_max, v_max, v_min, a_max, a_min)
     arrays = []
-    for name, x in zip(FIELDS, raw):
+    for k, (name, x) in enumerate(zip(FIELDS, raw)):
+        if x is None and k in (8, 10):  # the symmetric lower bound: the mirror of the upper one
+            arrays.append(-arrays[k - 1])
+            continue
         try:
             arrays.append(np.asarray(x, dtype=float))
-        except (TypeError, ValueError) as exc:
+        except (TypeError, ValueError, OverflowError) as exc:
             raise ProblemError(f"`{names.get(name, name)}` must be a number or an array of numbers ({exc})") from exc
     try:
         shape = np.broadcast_shapes(*(a.shape for a in arrays))
@@ -379,7 +378,10 @@ def _scalar_inputs(raw: tuple, names: dict) -> tuple[float, ...] | None:
     vals = (p0, v0, a0, pf, vf, af, J, vmax, vmin, amax, amin)
     if not set(map(type, vals)) <= _PLAIN:
         return None
-    vals = tuple(map(float, vals))  # plain floats: Python arithmetic below, plain floats in the Profile
+    try:
+        vals = tuple(map(float, vals))  # plain floats: Python arithmetic below, plain floats in the Profile
+    except OverflowError:  # an int beyond the float range: the general path names it
+        return None
     p0, v0, a0, pf, vf, af, J, vmax, vmin, amax, amin = vals
     if (math.isfinite(p0 + v0 + a0 + pf + vf + af) and 0.0 < J < math.inf and vmax > 0.0 and vmin < 0.0
             and amax > 0.0 and amin < 0.0 and vmin <= vf <= vmax and amin <= af <= amax):

@@ -81,7 +81,7 @@ def _as_float(named: dict[str, Any]) -> list[np.ndarray]:
     for name, value in named.items():
         try:
             arrays.append(np.asarray(value, dtype=float))
-        except (TypeError, ValueError) as exc:
+        except (TypeError, ValueError, OverflowError) as exc:
             raise ProblemError(f"`{name}` must be a number or an array of numbers ({exc})") from exc
     return arrays
 
@@ -171,17 +171,15 @@ def batch(cls: type, start: ArrayLike, target: ArrayLike, jerk_max: ArrayLike, v
             _check_rest(*_broadcast(rest))
         return MinTimeBatch(final_time=final_time, code=code, durations=durations,
                             brake_durations=np.zeros((n, 2)), ok=np.ones(n, dtype=bool), phase_jerks=phase_jerk)
+    # a symmetric lower bound mirrors the upper one, checked first: a malformed bound is named as itself
+    if velocity_min is None:
+        velocity_min = -_broadcast_views({"velocity_max": velocity_max})[0]
+    if acceleration_min is None:
+        acceleration_min = -_broadcast_views({"acceleration_max": acceleration_max})[0]
     named = {"start": start, "start_velocity": start_velocity, "start_acceleration": start_acceleration,
              "target": target, "target_velocity": target_velocity, "target_acceleration": target_acceleration,
-             "jerk_max": jerk_max, "velocity_max": velocity_max,
-             "velocity_min": -np.asarray(velocity_max, dtype=float) if velocity_min is None else velocity_min,
-             "acceleration_max": acceleration_max,
-             "acceleration_min": -np.asarray(acceleration_max, dtype=float) if acceleration_min is None
-             else acceleration_min}
-    if velocity_min is None:
-        _broadcast_views({"velocity_max": velocity_max})  # a malformed bound is named as itself, not as its mirror
-    if acceleration_min is None:
-        _broadcast_views({"acceleration_max": acceleration_max})
+             "jerk_max": jerk_max, "velocity_max": velocity_max, "velocity_min": velocity_min,
+             "acceleration_max": acceleration_max, "acceleration_min": acceleration_min}
     shape, flat = prepare(*_broadcast_views(named), names=FIELD_NAMES)
     same = (flat[0] == flat[3]) & (flat[1] == flat[4]) & (flat[2] == flat[5])
     if same.any():
