@@ -102,7 +102,7 @@ def main() -> int:
     instants = [float(r) * p.profile().final_time for r, p in zip(t_rel, built)]
     profs = [p.profile() for p in built]
     print(f"{n} rows kept of {a.n} (ruckig solves them); MinTimeJerk.solve() on {ns}; "
-          f"compiled one-row kernel: {jerk_general._solve_one is not None}; repeats {a.repeats}")
+          f"compiled one-row kernel: {getattr(jerk_general, '_solve_one', None) is not None}; repeats {a.repeats}")
 
     timings: dict[str, list[float]] = {k: [] for k in (
         "ruckig", "replan", "profile", "method", "solve", "evaluate", "ruckig_at")}

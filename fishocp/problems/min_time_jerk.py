@@ -210,7 +210,9 @@ class MinTimeJerk(Problem):
         """
         if self.rest_to_rest:
             return solve_profile(self.start, self.target, self.jerk_max, self.acceleration_max, self.velocity_max)
-        return solve_general(*self.start_state, *self.target_state, *self.limits, names=FIELD_NAMES)
+        return solve_general(self.start, self.start_velocity, self.start_acceleration, self.target,  # as given:
+                             self.target_velocity, self.target_acceleration, *self.limits,  # floats go straight
+                             names=FIELD_NAMES)  # to the kernel
 
     # ------------------------------------------------------------------ numerical description
     def ocp(self) -> MinTimeOCP:
