@@ -17,7 +17,8 @@ repetition (the machine is shared), medians of ``--repeats`` runs:
 * ``solve_general(floats)``: the method layer alone, without the problem object;
 * ruckig: ``Ruckig(1).calculate`` on one reused ``InputParameter``/``Trajectory`` with all eleven
   inputs set per row (the loop of ``bench_jerk_moving.py``);
-* sampling one instant: ``profile.evaluate(t)`` against ruckig's ``trajectory.at_time(t)``.
+* sampling one instant of a plan sampled before (its knots computed): ``profile.evaluate(t)``
+  against ruckig's ``trajectory.at_time(t)``.
 
 Ratios are fishocp / ruckig (> 1: fishocp slower).  Timings are never asserted; exit status 1
 only if a duration disagrees with ruckig by more than 1e-9 relative.
@@ -34,7 +35,7 @@ import numpy as np
 import ruckig
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_jerk_moving import COLUMNS, mixed_set, ruckig_loop, ruckig_rows  # noqa: E402
+from bench_jerk_moving import mixed_set, ruckig_inputs, ruckig_loop, ruckig_rows  # noqa: E402
 
 try:
     from fishocp import MinTimeJerk
@@ -64,14 +65,10 @@ def time_loop(fn, items) -> tuple[list, float]:
 def ruckig_sampling(rows, t_rel: np.ndarray) -> float:
     """ruckig: calculate each row (inputs as one-element lists), then time ``at_time`` at one instant
     per row; returns seconds."""
-    otg, inp = ruckig.Ruckig(1), ruckig.InputParameter(1)
+    otg = ruckig.Ruckig(1)
     trajs = []
-    for p0, v0, a0, pf, vf, af, J, vmax, vmin, amax, amin in rows:
+    for inp in ruckig_inputs(rows):
         traj = ruckig.Trajectory(1)
-        inp.current_position, inp.current_velocity, inp.current_acceleration = p0, v0, a0
-        inp.target_position, inp.target_velocity, inp.target_acceleration = pf, vf, af
-        inp.max_jerk, inp.max_velocity, inp.min_velocity = J, vmax, vmin
-        inp.max_acceleration, inp.min_acceleration = amax, amin
         otg.calculate(inp, traj)
         trajs.append(traj)
     instants = [float(r) * tr.duration for r, tr in zip(t_rel, trajs)]
@@ -101,6 +98,8 @@ def main() -> int:
     t_rel = np.random.default_rng(a.seed + 1).uniform(0.0, 1.0, n)
     instants = [float(r) * p.profile().final_time for r, p in zip(t_rel, built)]
     profs = [p.profile() for p in built]
+    for prof in profs:  # knots are computed on a profile's first sampling: time the sampling of a known plan
+        prof.evaluate(0.0)
     print(f"{n} rows kept of {a.n} (ruckig solves them); MinTimeJerk.solve() on {ns}; "
           f"compiled one-row kernel: {getattr(jerk_general, '_solve_one', None) is not None}; repeats {a.repeats}")
 
@@ -134,7 +133,6 @@ def main() -> int:
     print(f"  {'profile.evaluate(t), one instant':<44}: {med['evaluate'] * 1e6:8.2f} us  "
           f"ratio to ruckig at_time ({med['ruckig_at'] * 1e6:.2f} us) {med['evaluate'] / med['ruckig_at']:6.2f}")
     print(f"  durations vs ruckig: max relative difference {np.max(rel):.2e}, rows > {RTOL:g}: {int(np.sum(rel > RTOL))}")
-    assert COLUMNS[0] == "p0"
     return 1 if np.any(rel > RTOL) else 0
 
 

@@ -27,6 +27,7 @@ import argparse
 import logging
 import os
 import shutil
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -35,21 +36,12 @@ import numpy as np
 
 import fishocp
 from fishocp.applications.steering import batch_runs
-from fishocp.applications.steering.batch_runs import simulate_entry
 from fishocp.sweep.execute import local_cluster
 from fishocp.sweep.spec import apply_overrides
 
 ROOT = Path(__file__).resolve().parents[1]
-_SIM_CPU = [0.0]
-"""Thread CPU time spent inside ``simulate_entry`` (direct loop and one-worker sweep, this process)."""
-
-
-def _timed_simulate_entry(*args, **kwargs):
-    c0 = time.thread_time()
-    try:
-        return simulate_entry(*args, **kwargs)
-    finally:
-        _SIM_CPU[0] += time.thread_time() - c0
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_sweep import _SIM_CPU, _timed_simulate_entry  # noqa: E402  (the CPU inside simulate_entry, timed alike)
 
 
 def _floats(text: str) -> list[float]:
