@@ -41,6 +41,7 @@ _PLAIN = frozenset((float, int, np.float64))
 _FEW_INSTANTS = 16
 """Up to this many instants, :meth:`Profile.evaluate` samples on Python floats."""
 
+
 def _fail(name: str, rule: str, arr: np.ndarray, bad: np.ndarray, scalar: bool, names: dict) -> None:
     i = int(np.flatnonzero(bad)[0])
     where = "" if scalar else f" (index {i})"
