@@ -22,6 +22,10 @@ MAX_SAMPLES = 5_000_000
 
 def require_real(name: str, value: Any) -> float:
     """A real number (not bool, not NaN); returns it as float."""
+    if type(value) is float:  # the common case, checked first (problems validate many fields per construction)
+        if value != value:
+            raise ProblemError(f"`{name}` must not be NaN (got {value!r})")
+        return value
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ProblemError(f"`{name}` must be a real number (got {value!r})")
     try:
