@@ -95,6 +95,7 @@ def test_cli_writes_refuses_and_forces(tmp_path, root):
     (["gains_analyse_seed.toml"], "--set"),
     (["gains_osfc_seed.toml", "--transform", "balanced"], "transform"),
     (["min_time_jerk_seed_bbfbb.toml", "--transform", "schur"], "unknown code generation options"),
+    (["gains_osfc_seed.toml", "--no-polish"], "['polish']"),            # only an MPC has a polish
 ])
 def test_cli_bad_input_exits_2(tmp_path, root, args, match):
     res = runner.invoke(app, ["codegen", str(root / "problems" / args[0]), "--out", str(tmp_path / "o"), *args[1:],
@@ -129,6 +130,12 @@ def test_cli_linear_mpc_scenario_is_its_controller(tmp_path, root):
     assert manifest["info"]["polish"]["kkt_dimension"] > 0
     fishocp.export_c(read_problem_file(path).problem.controller(), tmp_path / "direct")
     assert _files(tmp_path / "mpc") == _files(tmp_path / "direct")
+    # --no-polish: OSQP alone (no static KKT matrix), as export_c(..., polish=False)
+    res = runner.invoke(app, ["codegen", str(path), "--out", str(tmp_path / "bare"), "--no-polish", "--json"])
+    assert res.exit_code == 0, res.output
+    assert json.loads((tmp_path / "bare" / MANIFEST_NAME).read_text())["info"]["polish"] is None
+    fishocp.export_c(read_problem_file(path).problem.controller(), tmp_path / "bare_direct", polish=False)
+    assert _files(tmp_path / "bare") == _files(tmp_path / "bare_direct") != _files(tmp_path / "mpc")
 
 
 # ------------------------------------------------------------------ solution.export_c through the core registry

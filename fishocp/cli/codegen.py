@@ -94,6 +94,9 @@ def codegen(
     gain_set: Annotated[str | None, typer.Option("--set", help="Gain set of a gain analysis")] = None,
     transform: Annotated[str, typer.Option(help="OSFC/PETC state coordinates: auto (Schur basis for float32), "
                                                 "schur or original")] = "auto",
+    no_polish: Annotated[bool, typer.Option("--no-polish", help="MPC: leave out the active-set polish of OSQP "
+                                                                "iterates that stop short (saves its static KKT "
+                                                                "matrix; such steps keep OSQP's status)")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object describing the library")] = False,
 ) -> None:
     """Generate a self-contained C99 library (init/step/reset) for a controller or a model."""
@@ -105,6 +108,8 @@ def codegen(
             target, options = codegen_target(file, controller=controller, gain_set=gain_set)
             if transform != "auto":
                 options["transform"] = transform
+            if no_polish:
+                options["polish"] = False
             lib = export_c(target, out, precision=precision, prefix=prefix, force=force, **options)
         except (ConfigError, ProblemError, NoSolution, BackendUnavailable) as exc:
             fail(exc, as_json, EXIT_BAD_INPUT)
