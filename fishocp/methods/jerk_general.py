@@ -367,10 +367,10 @@ def _no_profile(shape, i: int, cols, braked, names: dict) -> None:
         f"a in [{AMIN!r}, {AMAX!r}]" + (" (after the brake pre-phase)" if braked[i] else ""))
 
 
-def _scalar_inputs(raw: tuple, names: dict) -> tuple[float, ...] | None:
-    """The eleven inputs of one row as floats, validated as :func:`prepare` does (same rules and
-    messages); None when an input is not a ``float``, ``int`` or ``numpy.float64`` (the general path
-    handles it)."""
+def _scalar_inputs(raw: tuple) -> tuple[float, ...] | None:
+    """The eleven inputs of one row as floats when they are ``float``, ``int`` or ``numpy.float64``
+    and pass :func:`prepare`'s rules; None otherwise (the general path then takes the row and names
+    what is wrong, with :func:`prepare`'s message)."""
     p0, v0, a0, pf, vf, af, J, vmax, vmin, amax, amin = raw
     if vmin is None and type(vmax) in _PLAIN:
         vmin = -vmax
@@ -380,28 +380,13 @@ def _scalar_inputs(raw: tuple, names: dict) -> tuple[float, ...] | None:
     if not set(map(type, vals)) <= _PLAIN:
         return None
     try:
-        vals = tuple(map(float, vals))  # plain floats: Python arithmetic below, plain floats in the Profile
-    except OverflowError:  # an int beyond the float range: the general path names it
+        vals = tuple(map(float, vals))  # plain floats in the Profile
+    except OverflowError:  # an int beyond the float range
         return None
     p0, v0, a0, pf, vf, af, J, vmax, vmin, amax, amin = vals
-    if (math.isfinite(p0 + v0 + a0 + pf + vf + af) and 0.0 < J < math.inf and vmax > 0.0 and vmin < 0.0
-            and amax > 0.0 and amin < 0.0 and vmin <= vf <= vmax and amin <= af <= amax):
-        return vals
-    for name, x in zip(FIELDS[:6], vals[:6]):
-        if not math.isfinite(x):
-            raise ProblemError(f"`{names.get(name, name)}` must be finite: got {x!r}")
-    for name, x, rule, good in (
-        ("jerk_max", J, "finite and > 0", math.isfinite(J) and J > 0.0),
-        ("v_max", vmax, "> 0 (inf allowed)", vmax > 0.0),
-        ("v_min", vmin, "< 0 (-inf allowed)", vmin < 0.0),
-        ("a_max", amax, "> 0 (inf allowed)", amax > 0.0),
-        ("a_min", amin, "< 0 (-inf allowed)", amin < 0.0),
-        ("vf", vf, "within [v_min, v_max]", vmin <= vf <= vmax),
-        ("af", af, "within [a_min, a_max]", amin <= af <= amax),
-    ):
-        if not good:
-            raise ProblemError(f"`{names.get(name, name)}` must be {rule}: got {x!r}")
-    return vals  # finite values whose sum overflowed
+    ok = (all(map(math.isfinite, vals[:6])) and 0.0 < J < math.inf and vmax > 0.0 and vmin < 0.0
+          and amax > 0.0 and amin < 0.0 and vmin <= vf <= vmax and amin <= af <= amax)
+    return vals if ok else None
 
 
 def _solve_one_compiled(vals: tuple[float, ...]) -> Profile | None:
@@ -425,7 +410,7 @@ def solve_general(p0: float, v0: float, a0: float, pf: float, vf: float, af: flo
     microseconds, the numbers of the batch path); otherwise through :func:`solve_general_batch`.
     """
     if _solve_one is not None:
-        vals = _scalar_inputs((p0, v0, a0, pf, vf, af, jerk_max, v_max, v_min, a_max, a_min), names or {})
+        vals = _scalar_inputs((p0, v0, a0, pf, vf, af, jerk_max, v_max, v_min, a_max, a_min))
         if vals is not None:
             prof = _solve_one_compiled(vals)
             if prof is not None:
