@@ -23,7 +23,11 @@ Run from the repository root::
 
 For scale, ruckig's ``calculate`` is also timed alone on inputs prepared beforehand (one
 ``InputParameter`` per row): that is its compiled solve plus one Python call, without setting the
-inputs, so not a use case, and not the reference of the ratio.
+inputs, so not a use case, and not the reference of the ratio.  And ruckig's other route from Python
+to many independent rows: one ``Ruckig(k)`` call per chunk of ``--dof-chunk`` rows as independent
+degrees of freedom (``Synchronization.No``, durations from ``independent_min_durations``).  It pays
+the Python call once per chunk, but ruckig refuses some chunks whose rows it solves one by one (the
+whole chunk is lost), so it is reported beside the loop, not as the reference.
 
 ``--threads N`` also times the mixed set split over ``N`` Python threads (the compiled kernel
 releases the GIL), against one thread on all rows.
@@ -133,6 +137,42 @@ def ruckig_calculate_only(inputs) -> float:
     return time.perf_counter() - t0
 
 
+def ruckig_chunks(c: dict[str, np.ndarray], size: int) -> list[tuple[int, list[list[float]]]]:
+    """The rows as chunks of ``size`` degrees of freedom: (count, the eleven input lists) each."""
+    out = []
+    for start in range(0, next(iter(c.values())).size, size):
+        lists = [c[k][start:start + size].tolist() for k in COLUMNS]
+        out.append((len(lists[0]), lists))
+    return out
+
+
+def ruckig_unsynchronised(chunks) -> tuple[np.ndarray, float]:
+    """Durations (NaN for the rows of a chunk ruckig refuses) and wall time, s, of one
+    ``Ruckig(size).calculate`` per chunk with ``Synchronization.No`` (independent degrees of freedom)."""
+    made: dict[int, tuple] = {}
+    out: list[float] = []
+    t0 = time.perf_counter()
+    for count, (p0, v0, a0, pf, vf, af, J, vmax, vmin, amax, amin) in chunks:
+        if count not in made:
+            inp = ruckig.InputParameter(count)
+            inp.synchronization = ruckig.Synchronization.No
+            made[count] = (ruckig.Ruckig(count), inp, ruckig.Trajectory(count))
+        otg, inp, traj = made[count]
+        inp.current_position, inp.current_velocity, inp.current_acceleration = p0, v0, a0
+        inp.target_position, inp.target_velocity, inp.target_acceleration = pf, vf, af
+        inp.max_jerk, inp.max_velocity, inp.min_velocity = J, vmax, vmin
+        inp.max_acceleration, inp.min_acceleration = amax, amin
+        try:
+            res = otg.calculate(inp, traj)
+        except (ruckig.RuckigError, ValueError):
+            res = None
+        if res in (ruckig.Result.Working, ruckig.Result.Finished):
+            out.extend(traj.independent_min_durations)
+        else:
+            out.extend([np.nan] * count)
+    return np.array(out), time.perf_counter() - t0
+
+
 def fmt(runs: list[float], scale: float, unit: str) -> str:
     return f"[all runs, {unit}: {', '.join(f'{t * scale:.1f}' for t in runs)}]"
 
@@ -146,6 +186,8 @@ def main() -> int:
     ap.add_argument("--numpy", action="store_true", help="time the numpy paths, not the compiled kernels")
     ap.add_argument("--threads", type=int, default=0,
                     help="also time the mixed set split over this many Python threads (the kernel releases the GIL)")
+    ap.add_argument("--dof-chunk", type=int, default=100,
+                    help="degrees of freedom per call of ruckig's unsynchronised multi-DoF timing")
     a = ap.parse_args()
     from fishocp.methods import jerk_chain, jerk_profiles, jerk_rows
     if a.numpy:
@@ -165,7 +207,8 @@ def main() -> int:
     rows = ruckig_rows(c, np.arange(keep.size))
     res = batch_mixed(c)  # warm-up and the reference
     inputs = ruckig_inputs(rows)
-    ours, theirs, core = [], [], []
+    chunks = ruckig_chunks(c, a.dof_chunk)
+    ours, theirs, core, unsync = [], [], [], []
     for _ in range(a.repeats):
         t0 = time.perf_counter()
         batch_mixed(c)
@@ -173,8 +216,13 @@ def main() -> int:
         durations, elapsed = ruckig_loop(rows)
         theirs.append(elapsed)
         core.append(ruckig_calculate_only(inputs))
+        unsync_durations, elapsed = ruckig_unsynchronised(chunks)
+        unsync.append(elapsed)
     n = keep.size
     m_ours, m_theirs, m_core = statistics.median(ours) / n, statistics.median(theirs) / n, statistics.median(core) / n
+    m_unsync = statistics.median(unsync) / n
+    refused = int(np.count_nonzero(np.isnan(unsync_durations)))
+    rel_unsync = np.abs(unsync_durations - durations) / durations
     rel = np.abs(res.final_time - durations) / durations
     moving = np.count_nonzero((c["v0"] != 0) | (c["a0"] != 0) | (c["vf"] != 0) | (c["af"] != 0))
     braked = int(np.count_nonzero(res.brake_durations.sum(axis=1) > 0))
@@ -185,6 +233,10 @@ def main() -> int:
     print(f"  -> throughput ratio batch / ruckig: {m_theirs / m_ours:.2f}x  (target >= 20x)")
     print(f"  {'ruckig calculate alone':<35}: {m_core * 1e9:9.1f} ns/row {fmt(core, 1e3, 'ms')}  (inputs prepared "
           f"beforehand, not a use case: the compiled solve plus one call; batch is {m_core / m_ours:.2f}x faster)")
+    print(f"  {'ruckig unsynchronised, ' + str(a.dof_chunk) + ' DoFs per call':<35}: {m_unsync * 1e9:9.1f} ns/row "
+          f"{fmt(unsync, 1e3, 'ms')}  (Synchronization.No: {refused} of {n} rows in refused calls; batch is "
+          f"{m_unsync / m_ours:.2f}x faster; solved rows agree with the loop to "
+          f"{np.nanmax(rel_unsync) if refused < n else np.nan:.1e})")
     print(f"  durations vs ruckig: max relative difference {np.max(rel):.2e}, rows > {RTOL:g}: "
           f"{int(np.count_nonzero(rel > RTOL))}")
 

@@ -325,8 +325,11 @@ def solve_general_batch(p0, v0, a0, pf, vf, af, jerk_max, v_max=math.inf, v_min=
                         np.stack((J, VMAX, VMIN, AMAX, AMIN), axis=1), ok)
 
 
-def solve_prepared(shape: tuple, cols, *, on_error: str = "raise", names: dict | None = None) -> tuple[np.ndarray, ...]:
+def solve_prepared(shape: tuple, cols, *, on_error: str = "raise", names: dict | None = None,
+                   workers: int = 1) -> tuple[np.ndarray, ...]:
     """:func:`solve_general_batch` on the output ``(shape, cols)`` of :func:`prepare`, without the result object.
+
+    ``workers`` threads share the rows of the compiled kernel (see :func:`~fishocp.methods.jerk_rows.solve_rows`).
 
     Returns
     -------
@@ -341,7 +344,7 @@ def solve_prepared(shape: tuple, cols, *, on_error: str = "raise", names: dict |
     """
     if not isinstance(on_error, str) or on_error not in ("raise", "mask"):
         raise ProblemError(f"`on_error` must be 'raise' or 'mask' (got {on_error!r})")
-    final_time, code, durations, jerks, brake_durations, brake_jerks, braked = solve_rows(cols)
+    final_time, code, durations, jerks, brake_durations, brake_jerks, braked = solve_rows(cols, workers=workers)
     ok = np.isfinite(final_time)
     if not ok.all():
         if on_error == "raise":

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from fishocp.core.errors import ProblemError
+from fishocp.core.parallel import run_ranges
 
 from .jerk_arcs import knots, sample_arcs
 from .jerk_arcs import propagate as _propagate  # noqa: F401  (the former name of the step)
@@ -210,6 +211,7 @@ def solve_batch(
     *,
     checks: bool = False,
     compiled: bool | None = None,
+    workers: int = 1,
 ) -> tuple[np.ndarray, ...]:
     """Vectorised :func:`solve_profile` for many instances (no Python loop per instance).
 
@@ -238,6 +240,9 @@ def solve_batch(
     compiled : bool or None, optional
         ``None`` (default): the compiled kernel when it is built; ``False``: the numpy path;
         ``True``: the kernel (``ImportError`` when it is not built).
+    workers : int, optional
+        Threads sharing the compiled kernel's blocks (it releases the GIL; the numbers do not
+        depend on the split).  The numpy path runs in one thread.
 
     Returns
     -------
@@ -264,7 +269,7 @@ def solve_batch(
     durations = np.empty((n, 7))
     if _rest_kernel is not None and compiled is not False and n > 0:
         phase_jerk = np.empty(n)
-        flags = _kernel_batch(arrays, shape, n, final_time, code, durations, phase_jerk)
+        flags = _kernel_batch(arrays, shape, n, final_time, code, durations, phase_jerk, workers)
         return (final_time, code, durations, phase_jerk, flags) if checks else (final_time, code, durations)
     # Broadcast views, not copies: a scalar bound stays a stride-0 array.
     p0, p1, jm, am, vm = (np.broadcast_to(a, shape).reshape(n) for a in arrays)
@@ -295,8 +300,9 @@ def _flags(p0, p1, jm, am, vm) -> int:
     return sum(int(b) << k for k, b in enumerate(bad))
 
 
-def _kernel_batch(arrays, shape, n, final_time, code, durations, phase_jerk) -> int:
-    """:func:`solve_batch` through the compiled kernel, block by block; returns the rule flags."""
+def _kernel_batch(arrays, shape, n, final_time, code, durations, phase_jerk, workers: int = 1) -> int:
+    """:func:`solve_batch` through the compiled kernel, block by block (the blocks shared by
+    ``workers`` threads); returns the rule flags."""
     flat = []
     for a in arrays:
         if a.size == 1:  # a scalar: the kernel broadcasts it
@@ -306,13 +312,14 @@ def _kernel_batch(arrays, shape, n, final_time, code, durations, phase_jerk) -> 
         else:  # a partial broadcast: materialised
             flat.append(np.ascontiguousarray(np.broadcast_to(a, shape)).reshape(n))
     p0, p1, jm, am, vm = flat
-    size = min(_BLOCK, n)
-    tj = np.empty(size)
-    flags = 0
     part = lambda x, rows: x if x.size == 1 else x[rows]  # noqa: E731
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        for lo in range(0, n, _BLOCK):
-            hi = min(lo + _BLOCK, n)
+
+    def blocks(first: int, last: int) -> int:
+        size = min(_BLOCK, last - first)
+        tj = np.empty(size)
+        flags = 0
+        for lo in range(first, last, _BLOCK):
+            hi = min(lo + _BLOCK, last)
             if hi - lo != size:
                 size = hi - lo
                 tj = tj[:size]
@@ -324,7 +331,16 @@ def _kernel_batch(arrays, shape, n, final_time, code, durations, phase_jerk) -> 
             np.cbrt(tj, out=tj)
             flags |= _rest_kernel(a0, a1, aj, part(am, rows), part(vm, rows), tj, final_time[rows], code[rows],
                                   durations[rows], phase_jerk[rows])
-    return flags
+        return flags
+
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        # ranges of whole blocks, so that a split changes no block boundary the numbers could depend on
+        per = -(-n // _BLOCK)
+        parts = run_ranges(lambda b0, b1: blocks(b0 * _BLOCK, min(b1 * _BLOCK, n)), per, workers, min_rows=4)
+    out = 0
+    for flags in parts:
+        out |= flags
+    return out
 
 
 def _solve_block(

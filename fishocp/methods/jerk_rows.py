@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from fishocp.core.parallel import run_ranges
+
 from .jerk_brake import after_brake, brake
 from .jerk_chain import time_optimal
 from .jerk_families import UNIT_JERK
@@ -37,7 +39,7 @@ def codes(dur: np.ndarray, braked: np.ndarray) -> np.ndarray:
     return (code + _BRAKE_OFFSET * braked.astype(np.int8)).astype(np.int8)
 
 
-def solve_rows(cols, *, compiled: bool | None = None) -> tuple[np.ndarray, ...]:
+def solve_rows(cols, *, compiled: bool | None = None, workers: int = 1) -> tuple[np.ndarray, ...]:
     """The rows of :func:`~fishocp.methods.jerk_general.solve_general_batch` from validated flat inputs
     (the 11 arrays of :data:`~fishocp.methods.jerk_general.FIELDS`, as ``prepare`` returns them).
 
@@ -46,6 +48,10 @@ def solve_rows(cols, *, compiled: bool | None = None) -> tuple[np.ndarray, ...]:
     (``ImportError`` when it is not built).  Both take the same steps; their numbers are equal on
     every tested row (the twin takes the cube root that bounds an unbounded bracket from the C
     library, which may move a bracket end in the last bit).
+
+    ``workers``: threads the compiled twin spreads the rows over (it releases the GIL; each row
+    is solved alone, so the numbers do not depend on the split).  The numpy path runs in one
+    thread.
 
     Returns
     -------
@@ -58,20 +64,25 @@ def solve_rows(cols, *, compiled: bool | None = None) -> tuple[np.ndarray, ...]:
         raise ImportError("the compiled kernel fishocp.methods._jerk_general_c is not built")
     with np.errstate(all="ignore"):
         if _rows_kernel is not None and compiled is not False:
-            return _rows_compiled(cols)
+            return _rows_compiled(cols, workers)
         return _rows_numpy(cols)
 
 
-def _rows_compiled(cols) -> tuple[np.ndarray, ...]:
+def _rows_compiled(cols, workers: int = 1) -> tuple[np.ndarray, ...]:
     P0, PF, J, VMAX, AMAX = cols[0], cols[3], cols[6], cols[7], cols[9]
     n = P0.shape[0]
     final_time, code = np.empty(n), np.empty(n, dtype=np.int8)
     durations, jerks = np.empty((n, 7)), np.empty((n, 7))
     brake_durations, brake_jerks = np.empty((n, 2)), np.empty((n, 2))
     kind = np.empty(n, dtype=np.int8)
+    outputs = (final_time, code, durations, jerks, brake_durations, brake_jerks, kind)
     # a broadcast scalar (stride 0) goes in as one value: the kernel repeats it
-    _rows_kernel(*(c[:1] if c.strides == (0,) else np.ascontiguousarray(c, dtype=float) for c in cols),
-                 final_time, code, durations, jerks, brake_durations, brake_jerks, kind)
+    inputs = [c[:1] if c.strides == (0,) else np.ascontiguousarray(c, dtype=float) for c in cols]
+
+    def rows(lo: int, hi: int) -> None:
+        _rows_kernel(*(c if c.size == 1 else c[lo:hi] for c in inputs), *(o[lo:hi] for o in outputs))
+
+    run_ranges(rows, n, workers)
     row_kind = kind & 3
     r2r = np.flatnonzero(row_kind == _KIND_REST_TO_REST)
     if r2r.size:  # the closed form of the rest-to-rest move, bit for bit (never braked)

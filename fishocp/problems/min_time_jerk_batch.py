@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from fishocp.core.errors import ProblemError
+from fishocp.core.parallel import resolve_workers
 from fishocp.methods.jerk_families import UNIT_JERK
 from fishocp.methods.jerk_general import prepare, solve_prepared
 from fishocp.methods.jerk_profiles import STRUCTURES, solve_batch
@@ -124,7 +125,7 @@ def batch(cls: type, start: ArrayLike, target: ArrayLike, jerk_max: ArrayLike, v
           acceleration_max: ArrayLike = math.inf, *, start_velocity: ArrayLike = 0.0,
           start_acceleration: ArrayLike = 0.0, target_velocity: ArrayLike = 0.0, target_acceleration: ArrayLike = 0.0,
           velocity_min: ArrayLike | None = None, acceleration_min: ArrayLike | None = None,
-          on_error: str = "raise") -> MinTimeBatch:
+          on_error: str = "raise", workers: int = 1) -> MinTimeBatch:
     """Closed-form final times and structures of many problems at once (vectorised, no loop per problem).
 
     The arguments are the fields of :class:`~fishocp.MinTimeJerk`, as arrays that broadcast
@@ -136,6 +137,12 @@ def batch(cls: type, start: ArrayLike, target: ArrayLike, jerk_max: ArrayLike, v
     ----------
     on_error
         ``"raise"``: a problem without a profile raises; ``"mask"``: its row gets ``ok`` False.
+    workers
+        Threads that share the rows, ``-1`` for every available core (default 1).  The compiled
+        kernels release the GIL and solve each row alone, so the result does not depend on
+        ``workers``; batches of a few thousand rows or fewer run in one thread whatever is asked.
+        Without the compiled kernels (an install without a C compiler) the numpy path runs in one
+        thread.
 
     Returns
     -------
@@ -150,6 +157,7 @@ def batch(cls: type, start: ArrayLike, target: ArrayLike, jerk_max: ArrayLike, v
     """
     if not isinstance(on_error, str) or on_error not in ("raise", "mask"):
         raise ProblemError(f"`on_error` must be 'raise' or 'mask' (got {on_error!r})")
+    workers = resolve_workers(workers)
     moving = {"start_velocity": start_velocity, "start_acceleration": start_acceleration,
               "target_velocity": target_velocity, "target_acceleration": target_acceleration}
     simple = (velocity_min is None and acceleration_min is None
@@ -166,7 +174,7 @@ def batch(cls: type, start: ArrayLike, target: ArrayLike, jerk_max: ArrayLike, v
             _broadcast(rest)  # raises, naming the shapes or the emptiness
         # the solver checks the rules in its pass over the rows (broadcast scalars stay scalars); only a
         # batch that breaks one is checked again, rule by rule, to name the field and the first bad index
-        final_time, code, durations, phase_jerk, flags = solve_batch(s, g, j, a, v, checks=True)
+        final_time, code, durations, phase_jerk, flags = solve_batch(s, g, j, a, v, checks=True, workers=workers)
         if flags:
             _check_rest(*_broadcast(rest))
         return MinTimeBatch(final_time=final_time, code=code, durations=durations,
@@ -187,6 +195,6 @@ def batch(cls: type, start: ArrayLike, target: ArrayLike, jerk_max: ArrayLike, v
         raise ProblemError(f"`target` must differ from `start` in position, velocity or acceleration (index {i}: "
                            f"both {flat[0][i]!r}, {flat[1][i]!r}, {flat[2][i]!r})")
     final_time, code, durations, jerks, brake_durations, _, ok = solve_prepared(shape, flat, on_error=on_error,
-                                                                                names=FIELD_NAMES)
+                                                                                names=FIELD_NAMES, workers=workers)
     return MinTimeBatch(final_time=final_time, code=code, durations=durations, brake_durations=brake_durations,
                         ok=ok, phase_jerks=jerks)

@@ -14,12 +14,12 @@ of batches does not need.
 from __future__ import annotations
 
 import logging
-import os
 from collections.abc import Callable, Sequence
 from contextlib import contextmanager
 from typing import Any
 
 from fishocp.core.errors import ConfigError
+from fishocp.core.parallel import available_cores
 
 from .tasks import Job, Task, run_task
 
@@ -71,10 +71,7 @@ def probe_scheduler(address: str, timeout: float = SCHEDULER_TIMEOUT) -> None:
 
 def default_workers() -> int:
     """Cores this process may use."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # pragma: no cover - not Linux
-        return max(1, os.cpu_count() or 1)
+    return available_cores()
 
 
 @contextmanager
