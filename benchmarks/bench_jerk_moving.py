@@ -29,8 +29,8 @@ degrees of freedom (``Synchronization.No``, durations from ``independent_min_dur
 the Python call once per chunk, but ruckig refuses some chunks whose rows it solves one by one (the
 whole chunk is lost), so it is reported beside the loop, not as the reference.
 
-``--threads N`` also times the mixed set split over ``N`` Python threads (the compiled kernel
-releases the GIL), against one thread on all rows.
+``--threads N`` also times ``MinTimeJerk.batch(..., workers=N)`` on the mixed set (the compiled
+kernel releases the GIL and the rows are shared by N threads), against one thread.
 
 Medians of ``--repeats`` runs are printed with all runs; timings are never asserted.  Exit
 status 1 only if durations disagree with ruckig by more than 1e-9 relative.
@@ -42,7 +42,6 @@ import os
 import platform
 import statistics
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -83,11 +82,12 @@ def rest_set(n: int, seed: int) -> dict[str, np.ndarray]:
                 velocity_max=np.where(rng.random(n) < 0.5, rng.uniform(0.005, 0.05, n), np.inf))
 
 
-def batch_mixed(c: dict[str, np.ndarray], idx=slice(None), on_error: str = "raise"):
+def batch_mixed(c: dict[str, np.ndarray], idx=slice(None), on_error: str = "raise", workers: int = 1):
     return MinTimeJerk.batch(c["p0"][idx], c["pf"][idx], c["J"][idx], c["vmax"][idx], c["amax"][idx],
                              start_velocity=c["v0"][idx], start_acceleration=c["a0"][idx],
                              target_velocity=c["vf"][idx], target_acceleration=c["af"][idx],
-                             velocity_min=c["vmin"][idx], acceleration_min=c["amin"][idx], on_error=on_error)
+                             velocity_min=c["vmin"][idx], acceleration_min=c["amin"][idx], on_error=on_error,
+                             workers=workers)
 
 
 def ruckig_rows(c: dict[str, np.ndarray], idx: np.ndarray) -> list[tuple[list[float], ...]]:
@@ -185,7 +185,7 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=2026)
     ap.add_argument("--numpy", action="store_true", help="time the numpy paths, not the compiled kernels")
     ap.add_argument("--threads", type=int, default=0,
-                    help="also time the mixed set split over this many Python threads (the kernel releases the GIL)")
+                    help="also time the mixed set with MinTimeJerk.batch(workers=N) (the kernel releases the GIL)")
     ap.add_argument("--dof-chunk", type=int, default=100,
                     help="degrees of freedom per call of ruckig's unsynchronised multi-DoF timing")
     a = ap.parse_args()
@@ -241,23 +241,18 @@ def main() -> int:
           f"{int(np.count_nonzero(rel > RTOL))}")
 
     if a.threads > 1:
-        parts = [{k: v[idx].copy() for k, v in c.items()} for idx in np.array_split(np.arange(n), a.threads)]
         one, many = [], []
         for _ in range(a.repeats):
             t0 = time.perf_counter()
             batch_mixed(c)
             one.append(time.perf_counter() - t0)
-            workers = [threading.Thread(target=batch_mixed, args=(part,)) for part in parts]
             t0 = time.perf_counter()
-            for w in workers:
-                w.start()
-            for w in workers:
-                w.join()
+            batch_mixed(c, workers=a.threads)
             many.append(time.perf_counter() - t0)
         m_one, m_many = statistics.median(one), statistics.median(many)
-        print(f"  {a.threads} threads, each MinTimeJerk.batch on 1/{a.threads} of the rows: {m_many / n * 1e9:.1f} ns/row "
-              f"{fmt(many, 1e3, 'ms')} against one thread {m_one / n * 1e9:.1f} ns/row {fmt(one, 1e3, 'ms')}: "
-              f"{m_one / m_many:.2f}x (the ratio to ruckig above is one thread against one)")
+        print(f"  MinTimeJerk.batch(workers={a.threads}): {m_many / n * 1e9:.1f} ns/row {fmt(many, 1e3, 'ms')} against "
+              f"one thread {m_one / n * 1e9:.1f} ns/row {fmt(one, 1e3, 'ms')}: {m_one / m_many:.2f}x; "
+              f"{m_theirs / (m_many / n):.2f}x ruckig's one-thread loop (the ratio above is one thread against one)")
 
     # ---- rest-to-rest set
     r = rest_set(a.n_rest, a.seed)
