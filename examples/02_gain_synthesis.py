@@ -106,7 +106,8 @@ def main() -> None:
     OUT.mkdir(parents=True, exist_ok=True)
     designs = {name: load(ROOT / "problems" / f"gains_{name}_seed.toml").solve().raise_for_status()
                for name in ("osfc", "petc")}
-    printed = load(ROOT / "problems" / "gains_analyse_seed.toml").solve().raise_for_status()
+    # the experimental set of Sec. 4.2.4 is unstable on Eq. 4.1: the analysis is not_certified, its numbers usable
+    printed = load(ROOT / "problems" / "gains_analyse_seed.toml").solve().raise_for_status(allow_inaccurate=True)
     for name, sol in designs.items():
         seed = printed[name]
         print(f"{name}: K designed {np.round(sol.K, 4).tolist()} vs printed {seed.K.tolist()}; "

@@ -137,9 +137,12 @@ def test_petc_gains_eq_4_20(petc):
 
 
 def test_printed_gain_sets_chapter_4():
-    """Every printed set: OSFC and PETC stable, the experiment's K of Sec. 4.2.4 unstable on the model."""
+    """Every printed set: OSFC and PETC stable, the experiment's K of Sec. 4.2.4 unstable on the model
+    (spectral radius 1.0157), so that set, and the analysis, are not certified."""
     sol = load(PROBLEMS / "gains_analyse_seed.toml").solve()
-    assert sol.ok and not sol.stable
+    assert not sol.ok and sol.status.value == "not_certified" and sol.status.has_solution and not sol.stable
+    assert [r.status.value for r in sol] == ["optimal", "optimal", "not_certified"]
+    assert "petc_experiment" in sol.message and "osfc:" not in sol.message
     osfc, petc, exp = sol["osfc"], sol["petc"], sol["petc_experiment"]
     np.testing.assert_allclose(np.sort(np.abs(osfc.closed_loop_poles)), [0.082102, 0.780653, 0.925995], atol=1e-6)
     assert petc.stable and petc.spectral_radius == pytest.approx(0.964373, abs=1e-6)
@@ -148,6 +151,7 @@ def test_printed_gain_sets_chapter_4():
     assert any("UNSTABLE" in w for w in exp.warnings)
     d = sol.to_dict()
     assert d["stable"] is False and [s["stable"] for s in d["gain_sets"]] == [True, True, False]
+    assert [s["status"] for s in d["gain_sets"]] == ["optimal", "optimal", "not_certified"]
     json.dumps(d)
 
 

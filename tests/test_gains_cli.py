@@ -16,6 +16,8 @@ ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = ROOT / "problems"
 GAIN_FILES = sorted(PROBLEMS.glob("gains_*.toml"))
 runner = CliRunner()
+UNSTABLE_FILES = {"gains_analyse_seed"}
+"""Files holding a gain set whose loop is unstable (the experimental gains of Sec. 4.2.4): not certified, exit 1."""
 
 
 def test_there_are_gain_files():
@@ -25,21 +27,28 @@ def test_there_are_gain_files():
 @pytest.mark.parametrize("path", GAIN_FILES, ids=lambda p: p.stem)
 def test_json_report(path):
     result = runner.invoke(app, ["gains", str(path), "--json"])
-    assert result.exit_code == 0, result.output
+    unstable = path.stem in UNSTABLE_FILES
+    assert result.exit_code == (1 if unstable else 0), result.output
     report = json.loads(result.stdout)
     sets = report["gain_sets"] if "gain_sets" in report else [report]
     for s in sets:
         for key in ("K", "L", "H", "Kd", "closed_loop_poles", "observer_poles", "spectral_radius", "stable", "P",
                     "sigma_bound"):
             assert key in s
-    assert report["status"] == "optimal"
+    assert report["status"] == ("not_certified" if unstable else "optimal")
+    assert [s["status"] == "optimal" for s in sets] == [s["stable"] for s in sets]
 
 
-def test_table_flags_instability_and_require_stable_exits_1():
+def test_table_flags_instability_and_exits_1():
+    """An unstable given gain set is printed with its numbers, named in the status line, and exits 1
+    (with or without --require-stable)."""
     path = str(PROBLEMS / "gains_analyse_seed.toml")
     table = runner.invoke(app, ["gains", path])
-    assert table.exit_code == 0
+    assert table.exit_code == 1
     assert "warning: UNSTABLE (petc_experiment)" in table.stdout
+    assert "[3.7, -3.33, 2.93]" in table.stdout                     # the gains are still printed
+    status = [line for line in table.stdout.splitlines() if line.startswith("solver control:")]
+    assert status and "not_certified" in status[0] and "petc_experiment" in status[0] and "|z| = 1.01569" in status[0]
     assert runner.invoke(app, ["gains", path, "--require-stable"]).exit_code == 1
     stable = runner.invoke(app, ["gains", str(PROBLEMS / "gains_osfc_seed.toml"), "--require-stable"])
     assert stable.exit_code == 0 and "NO" not in stable.stdout
@@ -69,7 +78,7 @@ def test_c_header_compiles(name, tmp_path):
     """The firmware header compiles (cc -fsyntax-only, C99, pedantic) and a control step using it too."""
     header = tmp_path / f"{name}.h"
     result = runner.invoke(app, ["gains", str(PROBLEMS / f"{name}.toml"), "--format", "c-header", "-o", str(header)])
-    assert result.exit_code == 0, result.output
+    assert result.exit_code == (1 if name in UNSTABLE_FILES else 0), result.output  # written either way
     text = header.read_text()
     assert "static const double" in text and "_dt = 0.5" in text
     prefix = "osfc"
@@ -125,14 +134,15 @@ def test_console_script_on_real_files(path):
     """The real entry point (``python -m fishocp.cli gains FILE --json --require-stable``), as CI runs it.
 
     One interpreter per file (about 3 s, nearly all of it importing the package); the analysis
-    file holds the unstable experimental gains of Sec. 4.2.4, so it exits 1.
+    file holds the unstable experimental gains of Sec. 4.2.4, so it is not certified and exits 1.
     """
     done = subprocess.run([sys.executable, "-m", "fishocp.cli", "gains", str(path), "--json", "--require-stable"],
                           capture_output=True, text=True, cwd=ROOT, timeout=60)
     report = json.loads(done.stdout)
-    assert report["status"] == "optimal"
-    assert done.returncode == (1 if path.stem == "gains_analyse_seed" else 0), done.stderr
-    assert report["stable"] is (path.stem != "gains_analyse_seed")
+    unstable = path.stem in UNSTABLE_FILES
+    assert report["status"] == ("not_certified" if unstable else "optimal")
+    assert done.returncode == (1 if unstable else 0), done.stderr
+    assert report["stable"] is not unstable
 
 
 @pytest.mark.parametrize("path", GAIN_FILES, ids=lambda p: p.stem)
@@ -140,5 +150,5 @@ def test_plot_every_gain_file(path, tmp_path):
     """`--plot` writes the pole maps and step responses of every gains file."""
     figure = tmp_path / f"{path.stem}.png"
     result = runner.invoke(app, ["gains", str(path), "--json", "--plot", str(figure)])
-    assert result.exit_code == 0, result.output
+    assert result.exit_code == (1 if path.stem in UNSTABLE_FILES else 0), result.output
     assert figure.stat().st_size > 10_000

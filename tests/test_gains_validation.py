@@ -55,8 +55,12 @@ def test_unstable_poles_refused_unless_allowed():
         GainSynthesis(model="steering_seed", feedback=Poles([1.1, 0.5, 0.2]))
     with pytest.raises(ProblemError, match="outside the unit circle"):
         GainSynthesis(model="steering_seed", feedback=ContinuousPoles([0.1, -0.5, -1.0]))
+    # allow_unstable computes the gains; an unstable loop is never certified (not ok, gains readable)
     sol = GainSynthesis(model="steering_seed", feedback=Poles([1.1, 0.5, 0.2]), allow_unstable=True).solve()
-    assert sol.ok and not sol.stable and sol.P is None and any("UNSTABLE" in w for w in sol.warnings)
+    assert not sol.ok and sol.status.value == "not_certified" and sol.status.has_solution
+    assert not sol.stable and sol.P is None and any("UNSTABLE" in w for w in sol.warnings)
+    assert sol.K is not None and np.max(np.abs(sol.closed_loop_poles)) == pytest.approx(1.1, abs=1e-9)
+    assert "|z| = 1.1" in sol.message and "allow_unstable = true accepted them" in sol.message
 
 
 def test_complex_pole_needs_its_conjugate():

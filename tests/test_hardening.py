@@ -182,7 +182,8 @@ def test_gains_plot(tmp_path):
     assert png.stat().st_size > 5_000
     svg = tmp_path / "sets.svg"
     code, out, err = cli("gains", PROBLEMS / "gains_analyse_seed.toml", "--plot", svg)
-    assert code == 0 and svg.read_text().lstrip().startswith("<?xml")
+    # the experimental set of Sec. 4.2.4 is unstable: not certified, exit 1, the figure still written
+    assert code == 1 and svg.read_text().lstrip().startswith("<?xml")
 
 
 def test_trajectory_export_csv_npz_and_parquet(tmp_path):

@@ -42,6 +42,7 @@ from fishocp.methods.lti.trigger_bound import maximise_trigger_bound
 from .problem import LQR, GainAnalysis, GainSynthesis, Kalman, PartialPoles, TimeVaryingKalman
 from .solution import GainAnalysisSolution, GainSolution, RiccatiRecord
 from .specs import format_modes
+from .verdict import loop_failures, sampled_failures, unstable_poles
 
 __all__ = ["ControlOptions", "SDPOptions", "solve_control", "solve_sdp"]
 
@@ -111,10 +112,8 @@ class SDPOptions(ControlOptions):
         require_int('max_solves', self.max_solves, minimum=1)
 
 
-def _unstable_poles(cert: Certificates) -> str:
-    every = np.concatenate([cert.closed_loop_poles, cert.observer_poles if cert.observer_poles is not None else []])
-    bad = [z for z in every if (z.real >= 0 if cert.continuous else abs(z) >= 1)]
-    return ", ".join(f"{z.real:.6g}{z.imag:+.3g}j" if abs(z.imag) > 0 else f"{z.real:.6g}" for z in bad)
+_ACCEPTED = " (allow_unstable = true accepted them: the gains are returned, not certified)"
+"""Appended to the reason of an unstable loop that ``allow_unstable`` let through."""
 
 
 def _stability_warnings(name: str, cert: Certificates) -> list[str]:
@@ -123,9 +122,9 @@ def _stability_warnings(name: str, cert: Certificates) -> list[str]:
     label = f" ({name})" if name else ""
     if cert.continuous:
         return [f"UNSTABLE{label}: spectral abscissa {cert.spectral_abscissa:.6g} >= 0; "
-                f"pole(s) in the closed right half-plane: {_unstable_poles(cert)}"]
+                f"pole(s) in the closed right half-plane: {unstable_poles(cert)}"]
     return [f"UNSTABLE{label}: spectral radius {cert.spectral_radius:.6g} >= 1; "
-            f"pole(s) outside the unit circle: {_unstable_poles(cert)}"]
+            f"pole(s) outside the unit circle: {unstable_poles(cert)}"]
 
 
 def _check_repeated(field: str, poles: np.ndarray, B: np.ndarray, method: PoleMethod, partial: bool) -> None:
@@ -251,8 +250,11 @@ def _synthesise(problem: GainSynthesis, options: ControlOptions, solver: str) ->
     status = Status.OPTIMAL
     message = f"direct design ({methods}); P from {'lyap' if cont else 'dlyap'}"
     broken = _broken_certificate(problem, cert, common["requested_poles"], common["requested_observer_poles"])
-    if broken:
-        status, message = Status.NOT_CERTIFIED, f"{broken}; {message}"
+    failures = [broken] if broken else loop_failures(cert)
+    if failures:
+        status = Status.NOT_CERTIFIED
+        accepted = _ACCEPTED if problem.allow_unstable and not cert.stable and not broken else ""
+        message = f"{'; '.join(failures)}{accepted}; {message}"
     discretised = None
     if problem.discretise is not None:
         spec = problem.discretise
@@ -262,10 +264,12 @@ def _synthesise(problem: GainSynthesis, options: ControlOptions, solver: str) ->
         except _DESIGN_ERRORS as exc:
             return _failed(common, Status.SOLVER_ERROR, f"discretisation failed: {type(exc).__name__}: {exc}")
         where = f"discretised at dt = {spec.dt:g} s (controller {spec.method}, plant {spec.plant_method})"
-        if not discretised.stable and not problem.allow_unstable:
+        sampled = sampled_failures(discretised)
+        if sampled:
             status = Status.NOT_CERTIFIED
-            message += (f"; {where}: the sampled loop is unstable, spectral radius "
-                        f"{discretised.spectral_radius:.6g} >= 1: sample faster or design slower poles")
+            hint = "" if discretised.stable else ": sample faster or design slower poles"
+            accepted = _ACCEPTED if problem.allow_unstable and not discretised.stable else ""
+            message += f"; {where}: {'; '.join(sampled)}{hint}{accepted}"
         else:
             message += f"; {where}: spectral radius {discretised.spectral_radius:.6g}"
             if discretised.sigma_bound is not None:
@@ -279,22 +283,44 @@ def _synthesise(problem: GainSynthesis, options: ControlOptions, solver: str) ->
 
 
 def _analyse(problem: GainAnalysis, solver: str) -> GainAnalysisSolution:
+    """Certificates of every given gain set; a set is ``optimal`` only when they hold (:mod:`.verdict`)."""
     results = []
+    lyap = "lyap" if problem.model.continuous else "dlyap"
     for gains in problem.gain_sets:
         K, L, H, Kd = gains.arrays(problem.model)
         cert = certify(problem.model, K, L, H, problem.lyapunov_weight(H is not None))
+        failures = loop_failures(cert)
+        status = Status.NOT_CERTIFIED if failures else Status.OPTIMAL
+        message = f"analysis of given gains; P from {lyap}"
+        if failures:
+            message = f"not certified: {'; '.join(failures)}; {message}"
         results.append(GainSolution(
-            problem=problem, status=Status.OPTIMAL, solver=solver,
-            message=f"analysis of given gains; P from {'lyap' if problem.model.continuous else 'dlyap'}",
+            problem=problem, status=status, solver=solver, message=message,
             stats=SolveStats(wall_time=0.0, iterations=0, backend_status="direct"),
             name=gains.name, model=problem.model, convention=gains.convention,
             K=gains.convention.sign * K, L=L, H=H, Kd=Kd, certificates=cert, feedback_method="given",
             observer_method=None if L is None else "given", warnings=tuple(_stability_warnings(gains.name, cert))))
-    unstable = [r.name for r in results if not r.stable]
-    message = f"{len(results)} gain set(s) analysed" + (f"; UNSTABLE: {', '.join(unstable)}" if unstable else "; all stable")
-    return GainAnalysisSolution(problem=problem, status=Status.OPTIMAL, solver=solver, message=message,
-                                stats=SolveStats(wall_time=0.0, iterations=0, backend_status="direct"),
-                                results=tuple(results))
+    return _analysis_solution(problem, solver, tuple(results))
+
+
+def _analysis_solution(problem: GainAnalysis, solver: str, results: tuple[GainSolution, ...],
+                       stats: SolveStats | None = None, suffix: str = "") -> GainAnalysisSolution:
+    """The analysis of several sets: ``optimal`` when every set is, else the worst set's status, naming the sets."""
+    bad = [r for r in results if not r.status.ok]
+    message = f"{len(results)} gain set(s) analysed"
+    if bad:
+        message += "; NOT CERTIFIED: " + "; ".join(f"{r.name}: {r.message}" for r in bad)
+    else:
+        message += "; all stable, Lyapunov certificates hold"
+    status = max((r.status for r in results), key=_severity)
+    return GainAnalysisSolution(problem=problem, status=status, solver=solver, message=message + suffix,
+                                stats=stats or SolveStats(wall_time=0.0, iterations=0, backend_status="direct"),
+                                results=results)
+
+
+def _severity(status: Status) -> tuple[bool, bool]:
+    """Order of statuses from best to worst: ok, usable but not ok (not certified, inaccurate), no solution."""
+    return (not status.has_solution, status.is_inaccurate)
 
 
 @register_backend("control", supports=kinds("gain_synthesis", "gain_analysis"), options=ControlOptions,
@@ -316,15 +342,15 @@ def _maximise(sol: GainSolution, options: SDPOptions) -> GainSolution:
     if sol.model.continuous:
         return dataclasses.replace(sol, message=sol.message + "; ε of Eq. 4.13 is for sampled loops: "
                                    "nothing to maximise in continuous time (P from lyap kept)")
-    if cert.lyapunov is None:
-        return dataclasses.replace(sol, status=Status.INFEASIBLE,
-                                   message="Λ is not Schur stable: no Lyapunov matrix exists to maximise ε over")
+    if cert.lyapunov is None:  # an unstable loop: its status already says not_certified
+        return dataclasses.replace(sol, message=sol.message + "; Λ is not Schur stable: no Lyapunov matrix exists "
+                                   "to maximise ε over")
     loop = loop_matrices(sol.model, sol.gain, sol.H)
     start = time.perf_counter()
     result = maximise_trigger_bound(loop.Lam, loop.M, cert.lyapunov.sigma_bound, solver=options.sdp_solver,
                                     rtol=options.rtol, max_solves=options.max_solves)
     stats = SolveStats(wall_time=time.perf_counter() - start, iterations=result.solves, backend_status=result.status)
-    status = map_status(SDP_STATUS, result.status)
+    status = max(sol.status, map_status(SDP_STATUS, result.status), key=_severity)  # the search never certifies more
     if result.P is None or result.bound is None:
         return dataclasses.replace(sol, status=status, stats=stats,
                                    message=f"SDP search failed ({result.message}); P and ε are those of dlyap")
@@ -342,12 +368,8 @@ def _maximise(sol: GainSolution, options: SDPOptions) -> GainSolution:
 def solve_sdp(problem: GainSynthesis | GainAnalysis, options: SDPOptions) -> GainSolution | GainAnalysisSolution:
     """As ``control``, then the Lyapunov matrix P maximising ε of Eq. 4.13 (LMI bisection, cvxpy)."""
     if isinstance(problem, GainAnalysis):
-        import dataclasses
-
-        base = _analyse(problem, "sdp")
-        results = tuple(_maximise(r, options) for r in base.results)
-        worst = max((r.status for r in results), key=lambda s: (not s.has_solution, s.is_inaccurate))
-        return dataclasses.replace(base, results=results, status=worst,
-                                   message=base.message + "; " + "; ".join(f"{r.name}: {r.message}" for r in results))
+        results = tuple(_maximise(r, options) for r in _analyse(problem, "sdp").results)
+        searched = [f"{r.name}: {r.message}" for r in results if r.status.ok]
+        return _analysis_solution(problem, "sdp", results, suffix="".join(f"; {m}" for m in searched))
     sol = _synthesise(problem, options, "sdp")
     return sol if not sol.status.has_solution else _maximise(sol, options)

@@ -407,9 +407,9 @@ class GainAnalysisSolution(Solution, CExport):
         return plot_analysis(self, ax)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-safe report with one entry per gain set under ``gain_sets``."""
+        """JSON-safe report with one entry per gain set under ``gain_sets`` (each with its own status)."""
         out = super().to_dict()
-        skip = {"kind", "status", "ok", "solver", "wall_time", "stats"}
+        skip = {"kind", "solver", "wall_time", "stats"}
         out["stable"] = self.stable
         out["gain_sets"] = [{k: v for k, v in r.to_dict().items() if k not in skip} for r in self.results]
         return jsonable(out)
