@@ -4,9 +4,10 @@
 ``dlqr`` / ``lqr`` / ``dlqe`` / ``lqe`` and certifies them with ``control.dlyap`` (``lyap`` in
 continuous time) for the problem's Q (identity by default); a continuous design with
 ``discretise`` is sampled with ``control.c2d`` and certified again in discrete time.  A design
-whose certificate fails -- an LQR or Kalman gain, or poles asked inside the stability region, with
-an unstable loop, or a sampled loop that is unstable -- keeps its gains with the status
-``not_certified``; a numerical failure inside python-control is ``solver_error``.  ``sdp`` does
+whose certificate fails (:mod:`.verdict`: an unstable loop, also one that ``allow_unstable`` let
+through, a Lyapunov matrix that does not solve its equation, a sampled loop that is unstable)
+keeps its gains with the status ``not_certified``, as do given gain sets (``gain_analysis``) whose
+certificate fails; a numerical failure inside python-control is ``solver_error``.  ``sdp`` does
 the same and then searches the Lyapunov matrix P that maximises the event-trigger bound ε of
 Eq. 4.13 (:func:`~fishocp.methods.lti.trigger_bound.maximise_trigger_bound`, cvxpy + an open SDP
 solver; ``pip install 'fishocp[sdp]'``).  Neither iterates on the gains, so ``iterations`` is 0

@@ -84,7 +84,10 @@ class GainSynthesis(Problem):
     convention
         Sign convention of the reported K (``"u=-Kx"`` or ``"u=Kx"``, the latter is Eq. 4.3's).
     allow_unstable
-        Accept requested poles on or outside the stability boundary (unit circle, imaginary axis).
+        Accept requested poles on or outside the stability boundary (unit circle, imaginary axis)
+        and unstable modes kept by partial placement: the gains are computed and returned, but a
+        loop that is not stable is ``not_certified``, never ``optimal``
+        (:mod:`~fishocp.problems.gains.verdict`).
     lyapunov_Q
         Q of ``Λ'PΛ - P = -Q`` (Eq. 4.8, 4.11) or ``Λ'P + PΛ = -Q``: scalar (× I), diagonal or
         matrix; identity if None.
