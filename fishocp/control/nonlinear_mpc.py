@@ -15,8 +15,17 @@ The NLP is built once with the state, the references and the previous input as
 parameters; each :meth:`NonlinearMPC.step` warm-starts IPOPT from the shifted previous
 solution (primal and dual).  ``rti=True`` runs one SQP iteration per step instead
 (real-time iteration; CasADi's ``sqpmethod`` with the ``qrqp`` QP solver), after one
-full IPOPT solve for the first step; its steps carry status ``feasible`` (no optimality
-certificate) unless the iteration converged.
+full IPOPT solve for the first step.
+
+Statuses: each step's ``return_status`` goes through the one table of its native solver
+(:data:`~fishocp.methods.nlp.IPOPT_STATUS`, :data:`~fishocp.methods.nlp.SQPMETHOD_STATUS`),
+then the returned point is checked: a point that violates the constraints of the scaled NLP
+by more than :data:`~fishocp.methods.nlp.INFEASIBLE_POINT` is no solution (``solver_error``;
+``u`` is ``nan``), whatever the code.  A real-time iteration stops at its one SQP iteration by
+design (``Maximum_Iterations_Exceeded``, ``iteration_limit`` in the table): when that iterate
+meets the constraints to the same tolerance it is the scheme's usable output, ``feasible`` (no
+optimality certificate), otherwise it stays ``iteration_limit``; ``optimal`` only when the
+iteration converged (``Solve_Succeeded``: primal and dual infeasibility within ``tol``).
 
 Variables are scaled by ``x_scale`` and ``u_scale`` (``x = x_scale * x_s``).  The BCD depth
 NMPC (:class:`~fishocp.applications.bcd.nmpc.DepthNMPC`) is a configuration of this class.
@@ -33,13 +42,13 @@ from fishocp.core.errors import ConfigError, ProblemError
 from fishocp.core.status import Status
 from fishocp.core.validation import as_real_array, require_bool, require_int, require_mapping, require_positive
 from fishocp.methods.lti.matrices import weight_matrix
-from fishocp.methods.nlp import ipopt_options, nlp_status
+from fishocp.methods.nlp import INFEASIBLE_POINT, NLP, constraint_violation, ipopt_options, nlp_status
 from fishocp.models.base import rk4_step
 from fishocp.problems.ocp_inputs import bounds_pair, read_dynamics, vector
 
 from .linear_mpc import MPCStep
 
-__all__ = ["NonlinearMPC", "NonlinearPlan"]
+__all__ = ["NonlinearMPC", "NonlinearPlan", "step_status"]
 
 
 class NonlinearPlan:
@@ -49,6 +58,28 @@ class NonlinearPlan:
 
     def __init__(self, inputs: np.ndarray, states: np.ndarray, cost: float) -> None:
         self.inputs, self.states, self.cost = inputs, states, cost
+
+
+def step_status(plugin: str, native: str, violation: float) -> Status:
+    """The status of one NMPC step (see the module docstring).
+
+    Parameters
+    ----------
+    plugin
+        ``"ipopt"`` or ``"sqpmethod"`` (a real-time iteration).
+    native
+        The solver's ``return_status``.
+    violation
+        Largest constraint violation of the returned point, scaled NLP
+        (:func:`~fishocp.methods.nlp.constraint_violation`; ``inf`` for NaN).
+    """
+    status = nlp_status(plugin, native)
+    meets = violation <= INFEASIBLE_POINT
+    if plugin == "sqpmethod" and status is Status.ITERATION_LIMIT:
+        return Status.FEASIBLE if meets else Status.ITERATION_LIMIT
+    if status.has_solution and not meets:
+        return Status.SOLVER_ERROR
+    return status
 
 
 def _weight(name: str, value: Any, n: int) -> np.ndarray:
@@ -177,6 +208,7 @@ class NonlinearMPC:
         self._ubw = np.concatenate([np.tile(self.x_ub / xs, N + 1), np.tile(self.u_ub / us, N),
                                     np.full(ns * (N + 1), np.inf)])
         self._nlp = {"x": w, "p": Pm, "f": cost, "g": ca.vertcat(*g)}
+        self._bounds = NLP(w=w, f=cost, g=self._nlp["g"], lbw=self._lbw, ubw=self._ubw, lbg=self._lbg, ubg=self._ubg)
         self._max_iter, self._tol = max_iter, tol
         self._extra = require_mapping("solver_options", solver_options)
         base = dict(mu_strategy="monotone", acceptable_tol=1e-6, bound_relax_factor=1e-8)
@@ -262,12 +294,9 @@ class NonlinearMPC:
         out = solver(**args)
         stats = solver.stats()
         native = str(stats.get("return_status"))
-        if rti:
-            status = Status.OPTIMAL if native == "Solve_Succeeded" else (
-                Status.FEASIBLE if native == "Maximum_Iterations_Exceeded" else nlp_status("sqpmethod", native))
-        else:
-            status = nlp_status("ipopt", native)
         w = np.asarray(out["x"]).ravel()
+        violation = constraint_violation(self._bounds, w, np.asarray(out["g"]).ravel())
+        status = step_status("sqpmethod" if rti else "ipopt", native, violation)
         if not cold:
             self._w, self._lam_g, self._lam_w = w, np.asarray(out["lam_g"]).ravel(), np.asarray(out["lam_x"]).ravel()
         nxw, nuw, _ = self._nw
