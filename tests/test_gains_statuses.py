@@ -158,3 +158,36 @@ def test_failed_design_has_no_gains():
     failed = dataclasses.replace(sol, status=sol.status.SOLVER_ERROR, K=None)
     with pytest.raises(NoSolution):
         failed.residuals()
+
+
+# ---------------------------------------------------------------------------------- the sdp backend
+def test_sdp_keeps_unstable_sets_not_certified():
+    """No Lyapunov matrix exists for an unstable loop: the sdp backend keeps not_certified (and the gains)
+    instead of reporting the SDP infeasible, and certifies the stable sets."""
+    pytest.importorskip("cvxpy")
+    analysis = load(PROBLEMS / "gains_analyse_seed.toml").solve("sdp")
+    assert analysis.status.value == "not_certified" and "petc_experiment" in analysis.message
+    assert [r.status.value for r in analysis] == ["optimal", "optimal", "not_certified"]
+    assert analysis["petc_experiment"].K is not None and "not Schur stable" in analysis["petc_experiment"].message
+    sol = GainSynthesis(model="steering_seed", feedback=Poles([1.1, 0.5, 0.2]), allow_unstable=True).solve("sdp")
+    _not_certified(sol, "|z| = 1.1")
+
+
+def test_sdp_p_that_is_no_lyapunov_matrix_is_not_certified(monkeypatch):
+    """The SDP's P is re-checked: P - Λ'PΛ must be positive definite (Eq. 4.8) whatever the solver said."""
+    pytest.importorskip("cvxpy")
+    import fishocp.problems.gains.backends as backends
+    from fishocp.methods.lti.trigger_bound import SDPResult, trigger_bound
+
+    problem = load(PROBLEMS / "gains_osfc_seed.toml")
+    good = problem.solve("sdp")
+    assert good.ok and good.certificates.lyapunov.method == "sdp"
+    loop = backends.loop_matrices(good.model, good.gain, good.H)
+    P = np.eye(loop.Lam.shape[0])           # I - Λ'Λ is indefinite for this loop
+    assert np.linalg.eigvalsh(P - loop.Lam.T @ P @ loop.Lam).min() < 0
+    fake = SDPResult(P=P, bound=dataclasses.replace(trigger_bound(loop.Lam, loop.M, P), sigma=1e3), solves=1,
+                     status="optimal", message="bisection (faked)")
+    monkeypatch.setattr(backends, "maximise_trigger_bound", lambda *a, **k: fake)
+    sol = problem.solve("sdp")
+    assert sol.status.value == "not_certified" and not sol.ok and "no Lyapunov certificate" in sol.message
+    assert sol.certificates.lyapunov.method == "dlyap"  # the dlyap P is kept

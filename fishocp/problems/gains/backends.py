@@ -359,7 +359,14 @@ def _maximise(sol: GainSolution, options: SDPOptions) -> GainSolution:
         return dataclasses.replace(sol, status=status, stats=stats,
                                    message=f"{result.message}; no P beats the dlyap one (ε = {cert.lyapunov.sigma_bound:.6g})")
     Q = result.P - loop.Lam.T @ result.P @ loop.Lam
-    lyap = LyapunovCertificate(P=result.P, Q=(Q + Q.T) / 2, method="sdp", residual=0.0, bound=result.bound)
+    Q = (Q + Q.T) / 2
+    smallest = min(float(np.min(np.linalg.eigvalsh(Q))), float(np.min(np.linalg.eigvalsh(result.P))))
+    if not smallest > 0.0:  # the SDP's P must itself be a Lyapunov matrix (Eq. 4.8), whatever the solver said
+        return dataclasses.replace(sol, status=Status.NOT_CERTIFIED, stats=stats,
+                                   message=f"{result.message}; the SDP's P is no Lyapunov certificate "
+                                           f"(smallest eigenvalue of P or P - Λ'PΛ {smallest:.3g} <= 0): "
+                                           "P and ε are those of dlyap")
+    lyap = LyapunovCertificate(P=result.P, Q=Q, method="sdp", residual=0.0, bound=result.bound)
     return dataclasses.replace(sol, status=status, stats=stats, message=result.message,
                                certificates=dataclasses.replace(cert, lyapunov=lyap))
 
