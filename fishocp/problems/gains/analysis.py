@@ -97,6 +97,10 @@ class GainSet:
 class GainAnalysis(Problem):
     """Certificates of given gain sets on one model (the report of :class:`GainSynthesis`).
 
+    Each set is ``optimal`` only when its loop is stable and its Lyapunov certificate holds
+    (:mod:`~fishocp.problems.gains.verdict`), else ``not_certified`` naming the unstable poles;
+    the analysis is ``optimal`` when every set is.
+
     Parameters
     ----------
     model
@@ -182,7 +186,9 @@ def analyse_gains(model: Any, K: Any, L: Any = None, H: Any = None, Kd: Any = No
     Returns
     -------
     GainSolution
-        Check ``.stable``; ``.to_dict()`` for export.
+        ``optimal`` when the loop is stable and its Lyapunov certificate holds, else
+        ``not_certified`` with the reason (:mod:`~fishocp.problems.gains.verdict`); check
+        ``.stable``; ``.to_dict()`` for export.
 
     Examples
     --------
