@@ -352,7 +352,8 @@ def test_batch_flags_name_each_rule() -> None:
         assert solve_batch(*ok.values(), checks=True, compiled=compiled)[4] == 0
         for k, (name, value) in enumerate(bad):
             args = dict(ok, **{name: value})
-            assert solve_batch(*args.values(), checks=True, compiled=compiled)[4] == 1 << k, (name, compiled)
+            flags = solve_batch(*args.values(), checks=True, compiled=compiled)[4]
+            assert flags & ~jp.RANGE_FLAG == 1 << k, (name, compiled)  # an invalid row may be out of range too
 
 
 # --------------------------------------------------------------------------- evaluate

@@ -19,6 +19,9 @@
 #endif
 
 #define TOUCH (1.0 + 16.0 * 2.220446049250313e-16)
+/* tj_free = cbrt(|p1 - p0| / 2J) below this (just above the cube root of the smallest normal float, 2.8126e-103):
+ * the ratio may be subnormal, its cube root short of digits */
+#define RANGE_TJ 2.82e-103
 
 /* A read-only float64 input: n values, or one value broadcast to every row. */
 typedef struct {
@@ -61,7 +64,9 @@ static int get_output(PyObject *obj, Py_ssize_t nbytes, Py_buffer *view, const c
  * Outputs: final_time float64 (n), code int8 (n), durations float64 (n, 7) C order,
  * phase_jerk float64 (n) = copysign(J, p1 - p0).
  * flags: bit 0 some p0/p1 not finite, bit 1 some J not finite and > 0, bit 2 some A not > 0,
- * bit 3 some V not > 0, bit 4 some p1 == p0 (the caller names the field then). */
+ * bit 3 some V not > 0, bit 4 some p1 == p0 (the caller names the field then), bit 5 some moving row
+ * whose final time is not in (0, inf) or whose tj_free is below RANGE_TJ (|p1 - p0| / 2J near or below the
+ * smallest normal float: the caller finds the rows and refuses or masks them). */
 static PyObject *rest_batch(PyObject *Py_UNUSED(self), PyObject *args)
 {
     PyObject *o[10];
@@ -102,7 +107,7 @@ static PyObject *rest_batch(PyObject *Py_UNUSED(self), PyObject *args)
         const double *TF = in[5].data;
         const Py_ssize_t s0 = in[0].step, s1 = in[1].step, sj = in[2].step, sa = in[3].step, sv = in[4].step;
         const Py_ssize_t sf = in[5].step;
-        int bad_p = 0, bad_j = 0, bad_a = 0, bad_v = 0, same = 0;
+        int bad_p = 0, bad_j = 0, bad_a = 0, bad_v = 0, same = 0, range = 0;
         double *T = (double *)tview.buf, *D = (double *)dview.buf, *PJ = (double *)jview.buf;
         int8_t *C = (int8_t *)cview.buf;
         Py_BEGIN_ALLOW_THREADS
@@ -119,7 +124,8 @@ static PyObject *rest_batch(PyObject *Py_UNUSED(self), PyObject *args)
             /* two rows per step: the same IEEE operations, selections by masks instead of branches */
             const __m128d sign = _mm_set1_pd(-0.0), zero = _mm_setzero_pd(), touch = _mm_set1_pd(TOUCH);
             const __m128d two = _mm_set1_pd(2.0), four = _mm_set1_pd(4.0);
-            int fin = 3, jok = 3, vok = 3, eq = 0;
+            const __m128d inf = _mm_set1_pd(INFINITY), range_tj = _mm_set1_pd(RANGE_TJ);
+            int fin = 3, jok = 3, vok = 3, eq = 0, out = 0;
             for (; i + 2 <= n; i += 2) {
                 const __m128d p0 = _mm_loadu_pd(P0 + i), p1 = _mm_loadu_pd(P1 + i);
                 const __m128d jerk = _mm_loadu_pd(JJ + i), vel = _mm_loadu_pd(VV + i), tf = _mm_loadu_pd(TF + i);
@@ -136,7 +142,10 @@ static PyObject *rest_batch(PyObject *Py_UNUSED(self), PyObject *args)
                 const __m128d q = _mm_div_pd(_mm_sub_pd(dist, d_vel), vel);
                 const __m128d tv = _mm_and_pd(cruise, q);  /* +0.0 off the cruise */
                 const __m128d tj = _mm_or_pd(_mm_and_pd(cruise, tj_vel), _mm_andnot_pd(cruise, tf));
-                _mm_storeu_pd(T + i, _mm_add_pd(_mm_mul_pd(tj, four), tv));
+                const __m128d t = _mm_add_pd(_mm_mul_pd(tj, four), tv);
+                _mm_storeu_pd(T + i, t);
+                out |= _mm_movemask_pd(_mm_and_pd(_mm_cmpgt_pd(dist, zero), _mm_or_pd(
+                    _mm_or_pd(_mm_cmpngt_pd(t, zero), _mm_cmpnlt_pd(t, inf)), _mm_cmplt_pd(tf, range_tj))));
                 const int cm = _mm_movemask_pd(_mm_cmpgt_pd(tv, zero));
                 C[i] = (int8_t)(cm & 1);
                 C[i + 1] = (int8_t)(cm >> 1);
@@ -150,7 +159,7 @@ static PyObject *rest_batch(PyObject *Py_UNUSED(self), PyObject *args)
                 _mm_storeu_pd(d + 10, _mm_unpackhi_pd(tv, tj));              /* tv1, tj1 */
                 _mm_storeu_pd(d + 12, _mm_unpackhi_pd(zero, tj));            /* 0, tj1 */
             }
-            flags = (fin != 3) | ((jok != 3) << 1) | ((vok != 3) << 3) | ((eq != 0) << 4);
+            flags = (fin != 3) | ((jok != 3) << 1) | ((vok != 3) << 3) | ((eq != 0) << 4) | ((long)(out != 0) << 5);
 #endif
             for (; i < n; i++) {
                 const double p0 = P0[i], p1 = P1[i], jerk = JJ[i], vel = VV[i];
@@ -166,14 +175,16 @@ static PyObject *rest_batch(PyObject *Py_UNUSED(self), PyObject *args)
                 const double q = (dist - d_vel) / vel;
                 const double tv = cruise ? q : 0.0;
                 const double tj = cruise ? tj_vel : TF[i];
-                T[i] = tj * 4.0 + tv;
+                const double t = tj * 4.0 + tv;
+                T[i] = t;
+                flags |= (long)((dist > 0.0) & ((((t > 0.0) & (t < INFINITY)) ^ 1) | (TF[i] < RANGE_TJ))) << 5;
                 C[i] = (int8_t)(tv > 0.0);
                 double *d = D + 7 * i;
                 d[0] = tj; d[1] = 0.0; d[2] = tj; d[3] = tv; d[4] = tj; d[5] = 0.0; d[6] = tj;
                 PJ[i] = copysign(jerk, delta);
             }
             bad_p = (int)(flags & 1); bad_j = (int)((flags >> 1) & 1); bad_v = (int)((flags >> 3) & 1);
-            same = (int)((flags >> 4) & 1);
+            same = (int)((flags >> 4) & 1); range = (int)((flags >> 5) & 1);
         }
         else
         for (Py_ssize_t i = 0; i < n; i++) {
@@ -206,14 +217,16 @@ static PyObject *rest_batch(PyObject *Py_UNUSED(self), PyObject *args)
             const double tv = cruise ? q : 0.0;
             tj = cruise ? tj_vel : tj;
             ta = cruise ? ta_vel : ta;
-            T[i] = (tj * 4.0 + 2.0 * ta) + tv;
+            const double t = (tj * 4.0 + 2.0 * ta) + tv;
+            T[i] = t;
+            range |= dist > 0.0 && (!(t > 0.0 && t < INFINITY) || TF[i * sf] < RANGE_TJ);
             C[i] = (int8_t)((tv > 0.0) + 2 * (ta > 0.0));
             double *d = D + 7 * i;
             d[0] = tj; d[1] = ta; d[2] = tj; d[3] = tv; d[4] = tj; d[5] = ta; d[6] = tj;
             PJ[i] = copysign(jerk, delta);
         }
         Py_END_ALLOW_THREADS
-        result = PyLong_FromLong(bad_p | (bad_j << 1) | (bad_a << 2) | (bad_v << 3) | (same << 4));
+        result = PyLong_FromLong(bad_p | (bad_j << 1) | (bad_a << 2) | (bad_v << 3) | (same << 4) | (range << 5));
     }
 done:
     for (k = 0; k < got; k++)

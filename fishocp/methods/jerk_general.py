@@ -13,6 +13,7 @@ numbers).  This module validates the inputs and builds the results; the rows are
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, field, fields
 from functools import cached_property
 
@@ -30,7 +31,7 @@ try:  # one row through the compiled kernel (the numbers of solve_rows)
 except ImportError:  # pragma: no cover - a build without a C compiler
     _solve_one = None
 
-__all__ = ["Profile", "GeneralBatch", "solve_general", "solve_general_batch", "solve_prepared", "FIELDS",
+__all__ = ["Profile", "GeneralBatch", "solve_general", "solve_general_batch", "solve_prepared", "FIELDS", "float_range_reason",
            "target_reachable"]
 
 FIELDS = ("p0", "v0", "a0", "pf", "vf", "af", "jerk_max", "v_max", "v_min", "a_max", "a_min")
@@ -354,10 +355,36 @@ def solve_prepared(shape: tuple, cols, *, on_error: str = "raise", names: dict |
     return final_time, code, durations, jerks, brake_durations, brake_jerks, ok
 
 
+def float_range_reason(p0: float, pf: float, J: float, vmax: float, vmin: float,
+                       names: dict | None = None) -> str | None:
+    """Why the duration of a move from ``p0`` to ``pf`` cannot be computed in float64, or None.
+
+    The minimum time is at least ``|pf - p0| / max(vmax, -vmin)`` (the fastest allowed speed),
+    and the closed forms start from ``|pf - p0| / 2J`` (Eq. 5.33).  When the distance or either
+    quotient overflows, or the second underflows below the smallest normal float (its cube root
+    would lose its digits, or be 0), no profile can be written in float64 whatever the states.
+    """
+    nm = (names or {}).get
+    span = abs(pf - p0)
+    fastest = max(vmax, -vmin)
+    ratio = span / (2.0 * J)
+    over = not (math.isfinite(span) and math.isfinite(span / fastest) and math.isfinite(ratio))
+    under = not over and span > 0.0 and ratio < sys.float_info.min
+    if not (over or under):
+        return None
+    return (f"the move from `{nm('p0', 'p0')}` = {p0!r} m to `{nm('pf', 'pf')}` = {pf!r} m cannot be timed in float64: "
+            f"with |pf - p0| = {span!r} m, the fastest allowed speed {fastest!r} m/s and "
+            f"`{nm('jerk_max', 'jerk_max')}` = {J!r} m/s^3 the closed form {'overflows' if over else 'underflows'} "
+            "the float range; rescale the units")
+
+
 def _no_profile(shape, i: int, cols, braked, names: dict) -> None:
     P0, V0, A0, PF, VF, AF, J, VMAX, VMIN, AMAX, AMIN = (float(c[i]) for c in cols)
     where = "" if shape == () else f" at index {i}"
     nm = lambda k: names.get(k, k)  # noqa: E731
+    out_of_range = float_range_reason(P0, PF, J, VMAX, VMIN, names)
+    if out_of_range:
+        raise ProblemError(out_of_range + where)
     if not target_reachable(np.array(VF), np.array(AF), J, VMAX, VMIN):
         bound, sign = (VMIN, "-") if AF > 0 else (VMAX, "+")
         raise ProblemError(

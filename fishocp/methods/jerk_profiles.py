@@ -198,7 +198,7 @@ except ImportError:  # pragma: no cover - a build without a C compiler
     _rest_kernel = _cbrt_arg = None
 
 KERNEL_FLAGS = ("start/target not finite", "jerk_max not finite and > 0", "acceleration_max not > 0",
-                "velocity_max not > 0", "target == start")
+                "velocity_max not > 0", "target == start", "out of the float64 range (see out_of_range)")
 """Meaning of the bits of the ``flags`` :func:`solve_batch` returns with ``checks=True``."""
 
 
@@ -289,14 +289,29 @@ def solve_batch(
     if not checks:
         return final_time, code, durations
     phase_jerk = np.copysign(np.broadcast_to(arrays[2], shape).reshape(n), p1 - p0)
-    return final_time, code, durations, phase_jerk, _flags(p0, p1, jm, am, vm)
+    return final_time, code, durations, phase_jerk, _flags(p0, p1, jm, am, vm, final_time)
 
 
-def _flags(p0, p1, jm, am, vm) -> int:
+RANGE_FLAG = 1 << 5
+"""The bit of :data:`KERNEL_FLAGS` set when some row may be out of the float64 range (:func:`out_of_range`)."""
+
+
+def out_of_range(start: np.ndarray, target: np.ndarray, jerk_max: np.ndarray, final_time: np.ndarray) -> np.ndarray:
+    """Moving rows whose closed form leaves the float64 range: a final time not in ``(0, inf)``, or
+    ``|target - start| / 2J`` (Eq. 5.33) below the smallest normal float (its cube root would be
+    short of digits).  Boolean, the broadcast shape of the inputs."""
+    with np.errstate(all="ignore"):
+        dist = np.abs(target - start)
+        ratio = dist / (2.0 * jerk_max)
+        return (dist > 0.0) & (~((final_time > 0.0) & (final_time < math.inf)) | (ratio < np.finfo(float).tiny))
+
+
+def _flags(p0, p1, jm, am, vm, final_time) -> int:
     """The rule flags of :func:`solve_batch` (numpy path)."""
     with np.errstate(invalid="ignore"):
         bad = (not (np.isfinite(p0).all() and np.isfinite(p1).all()), not (np.isfinite(jm) & (jm > 0.0)).all(),
-               not (am > 0.0).all(), not (vm > 0.0).all(), bool((p1 == p0).any()))
+               not (am > 0.0).all(), not (vm > 0.0).all(), bool((p1 == p0).any()),
+               bool(out_of_range(p0, p1, jm, final_time).any()))
     return sum(int(b) << k for k, b in enumerate(bad))
 
 

@@ -19,7 +19,7 @@ import numpy as np
 from fishocp.core.errors import ProblemError
 from fishocp.core.problem import Problem
 from fishocp.core.validation import require_finite, require_nonnegative, require_positive, require_real
-from fishocp.methods.jerk_general import solve_general, target_reachable
+from fishocp.methods.jerk_general import float_range_reason, solve_general, target_reachable
 from fishocp.methods.jerk_profiles import solve_profile
 from fishocp.methods.min_time_ocp import MinTimeOCP
 from fishocp.models.triple_integrator import TripleIntegrator
@@ -131,6 +131,9 @@ class MinTimeJerk(Problem):
                 self.target, self.target_velocity, self.target_acceleration):
             raise ProblemError(f"`target` must differ from `start` (both {self.start!r} with the same velocity and "
                                "acceleration): there is no move to plan")
+        out_of_range = float_range_reason(self.start, self.target, self.jerk_max, vmax, vmin, FIELD_NAMES)
+        if out_of_range:
+            raise ProblemError(out_of_range)
         if not target_reachable(float(self.target_velocity), float(self.target_acceleration), float(self.jerk_max),
                                 vmax, vmin) or self.needs_brake:
             self.profile()  # a ProblemError naming the field when no profile exists
@@ -209,7 +212,13 @@ class MinTimeJerk(Problem):
             No profile reaches the target within the bounds (names the field).
         """
         if self.rest_to_rest:
-            return solve_profile(self.start, self.target, self.jerk_max, self.acceleration_max, self.velocity_max)
+            profile = solve_profile(self.start, self.target, self.jerk_max, self.acceleration_max, self.velocity_max)
+            if not 0.0 < profile.final_time < math.inf:  # magnitudes whose closed form leaves float64
+                raise ProblemError(f"the closed form leaves the float64 range for the move from `start` = {self.start!r} m to "
+                                   f"`target` = {self.target!r} m with `jerk_max` = {self.jerk_max!r} m/s^3, "
+                                   f"`velocity_max` = {self.velocity_max!r} m/s and `acceleration_max` = "
+                                   f"{self.acceleration_max!r} m/s^2; rescale the units")
+            return profile
         return solve_general(self.start, self.start_velocity, self.start_acceleration, self.target,  # as given:
                              self.target_velocity, self.target_acceleration, *self.limits,  # floats go straight
                              names=FIELD_NAMES)  # to the kernel

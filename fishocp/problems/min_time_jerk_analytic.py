@@ -71,6 +71,9 @@ def solution_from_profile(problem: MinTimeJerk, profile: Any, status: Status, me
         durations, jerks = _merged(*profile.arcs())
         t = np.concatenate(([0.0], np.cumsum(durations)))
         states = profile.evaluate(t)[:, :3]
+    if not (np.isfinite(t).all() and np.isfinite(states).all()):  # magnitudes whose arcs leave float64
+        raise ProblemError(f"the closed-form profile of this move leaves the float64 range (final time {float(t[-1])!r} s, "
+                           f"jerk_max = {problem.jerk_max!r} m/s^3): its states cannot be evaluated; rescale the units")
     u = np.append(jerks, jerks[-1] if jerks.size else 0.0)[:, None]
     J = problem.jerk_max
     arcs, t0 = [], 0.0

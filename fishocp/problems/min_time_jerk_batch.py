@@ -11,8 +11,8 @@ from numpy.typing import ArrayLike
 from fishocp.core.errors import ProblemError
 from fishocp.core.parallel import resolve_workers
 from fishocp.methods.jerk_families import UNIT_JERK
-from fishocp.methods.jerk_general import prepare, solve_prepared
-from fishocp.methods.jerk_profiles import STRUCTURES, solve_batch
+from fishocp.methods.jerk_general import float_range_reason, prepare, solve_prepared
+from fishocp.methods.jerk_profiles import RANGE_FLAG, STRUCTURES, out_of_range, solve_batch
 
 from .min_time_jerk_guess import QuinticGuess, RestGuess
 
@@ -24,6 +24,7 @@ FIELD_NAMES = {"p0": "start", "v0": "start_velocity", "a0": "start_acceleration"
 """The profile functions' field names -> :class:`~fishocp.MinTimeJerk`'s."""
 
 _NAMES = np.array([s.value for s in STRUCTURES])
+_TINY = np.finfo(float).tiny
 
 
 def quintic_guess(x0: np.ndarray, xf: np.ndarray, t_guess: float, jerk_max: float) -> QuinticGuess:
@@ -102,6 +103,23 @@ def _check_rest(s: np.ndarray, g: np.ndarray, j: np.ndarray, v: np.ndarray, a: n
             raise ProblemError(f"`{name}` must be {rule} (index {i}: got {arr[i]!r})")
 
 
+def _out_of_range(on_error: str, s: np.ndarray, g: np.ndarray, j: np.ndarray, v: np.ndarray, a: np.ndarray,
+                  final_time: np.ndarray, durations: np.ndarray) -> np.ndarray:
+    """Rest-to-rest rows out of the float64 range (:func:`~fishocp.methods.jerk_profiles.out_of_range`): raises
+    naming the first (``on_error="raise"``), else masks them (``ok`` False, NaN times).  Returns ``ok``."""
+    ok = ~out_of_range(s, g, j, final_time)
+    bad = np.flatnonzero(~ok)
+    if bad.size == 0:  # the kernel's test is a little wider than the exact one
+        return ok
+    if on_error == "raise":
+        i = int(bad[0])
+        reason = float_range_reason(float(s[i]), float(g[i]), float(j[i]), float(v[i]), -float(v[i]), FIELD_NAMES)
+        raise ProblemError(f"{reason or 'the closed form leaves the float64 range; rescale the units'} (index {i})")
+    final_time[bad] = np.nan
+    durations[bad] = np.nan
+    return ok
+
+
 def _broadcast(named: dict[str, Any]) -> list[np.ndarray]:
     """The inputs as flat float arrays of one length (copies); raises naming the shapes or the emptiness."""
     return [np.atleast_1d(x).ravel() for x in np.broadcast_arrays(*_broadcast_views(named))]
@@ -175,10 +193,13 @@ def batch(cls: type, start: ArrayLike, target: ArrayLike, jerk_max: ArrayLike, v
         # the solver checks the rules in its pass over the rows (broadcast scalars stay scalars); only a
         # batch that breaks one is checked again, rule by rule, to name the field and the first bad index
         final_time, code, durations, phase_jerk, flags = solve_batch(s, g, j, a, v, checks=True, workers=workers)
-        if flags:
+        if flags & ~RANGE_FLAG:
             _check_rest(*_broadcast(rest))
+        ok = np.ones(n, dtype=bool)
+        if flags & RANGE_FLAG:  # magnitudes whose closed form leaves float64 (Eq. 5.33: D / 2J under- or overflows)
+            ok = _out_of_range(on_error, *_broadcast(rest), final_time, durations)
         return MinTimeBatch(final_time=final_time, code=code, durations=durations,
-                            brake_durations=np.zeros((n, 2)), ok=np.ones(n, dtype=bool), phase_jerks=phase_jerk)
+                            brake_durations=np.zeros((n, 2)), ok=ok, phase_jerks=phase_jerk)
     # a symmetric lower bound mirrors the upper one, checked first: a malformed bound is named as itself
     if velocity_min is None:
         velocity_min = -_broadcast_views({"velocity_max": velocity_max})[0]
@@ -189,6 +210,15 @@ def batch(cls: type, start: ArrayLike, target: ArrayLike, jerk_max: ArrayLike, v
              "jerk_max": jerk_max, "velocity_max": velocity_max, "velocity_min": velocity_min,
              "acceleration_max": acceleration_max, "acceleration_min": acceleration_min}
     shape, flat = prepare(*_broadcast_views(named), names=FIELD_NAMES)
+    span = np.abs(flat[3] - flat[0])
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        ratio = span / (2.0 * flat[6])
+        out = ~(np.isfinite(span) & np.isfinite(span / np.maximum(flat[7], -flat[8])) & np.isfinite(ratio)
+                & ((span == 0.0) | (ratio >= _TINY)))
+    if out.any() and on_error == "raise":  # no profile can be written in float64 (named as MinTimeJerk names it)
+        i = int(np.flatnonzero(out)[0])
+        reason = float_range_reason(*(float(flat[k][i]) for k in (0, 3, 6, 7, 8)), FIELD_NAMES)
+        raise ProblemError(f"{reason} (index {i})")
     same = (flat[0] == flat[3]) & (flat[1] == flat[4]) & (flat[2] == flat[5])
     if same.any():
         i = int(np.flatnonzero(same)[0])
@@ -196,5 +226,9 @@ def batch(cls: type, start: ArrayLike, target: ArrayLike, jerk_max: ArrayLike, v
                            f"both {flat[0][i]!r}, {flat[1][i]!r}, {flat[2][i]!r})")
     final_time, code, durations, jerks, brake_durations, _, ok = solve_prepared(shape, flat, on_error=on_error,
                                                                                 names=FIELD_NAMES, workers=workers)
+    if out.any():  # masked: their numbers are not those of a profile
+        ok &= ~out
+        final_time[out] = np.nan
+        durations[out] = np.nan
     return MinTimeBatch(final_time=final_time, code=code, durations=durations, brake_durations=brake_durations,
                         ok=ok, phase_jerks=jerks)
