@@ -12,6 +12,7 @@ import pytest
 import fishocp
 from fishocp.applications.bcd import BCDTracking, DepthNMPC
 from fishocp.applications.bcd.analysis import instability_certificate, phase_portrait, velocity_boundary_runs
+from fishocp.applications.bcd.tracking import _kalman_gain
 from fishocp.models import BCD
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -85,6 +86,17 @@ def test_nmpc_step_respects_bounds_and_warm_starts():
 def test_bad_tracking_input(kwargs, field):
     with pytest.raises(fishocp.ProblemError, match=field):
         BCDTracking(**(dict(start=5.0, target=5.05) | kwargs))
+
+
+def test_a_sample_too_long_for_the_estimator_is_named():
+    # at dt = 24 s the unstable equilibrium (Eq. 5.18) grows ~2e8-fold per step: the DARE of the depth
+    # estimator has no stabilising solution, which is the file's `dt`, not an internal error
+    problem = BCDTracking(5.0, 5.05, plans=("safe_virtual",), controllers=("pda",), settle_time=5.0, dt=24.0)
+    with pytest.raises(fishocp.ProblemError, match=r"`dt` = 24.0 s is too long for the depth estimator: .* grows by a "
+                                                   r"factor 1.9\d*e\+08 .*use a shorter `dt`"):
+        problem.solve()
+    model = problem.planning_problem.model
+    assert np.isfinite(_kalman_gain(model, 5.0, 20.0, 1e-3)).all()  # 20 s still has its estimator
 
 
 @pytest.mark.cli

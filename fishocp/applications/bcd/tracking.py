@@ -283,8 +283,20 @@ def _kalman_gain(model: BCD, depth: float, dt: float, noise: float) -> np.ndarra
     c = np.array([[1.0, 0.0]])
     q = np.diag([1e-10, 1e-8])  # unmodelled effects: ~1e-4 m/s^2 per step
     r = np.array([[max(noise, 1e-6) ** 2]])
-    p = solve_discrete_are(a.T, c.T, q, r)
-    return (p @ c.T @ np.linalg.inv(c @ p @ c.T + r)).ravel()
+    try:
+        p = solve_discrete_are(a.T, c.T, q, r)
+        gain = (p @ c.T @ np.linalg.inv(c @ p @ c.T + r)).ravel()
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        gain = np.full(2, np.nan)
+        reason = f" ({exc})"
+    else:
+        reason = ""
+    if not np.isfinite(gain).all():
+        rate = float(np.max(np.abs(np.linalg.eigvals(a))))
+        raise ProblemError(f"`dt` = {dt!r} s is too long for the depth estimator: over one step the BCD linearised at "
+                           f"{float(depth)!r} m grows by a factor {rate:.4g} (Eq. 5.18), and its steady-state Kalman gain has "
+                           f"no stabilising solution{reason}; use a shorter `dt`")
+    return gain
 
 
 @dataclass(frozen=True)
