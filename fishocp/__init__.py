@@ -12,7 +12,7 @@ The package is layered (each layer imports only the ones below it)::
     io            problem files, exports
     applications  the seed's robots: bcd, steering, fish3d, tomography
     control       controllers: LinearMPC, NonlinearMPC, PETC, OSFC, PID, triggers, event-triggered MPC
-    problems      generic problems: OCP, MinTimeJerk, GainSynthesis, ...
+    problems      generic problems: OCP, MinTimeJerk, GainSynthesis, LeastSquares, ...
     methods, sim  numerical methods; simulation, sensors, channels
     results       trajectories, simulation studies, comparisons
     models        CasADi models
@@ -47,6 +47,7 @@ _EXPORTS: dict[str, str] = {
     "OCP": "fishocp.problems.ocp",
     "MinTimeJerk": "fishocp.problems.min_time_jerk", "MinTimeBatch": "fishocp.problems.min_time_jerk",
     "SynchronizedPlan": "fishocp.problems.min_time_jerk",
+    "LeastSquares": "fishocp.problems.least_squares", "LeastSquaresSolution": "fishocp.results.least_squares",
     "GainSynthesis": "fishocp.problems.gains", "GainAnalysis": "fishocp.problems.gains",
     "GainSet": "fishocp.problems.gains", "analyse_gains": "fishocp.problems.gains", "Poles": "fishocp.problems.gains",
     "ContinuousPoles": "fishocp.problems.gains", "ContinuousSpec": "fishocp.problems.gains",
@@ -141,9 +142,11 @@ if TYPE_CHECKING:  # what static checkers and IDEs see
         TimeVaryingKalman,
         analyse_gains,
     )
+    from fishocp.problems.least_squares import LeastSquares
     from fishocp.problems.min_time_jerk import MinTimeBatch, MinTimeJerk, SynchronizedPlan
     from fishocp.problems.ocp import OCP
     from fishocp.results.compare import Comparison, compare
+    from fishocp.results.least_squares import LeastSquaresSolution
     from fishocp.results.simulation import SimulationSolution
     from fishocp.results.trajectory import Arc, ArcKind, Samples, TrajectoryResiduals, TrajectorySolution
     from fishocp.sweep import sweep
