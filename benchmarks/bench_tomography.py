@@ -71,8 +71,9 @@ def main() -> None:
     import qpsolvers
 
     import fishocp.applications.tomography  # noqa: F401
-    from fishocp.applications.tomography.solvers import _qp_pieces
+    from fishocp.applications.tomography.solvers import inner_least_squares
     from fishocp.io.problem_files import load
+    from fishocp.methods.least_squares import qp_form
 
     problem = load(ROOT / "problems/tomography_pool_240cells.toml")
     truth = problem.true_cells
@@ -100,8 +101,7 @@ def main() -> None:
 
     # -- one inner problem at the converged L ---------------------------------------------------
     cells = np.flatnonzero(vis)
-    hessian, gradient = _qp_pieces(problem, cells, f_osqp, (problem.regularization * (
-        problem.grid.difference_operator(cells).T @ problem.grid.difference_operator(cells))).tocsc(), 0.0)
+    hessian, gradient, _, _, _ = qp_form(inner_least_squares(problem, cells, f_osqp, 0.0))
     bound = np.full(gradient.size, problem.f_max)
     z0 = np.concatenate([f_osqp[cells, 0], f_osqp[cells, 1]])
 

@@ -8,7 +8,9 @@
   for consistent data, to the solution nearest the start ``f = 0``; it does not use
   ``regularization``.
 * ``osqp`` - the regularised, bounded least squares of :mod:`fishocp.applications.tomography.problem`
-  as a sparse QP through OSQP (:mod:`fishocp.methods.qp`), inside an outer fixed point on ``L(f)``:
+  as a :class:`fishocp.LeastSquares` per outer iteration (:func:`inner_least_squares`), solved by its
+  ``osqp`` backend (a sparse QP through :mod:`fishocp.methods.qp`, KKT-checked), inside an outer
+  fixed point on ``L(f)``:
   ``f^{k+1} = argmin ||L(f^k) f - d||^2 + lambda ||D f||^2`` s.t. bounds, each QP
   warm-started at the previous estimate, until ``max |f^{k+1} - f^k| <= outer_tol``.
 """
@@ -27,11 +29,13 @@ from fishocp.core.registry import kinds, register_backend
 from fishocp.core.solution import SolveStats
 from fishocp.core.status import Status, map_status
 from fishocp.core.validation import require_in, require_int, require_nonnegative, require_positive
-from fishocp.methods.qp import solve_qp
+from fishocp.methods.least_squares import LeastSquaresOsqpOptions
+from fishocp.methods.least_squares import solve_osqp as solve_least_squares
+from fishocp.problems.least_squares import LeastSquares
 
 from .problem import Tomography, TomographySolution
 
-__all__ = ["KaczmarzOptions", "OsqpOptions", "solve_kaczmarz", "solve_osqp", "KACZMARZ_STATUS"]
+__all__ = ["KaczmarzOptions", "OsqpOptions", "solve_kaczmarz", "solve_osqp", "inner_least_squares", "KACZMARZ_STATUS"]
 
 KACZMARZ_STATUS: dict[str, Status] = {
     "converged": Status.OPTIMAL,
@@ -79,7 +83,8 @@ class KaczmarzOptions:
 
 @dataclass(frozen=True)
 class OsqpOptions:
-    """Options of the ``osqp`` backend (``eps_*``, ``max_iter``, ``polish`` go to OSQP through qpsolvers).
+    """Options of the ``osqp`` backend (``eps_*``, ``max_iter``, ``polish`` go to the ``osqp`` backend of
+    :class:`fishocp.LeastSquares` that solves each outer iteration's least squares).
 
     Attributes
     ----------
@@ -109,8 +114,9 @@ class OsqpOptions:
     max_iter
         OSQP iteration limit per QP.
     polish
-        OSQP solution polishing (off by default: OSQP 1.1 prints "Polishing not
-        needed" to stdout even when not verbose, which would corrupt ``--json``).
+        OSQP solution polishing (off by default, as before :class:`fishocp.LeastSquares` took
+        the inner problems over: the iteration counts and numbers stay those of
+        ``benchmarks/RESULTS.md``; OSQP's polish message is kept off stdout either way).
     eps_dual_inf
         OSQP dual-infeasibility tolerance.  A least-squares QP is never unbounded,
         but with a rank-deficient ``L`` (fewer independent passes than cells) and a
@@ -223,18 +229,33 @@ def solve_kaczmarz(problem: Tomography, options: KaczmarzOptions) -> TomographyS
         flow=flow, visited=problem.visited.copy(), filled=filled, iterations=sweeps)
 
 
-def _qp_pieces(problem: Tomography, cells: np.ndarray, flow: np.ndarray, reg: sp.csc_matrix, proximal: float
-               ) -> tuple[sp.csc_matrix, np.ndarray]:
-    """Hessian and gradient of ``||L(f^k) f - d||^2 + lambda ||D f||^2 + mu ||f - f^k||^2`` in ``z = [f_x; f_y]``."""
+def inner_least_squares(problem: Tomography, cells: np.ndarray, flow: np.ndarray, proximal: float) -> LeastSquares:
+    """The least squares of one outer iteration at ``L(f^k)``, in ``z = [f_x; f_y]`` on ``cells``.
+
+    ``||L(f^k) f - d||^2 + lambda ||D f||^2 + mu ||f - f^k||^2`` s.t. ``|f| <= f_max`` is twice
+    :class:`fishocp.LeastSquares` with ``A = diag(S, S)``, ``S = [L; sqrt(mu) I]``,
+    ``b = [d_x; sqrt(mu) f^k_x; d_y; sqrt(mu) f^k_y]``, ``R = diag(D, D)``, ``rho = lambda`` and the
+    bounds ``-f_max <= z <= f_max``; ``mu`` is ``proximal`` times the largest diagonal entry of
+    ``L' L`` (see :class:`OsqpOptions`).
+    """
     lm = problem.memory_matrix(flow).tocsc()[:, cells]
-    gram = (lm.T @ lm).tocsc()
-    mu = proximal * float(gram.diagonal().max(initial=0.0))
-    h = (gram + reg + mu * sp.identity(cells.size, format="csc")).tocsc()
-    hessian = sp.block_diag([2 * h, 2 * h], format="csc")
+    n = cells.size
+    mu = proximal * float(np.asarray(lm.multiply(lm).sum(axis=0)).max(initial=0.0))
     d = problem.errors
     fk = flow[cells]
-    gradient = -2 * np.concatenate([lm.T @ d[:, 0] + mu * fk[:, 0], lm.T @ d[:, 1] + mu * fk[:, 1]])
-    return hessian, gradient
+    if mu > 0:
+        root = math.sqrt(mu)
+        block = sp.vstack([lm, root * sp.identity(n, format="csc")], format="csc")
+        b = np.concatenate([d[:, 0], root * fk[:, 0], d[:, 1], root * fk[:, 1]])
+    else:
+        block, b = lm, np.concatenate([d[:, 0], d[:, 1]])
+    smoothing = None
+    if problem.regularization > 0:
+        dmat = problem.grid.difference_operator(cells).tocsc()
+        smoothing = sp.block_diag([dmat, dmat], format="csr")
+    return LeastSquares(A=sp.block_diag([block, block], format="csr"), b=b, R=smoothing,
+                        rho=problem.regularization if smoothing is not None else 0.0,
+                        lower=-problem.f_max, upper=problem.f_max)
 
 
 @register_backend("osqp", supports=kinds("tomography"), options=OsqpOptions, requires=("osqp",), priority=10)
@@ -245,26 +266,21 @@ def solve_osqp(problem: Tomography, options: OsqpOptions) -> TomographySolution:
     estimated = np.ones(n_cells, bool) if problem.fill_unvisited else problem.visited.copy()
     cells = np.flatnonzero(estimated)
     n = cells.size
-    dmat = problem.grid.difference_operator(cells).tocsc()
-    reg = (problem.regularization * (dmat.T @ dmat)).tocsc()
-    box = sp.identity(2 * n, format="csc")  # |f| <= f_max, componentwise (open when f_max = inf)
-    lb, ub = np.full(2 * n, -problem.f_max), np.full(2 * n, problem.f_max)
+    inner = LeastSquaresOsqpOptions(eps_abs=options.eps_abs, eps_rel=options.eps_rel, max_iter=options.max_iter,
+                                    polish=options.polish, eps_dual_inf=options.eps_dual_inf)
     f = np.zeros((n_cells, 2))
     z = np.zeros(2 * n)
     beta = 1.0
     worst, admm, outer, change, native, message = Status.OPTIMAL, 0, 0, math.inf, "", ""
     inner_failed = False
     for outer in range(1, options.max_outer + 1):
-        hessian, gradient = _qp_pieces(problem, cells, f, reg, options.proximal)
-        result = solve_qp(hessian, gradient, box, lb, ub, x0=z if options.warm_start else None,
-                          eps_abs=options.eps_abs, eps_rel=options.eps_rel, max_iter=options.max_iter,
-                          polishing=options.polish, eps_dual_inf=options.eps_dual_inf, warm_starting=options.warm_start)
-        native, status = result.native_status, result.status
-        admm += result.iterations
+        result = solve_least_squares(inner_least_squares(problem, cells, f, options.proximal), inner,
+                                     x0=z if options.warm_start else None)
+        native, status = result.stats.backend_status, result.status
+        admm += result.stats.iterations or 0
         if not status.has_solution:
             worst, inner_failed = status, True
-            message = f"outer iteration {outer}: OSQP status {native} ({result.message})" if getattr(
-                result, "message", "") else f"outer iteration {outer}: OSQP status {native}"
+            message = f"outer iteration {outer}: {result.message}"
             break
         if status.is_inaccurate:
             worst = Status.OPTIMAL_INACCURATE
