@@ -95,6 +95,11 @@ def _status_cell(entry: dict[str, Any]) -> str:
 
 
 def _print_table(report: dict[str, Any]) -> None:
+    if report.get("kind") == "least_squares":
+        from .lsq_table import print_least_squares
+
+        print_least_squares(report)
+        return
     if "final_time" not in report:
         _print_scalars(report)
         return

@@ -8,6 +8,10 @@ recovered from the gradient: ``z = -(g + C' y)``, kept only with a sign a bound 
 in the stationarity residual; a multiplier on a bound that ``x`` does not touch shows up in the
 complementarity residual.  Multipliers ``y`` with a sign no row bound can carry are dropped the
 same way before ``g + C' y`` is formed.
+
+The residuals are relative: stationarity to the largest term of the gradient, primal
+feasibility to the largest entry of ``x`` and ``C x``, complementarity to their product (each
+scale is 1 when it is 0), so the test does not depend on the units of ``x`` or ``b``.
 """
 from __future__ import annotations
 
@@ -92,8 +96,8 @@ def kkt_residuals(problem: Any, x: np.ndarray, y: np.ndarray | None, tolerance: 
         cx, y = np.zeros(0), np.zeros(0)
     z = _signed(-g, problem.lower, problem.upper)
     sizes.append(_norm(z))
-    scale_d = 1.0 + max(sizes)
-    scale_p = 1.0 + max(_norm(x), _norm(cx))
+    scale_d = max(sizes) or 1.0             # relative to the largest term (1 when every term is 0)
+    scale_p = max(_norm(x), _norm(cx)) or 1.0
     stat = _norm(g + z) / scale_d
     prim = max(_violation(x, problem.lower, problem.upper),
                _violation(cx, problem.constraint_lower, problem.constraint_upper) if p else 0.0) / scale_p

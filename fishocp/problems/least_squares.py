@@ -169,6 +169,10 @@ class LeastSquares(Problem):
             return sp.vstack([sp.csr_matrix(wa), sp.csr_matrix(reg)], format="csr"), rhs
         return np.vstack([wa, reg]), rhs
 
+    def report(self, solution: Any) -> dict[str, Any]:
+        """The bounds on ``x`` for the CLI table (``x`` and the rest are in the solution's report)."""
+        return jsonable({"lower": self.lower, "upper": self.upper})
+
     # ------------------------------------------------------------------ files
     def to_dict(self) -> dict[str, Any]:
         """JSON/TOML-safe description (sparse matrices as ``{shape, row, col, data}`` tables)."""

@@ -42,16 +42,17 @@ class KKTResiduals:
     Attributes
     ----------
     stationarity
-        ``||A' W^2 (A x - b) + rho R' R x + C' y + z||_inf / (1 + s_d)``, where ``s_d`` is the largest
-        of the infinity norms of the terms (``A' W^2 A x``, ``A' W^2 b``, ``rho R' R x``, ``C' y``, ``z``).
+        ``||A' W^2 (A x - b) + rho R' R x + C' y + z||_inf / s_d``, where ``s_d`` is the largest
+        of the infinity norms of the terms (``A' W^2 A x``, ``A' W^2 b``, ``rho R' R x``, ``C' y``, ``z``;
+        1 when they are all 0).
         Multipliers of the wrong sign, or on a side without a bound, are not counted as multipliers:
         they stay in this residual.
     primal_feasibility
         Largest violation of the bounds and of the rows of ``C``, divided by
-        ``1 + max(||x||_inf, ||C x||_inf)``.
+        ``s_p = max(||x||_inf, ||C x||_inf)`` (1 when it is 0).
     complementarity
         ``max_i |z_i| * (distance of x_i to the bound z_i acts on)`` (and the same for ``y`` and
-        ``C x``), divided by ``(1 + s_d) (1 + max(||x||_inf, ||C x||_inf))``.
+        ``C x``), divided by ``s_d s_p``.
     tolerance
         The tolerance all three were tested against.
     """
