@@ -98,7 +98,8 @@ class LsqLinearOptions:
     lsmr_tol
         Tolerance of ``lsmr`` (0: scipy's default).
     max_iter
-        Iteration limit (0: scipy's default).
+        Iteration limit (0: scipy's default for ``trf``, ``10 n + 100`` for ``bvls``, whose scipy default
+        ``n`` can stop it before its last optimality test on small problems).
     kkt_tol
         Tolerance of fishocp's own KKT check; ``optimal`` only within it.
     """
@@ -162,9 +163,18 @@ def certified(problem: Any, solver: str, native: str, status: Status, x: np.ndar
 
     ``status`` is the backend's mapped status; with a point, ``optimal`` stays only when the KKT
     residuals hold, and any other usable status becomes ``optimal`` when they do (the certificate is
-    what ``optimal`` claims) or ``not_certified`` when they do not.
+    what ``optimal`` claims) or ``not_certified`` when they do not.  A point returned at an
+    iteration or time limit is ``optimal`` when it carries the certificate; otherwise the limit
+    status stands and the point is not kept.
     """
     extras = dict(extras or {})
+    limited = status in (Status.ITERATION_LIMIT, Status.TIME_LIMIT)
+    if x is not None and limited and np.isfinite(x).all():
+        kkt, z, y = kkt_residuals(problem, np.asarray(x, float), y, kkt_tol)
+        if kkt.holds:   # stopped by its limit, but at a point that carries the certificate
+            status, message = Status.OPTIMAL, f"{message} (at the limit, yet the point satisfies the KKT conditions)"
+        else:
+            message = f"{message}; last point: {kkt.worst[0]} residual {kkt.worst[1]:.3g} > kkt_tol {kkt_tol:g}"
     if x is None or not status.has_solution:
         return LeastSquaresSolution(problem=problem, status=status, solver=solver, message=message,
                                     stats=SolveStats(wall_time=time.perf_counter() - started, iterations=iterations,
@@ -265,6 +275,8 @@ def solve_lsq_linear(problem: Any, options: LsqLinearOptions) -> LeastSquaresSol
                 kwargs["lsmr_tol"] = options.lsmr_tol
         if options.max_iter:
             kwargs["max_iter"] = options.max_iter
+        elif method == "bvls":   # scipy's default (n) stops bvls one check short of its optimality test
+            kwargs["max_iter"] = 10 * free.size + 100
         try:
             res = lsq_linear(Af, bf, bounds=(problem.lower[free], problem.upper[free]), **kwargs)
         except (ValueError, np.linalg.LinAlgError) as exc:
@@ -278,7 +290,7 @@ def solve_lsq_linear(problem: Any, options: LsqLinearOptions) -> LeastSquaresSol
     status = map_status(LSQ_LINEAR_STATUS, native)
     if not np.isfinite(x).all():
         status = Status.SOLVER_ERROR
-    return certified(problem, "lsq_linear", native, status, x if status.has_solution else None, None,
+    return certified(problem, "lsq_linear", native, status, x if status is not Status.SOLVER_ERROR else None, None,
                      kkt_tol=options.kkt_tol, started=started, iterations=nit, message=message,
                      extras={"method": method, "n_fixed": int(fixed.sum())})
 

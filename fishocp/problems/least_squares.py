@@ -113,7 +113,7 @@ class LeastSquares(Problem):
         weights = _vector("weights", self.weights, m, default=1.0, rows_of="A")
         if np.any(weights < 0):
             i = int(np.flatnonzero(weights < 0)[0])
-            raise ProblemError(f"`weights`[{i}] = {weights[i]!r} must be >= 0")
+            raise ProblemError(f"`weights`[{i}] = {float(weights[i])!r} must be >= 0")
         rho = require_nonnegative("rho", self.rho)
         R = None if self.R is None else _matrix("R", self.R, columns=n)
         lower = _vector("lower", self.lower, n, default=-math.inf, finite=False, rows_of="columns of A")
@@ -293,8 +293,8 @@ def _check_bounds(low_name: str, low: np.ndarray, up_name: str, up: np.ndarray) 
     for name, v, bad in ((low_name, low, np.inf), (up_name, up, -np.inf)):
         if np.any(v == bad):
             i = int(np.flatnonzero(v == bad)[0])
-            raise ProblemError(f"`{name}`[{i}] = {v[i]!r} leaves no feasible value")
+            raise ProblemError(f"`{name}`[{i}] = {float(v[i])!r} leaves no feasible value")
     if np.any(low > up):
         i = int(np.flatnonzero(low > up)[0])
-        raise ProblemError(f"`{low_name}`[{i}] = {low[i]!r} exceeds `{up_name}`[{i}] = {up[i]!r}; "
+        raise ProblemError(f"`{low_name}`[{i}] = {float(low[i])!r} exceeds `{up_name}`[{i}] = {float(up[i])!r}; "
                            f"the rule is {low_name} <= {up_name}")
