@@ -71,6 +71,28 @@ def test_bounded_problems_agree_with_scipy_lsq_linear(seed: int, m: int, n: int,
 
 
 @FAST
+@given(seed=st.integers(0, 2**32 - 1), col=st.lists(st.integers(-4, 4), min_size=3, max_size=3),
+       data=st.integers(-6, 3))
+def test_badly_scaled_columns_and_data_are_solved_as_accurately(seed: int, col: list[int], data: int) -> None:
+    """Columns of A over 8 decades and b of any size (a drag coefficient beside a force offset): the osqp
+    backend, in scaled unknowns, still reaches lsq_linear's optimum and is certified."""
+    rng = np.random.default_rng(seed)
+    scale = 10.0 ** np.array(col, float)                 # unknown j is of size 1 / scale_j
+    A = rng.normal(size=(10, 3)) * scale
+    size = 10.0 ** data
+    b = (A @ (rng.uniform(-2, 2, 3) / scale) + 0.3 * rng.normal(size=10)) * size
+    x_ls = np.linalg.lstsq(A, b, rcond=None)[0]
+    boxed = rng.random(3) < 0.5
+    bound = np.where(boxed, 0.7 * np.abs(x_ls), np.inf)  # binding where boxed
+    problem = fishocp.LeastSquares(A=A, b=b, lower=-bound, upper=bound)
+    ref = problem.solve("lsq_linear")
+    sol = problem.solve("osqp")
+    assert ref.status is Status.OPTIMAL and sol.status is Status.OPTIMAL, (ref.message, sol.message)
+    assert abs(sol.objective - ref.objective) <= 1e-8 * ref.objective + 1e-12 * size ** 2
+    np.testing.assert_allclose(sol.x * scale / size, ref.x * scale / size, atol=1e-5)
+
+
+@FAST
 @given(seed=st.integers(0, 2**32 - 1), m=st.integers(4, 9), n=st.integers(2, 5), p=st.integers(1, 2))
 def test_equality_constraints_match_the_kkt_system(seed: int, m: int, n: int, p: int) -> None:
     """``C x = d`` without bounds: x and y solve [[A'W^2A + rho R'R, C'], [C, 0]] [x; y] = [A'W^2 b; d]."""
@@ -258,6 +280,23 @@ def test_problem_file_with_npz_data(tmp_path: Path) -> None:
     (tmp_path / "none.toml").write_text('kind = "least_squares"\ndata = "missing.npz"\n')
     with pytest.raises(ConfigError, match="does not exist"):
         fishocp.load(tmp_path / "none.toml")
+
+
+def test_the_guide_example_runs_and_is_certified() -> None:
+    """docs/guide/least_squares.md: six unweighted dives, forces of 1e-4 N beside a constant column."""
+    import re
+
+    code = re.findall(r"```python\n(.*?)```", (ROOT / "docs/guide/least_squares.md").read_text(), re.S)[0]
+    scope: dict = {}
+    exec(compile(code, "least_squares.md", "exec"), scope)   # noqa: S102 - the project's own guide
+    sol = scope["sol"]
+    assert sol.status is Status.OPTIMAL and sol.x[1] == pytest.approx(0.25, abs=1e-3)
+    ref = scope["problem"].solve("lsq_linear").x
+    assert sol.x == pytest.approx(ref, abs=1e-9)
+    # without the scaling OSQP stops early on these units (C'_D off in the 4th digit with OSQP 1.1):
+    # then the certificate must not say optimal
+    unscaled = scope["problem"].solve("osqp", scaling=False)
+    assert unscaled.status is not Status.OPTIMAL or abs(unscaled.x[1] - ref[1]) <= 1e-5 * ref[1]
 
 
 @pytest.mark.cli

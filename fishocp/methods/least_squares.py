@@ -15,6 +15,7 @@ Both end the same way: fishocp computes the KKT residuals of the returned point 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import io
 import time
 from dataclasses import dataclass
@@ -66,6 +67,10 @@ class LeastSquaresOsqpOptions:
     kkt_tol
         Tolerance of fishocp's own KKT check (relative residuals, see
         :class:`~fishocp.results.least_squares.KKTResiduals`); ``optimal`` only within it.
+    scaling
+        Solve in unknowns of unit size (columns of ``[W A; sqrt(rho) R]`` of norm 1, gradient of norm 1,
+        see :func:`_precondition`), so that OSQP's tolerances are relative to each unknown's own
+        scale; the answer is mapped back.  Off: the QP of :func:`qp_form` as it is.
     """
 
     eps_abs: float = 1e-9
@@ -75,12 +80,14 @@ class LeastSquaresOsqpOptions:
     eps_prim_inf: float = 1e-6
     eps_dual_inf: float = 1e-12
     kkt_tol: float = 1e-6
+    scaling: bool = True
 
     def __post_init__(self) -> None:
         for name in ("eps_abs", "eps_rel", "eps_prim_inf", "eps_dual_inf", "kkt_tol"):
             require_positive(name, getattr(self, name))
         require_int("max_iter", self.max_iter, minimum=1)
         require_bool("polish", self.polish)
+        require_bool("scaling", self.scaling)
 
 
 @dataclass(frozen=True)
@@ -149,6 +156,34 @@ def qp_form(problem: Any) -> tuple[sp.csc_matrix, np.ndarray, sp.csc_matrix, np.
     return P, q, G, np.concatenate(low), np.concatenate(up)
 
 
+def _precondition(P: sp.csc_matrix, q: np.ndarray, G: sp.csc_matrix, low: np.ndarray, up: np.ndarray, n: int
+                  ) -> tuple[sp.csc_matrix, np.ndarray, sp.csc_matrix, np.ndarray, np.ndarray, np.ndarray, float]:
+    """The QP in unknowns ``x = s d * x^`` of unit size: ``d`` gives ``P`` a unit diagonal (columns of
+    ``[W A; sqrt(rho) R]`` of norm 1) and ``s = ||d q||_inf`` gives the gradient ``q^`` a unit norm.
+
+    The problem is homogeneous in ``(b, bounds)``, so this changes nothing but the units in which
+    OSQP tests its (absolute and relative) residuals: they become relative to each unknown's own
+    scale, and a fit whose unknowns and data span decades (a drag coefficient beside a force
+    offset of micronewtons) is solved as accurately in each of them.  Multipliers of the rows of
+    ``C`` come back multiplied by ``s``.
+
+    Returns
+    -------
+    P^, q^, G^, l^, u^, s d, s
+    """
+    diag = P.diagonal()
+    d = np.where(diag > 0, 1.0 / np.sqrt(np.where(diag > 0, diag, 1.0)), 1.0)
+    D = sp.diags(d, format="csc")
+    dq = d * q
+    s = float(np.max(np.abs(dq), initial=0.0)) or 1.0
+    eye = sp.identity(n, format="csc")   # the bound rows stay I: their bounds are scaled instead
+    G = eye if G.shape[0] == n else sp.vstack([eye, sp.csc_matrix(G)[n:] @ D], format="csc")
+    x_scale = s * d
+    bl, bu = low / s, up / s
+    bl[:n], bu[:n] = low[:n] / x_scale, up[:n] / x_scale
+    return (D @ P @ D).tocsc(), dq / s, G, bl, bu, x_scale, s
+
+
 def _scale_rows(A: Any, w: np.ndarray) -> Any:
     """``diag(w) A`` (sparse stays sparse); exact when every weight is 1."""
     if np.all(w == 1.0):
@@ -215,10 +250,16 @@ def solve_osqp(problem: Any, options: LeastSquaresOsqpOptions, *, x0: np.ndarray
 
     started = time.perf_counter()
     P, q, G, low, up = qp_form(problem)
+    x_scale, y_scale = np.ones(problem.n), 1.0
+    if options.scaling:
+        P, q, G, low, up, x_scale, y_scale = _precondition(P, q, G, low, up, problem.n)
     with contextlib.redirect_stdout(io.StringIO()):   # OSQP's polish prints through sys.stdout
-        result = solve_qp(P, q, G, low, up, x0=x0, eps_abs=options.eps_abs, eps_rel=options.eps_rel,
-                          max_iter=options.max_iter, polishing=options.polish, eps_prim_inf=options.eps_prim_inf,
-                          eps_dual_inf=options.eps_dual_inf)
+        result = solve_qp(P, q, G, low, up, x0=None if x0 is None else np.asarray(x0, float) / x_scale,
+                          eps_abs=options.eps_abs, eps_rel=options.eps_rel, max_iter=options.max_iter,
+                          polishing=options.polish, eps_prim_inf=options.eps_prim_inf, eps_dual_inf=options.eps_dual_inf)
+    if options.scaling and result.x is not None:
+        result = dataclasses.replace(result, x=x_scale * result.x,
+                                     y=None if result.y is None else result.y * y_scale)
     n = problem.n
     y = None if result.y is None else result.y[n:]
     message = f"OSQP {result.native_status} after {result.iterations} iterations"
