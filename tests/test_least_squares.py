@@ -300,9 +300,11 @@ def test_the_guide_example_runs_and_is_certified() -> None:
 
 
 @pytest.mark.cli
-def test_cli_table_on_the_shipped_file() -> None:
-    result = CliRunner().invoke(app, ["solve", str(DRAG)])
+def test_cli_table_and_plot_on_the_shipped_file(tmp_path: Path) -> None:
+    figure = tmp_path / "fit.png"
+    result = CliRunner().invoke(app, ["solve", str(DRAG), "--plot", str(figure)])
     assert result.exit_code == 0, result.output
+    assert figure.stat().st_size > 10_000
     for text in ("C_D_prime [kg/m]", "lsq_linear", "optimal", "stationarity", "lower"):
         assert text in result.output
 

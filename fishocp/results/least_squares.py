@@ -204,7 +204,8 @@ class LeastSquaresSolution(Solution):
         return jsonable(out)
 
     def plot(self, ax: Any = None) -> Any:
-        """Two panels: the weighted residuals ``W (A x - b)`` per row, and ``x`` against its bounds.
+        """Two panels: the weighted residuals ``W (A x - b)`` per row, and ``x`` against its bounds
+        (each unknown divided by the largest of ``|x_j|`` and its finite bounds, as units may differ).
 
         Returns
         -------
@@ -228,15 +229,22 @@ class LeastSquaresSolution(Solution):
         res_ax.axhline(0.0, color="k", lw=0.6)
         res_ax.set(xlabel="row i", ylabel="w_i (A x - b)_i", title=f"weighted residuals, ||.|| = {self.residual_norm:.3g}")
         idx = np.arange(x.size)
-        x_ax.plot(idx, x, "o", color="tab:blue", label="x")
         lo, up = np.where(np.isfinite(p.lower), p.lower, np.nan), np.where(np.isfinite(p.upper), p.upper, np.nan)
-        x_ax.plot(idx, lo, "^", color="tab:red", ms=5, label="lower")
-        x_ax.plot(idx, up, "v", color="tab:red", ms=5, label="upper")
-        active = self.active_bounds != FREE
+        # unknowns may have different units: each is drawn over its own scale (largest of |x|, |bounds|),
+        # an active one at its bound (not at its last digits' noise around it)
+        code = self.active_bounds
+        shown = np.where(code == ACTIVE_LOWER, p.lower, np.where(code == ACTIVE_UPPER, p.upper, x))
+        shown = np.where(code == ACTIVE_EQUAL, p.lower, shown)
+        scale = np.nanmax(np.abs(np.vstack([shown, lo, up])), axis=0)
+        scale = np.where(scale > 0, scale, 1.0)
+        x_ax.plot(idx, shown / scale, "o", color="tab:blue", label="x")
+        x_ax.plot(idx, lo / scale, "^", color="tab:red", ms=5, label="lower")
+        x_ax.plot(idx, up / scale, "v", color="tab:red", ms=5, label="upper")
+        active = code != FREE
         if active.any():
-            x_ax.plot(idx[active], x[active], "o", mfc="none", mec="k", ms=11, label="active")
+            x_ax.plot(idx[active], shown[active] / scale[active], "o", mfc="none", mec="k", ms=11, label="active")
         if p.names:
             x_ax.set_xticks(idx, list(p.names), rotation=30, ha="right")
-        x_ax.set(xlabel="unknown", ylabel="x", title=f"x and its bounds ({self.status.value})")
+        x_ax.set(xlabel="unknown", ylabel="x_j / max(|x_j|, |bounds_j|)", title=f"x and its bounds ({self.status.value})")
         x_ax.legend(fontsize="small")
         return ax
