@@ -173,15 +173,22 @@ def _precondition(P: sp.csc_matrix, q: np.ndarray, G: sp.csc_matrix, low: np.nda
     """
     diag = P.diagonal()
     d = np.where(diag > 0, 1.0 / np.sqrt(np.where(diag > 0, diag, 1.0)), 1.0)
-    D = sp.diags(d, format="csc")
     dq = d * q
     s = float(np.max(np.abs(dq), initial=0.0)) or 1.0
-    eye = sp.identity(n, format="csc")   # the bound rows stay I: their bounds are scaled instead
-    G = eye if G.shape[0] == n else sp.vstack([eye, sp.csc_matrix(G)[n:] @ D], format="csc")
+    G = sp.csc_matrix(G, copy=True)           # the bound rows stay I: their bounds are scaled instead
+    rows_c = G.indices >= n
+    G.data[rows_c] *= d[np.repeat(np.arange(n), np.diff(G.indptr))][rows_c]
     x_scale = s * d
     bl, bu = low / s, up / s
     bl[:n], bu[:n] = low[:n] / x_scale, up[:n] / x_scale
-    return (D @ P @ D).tocsc(), dq / s, G, bl, bu, x_scale, s
+    return _scale_symmetric(P, d), dq / s, G, bl, bu, x_scale, s
+
+
+def _scale_symmetric(P: sp.csc_matrix, d: np.ndarray) -> sp.csc_matrix:
+    """``diag(d) P diag(d)`` for a CSC matrix, entry by entry."""
+    out = sp.csc_matrix(P, copy=True)
+    out.data *= d[out.indices] * d[np.repeat(np.arange(out.shape[1]), np.diff(out.indptr))]
+    return out
 
 
 def _scale_rows(A: Any, w: np.ndarray) -> Any:

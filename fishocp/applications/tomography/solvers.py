@@ -229,14 +229,16 @@ def solve_kaczmarz(problem: Tomography, options: KaczmarzOptions) -> TomographyS
         flow=flow, visited=problem.visited.copy(), filled=filled, iterations=sweeps)
 
 
-def inner_least_squares(problem: Tomography, cells: np.ndarray, flow: np.ndarray, proximal: float) -> LeastSquares:
+def inner_least_squares(problem: Tomography, cells: np.ndarray, flow: np.ndarray, proximal: float,
+                        smoothing: sp.spmatrix | None = None) -> LeastSquares:
     """The least squares of one outer iteration at ``L(f^k)``, in ``z = [f_x; f_y]`` on ``cells``.
 
     ``||L(f^k) f - d||^2 + lambda ||D f||^2 + mu ||f - f^k||^2`` s.t. ``|f| <= f_max`` is twice
     :class:`fishocp.LeastSquares` with ``A = diag(S, S)``, ``S = [L; sqrt(mu) I]``,
     ``b = [d_x; sqrt(mu) f^k_x; d_y; sqrt(mu) f^k_y]``, ``R = diag(D, D)``, ``rho = lambda`` and the
     bounds ``-f_max <= z <= f_max``; ``mu`` is ``proximal`` times the largest diagonal entry of
-    ``L' L`` (see :class:`OsqpOptions`).
+    ``L' L`` (see :class:`OsqpOptions`).  ``smoothing`` is ``diag(D, D)`` when the caller has it
+    (it does not change between outer iterations); otherwise it is built here.
     """
     lm = problem.memory_matrix(flow).tocsc()[:, cells]
     n = cells.size
@@ -249,13 +251,17 @@ def inner_least_squares(problem: Tomography, cells: np.ndarray, flow: np.ndarray
         b = np.concatenate([d[:, 0], root * fk[:, 0], d[:, 1], root * fk[:, 1]])
     else:
         block, b = lm, np.concatenate([d[:, 0], d[:, 1]])
-    smoothing = None
-    if problem.regularization > 0:
-        dmat = problem.grid.difference_operator(cells).tocsc()
-        smoothing = sp.block_diag([dmat, dmat], format="csr")
+    if smoothing is None and problem.regularization > 0:
+        smoothing = _smoothing(problem, cells)
     return LeastSquares(A=sp.block_diag([block, block], format="csr"), b=b, R=smoothing,
                         rho=problem.regularization if smoothing is not None else 0.0,
                         lower=-problem.f_max, upper=problem.f_max)
+
+
+def _smoothing(problem: Tomography, cells: np.ndarray) -> sp.csr_matrix:
+    """``diag(D, D)``: differences between neighbouring cells of both flow components."""
+    dmat = problem.grid.difference_operator(cells).tocsc()
+    return sp.block_diag([dmat, dmat], format="csr")
 
 
 @register_backend("osqp", supports=kinds("tomography"), options=OsqpOptions, requires=("osqp",), priority=10)
@@ -268,13 +274,14 @@ def solve_osqp(problem: Tomography, options: OsqpOptions) -> TomographySolution:
     n = cells.size
     inner = LeastSquaresOsqpOptions(eps_abs=options.eps_abs, eps_rel=options.eps_rel, max_iter=options.max_iter,
                                     polish=options.polish, eps_dual_inf=options.eps_dual_inf)
+    smoothing = _smoothing(problem, cells) if problem.regularization > 0 else None
     f = np.zeros((n_cells, 2))
     z = np.zeros(2 * n)
     beta = 1.0
     worst, admm, outer, change, native, message = Status.OPTIMAL, 0, 0, math.inf, "", ""
     inner_failed = False
     for outer in range(1, options.max_outer + 1):
-        result = solve_least_squares(inner_least_squares(problem, cells, f, options.proximal), inner,
+        result = solve_least_squares(inner_least_squares(problem, cells, f, options.proximal, smoothing), inner,
                                      x0=z if options.warm_start else None)
         native, status = result.stats.backend_status, result.status
         admm += result.stats.iterations or 0
