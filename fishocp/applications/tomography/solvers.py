@@ -287,7 +287,7 @@ def solve_osqp(problem: Tomography, options: OsqpOptions) -> TomographySolution:
         admm += result.stats.iterations or 0
         if not status.has_solution:
             worst, inner_failed = status, True
-            message = f"outer iteration {outer}: {result.message}"
+            message = f"outer iteration {outer}: OSQP status {native} ({result.message})"
             break
         if status.is_inaccurate:
             worst = Status.OPTIMAL_INACCURATE
