@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from fishocp.core.errors import ProblemError
+from fishocp.core.errors import ConfigError, ProblemError
 from fishocp.core.exporters import CExport
 from fishocp.core.status import Status
 from fishocp.core.validation import as_real_array, require_int, require_nonnegative, require_positive
@@ -177,8 +177,14 @@ class LinearMPC(LinearQP, CExport):
         self.eps = require_positive("eps", eps)
         self.max_iter = require_int("max_iter", max_iter, minimum=1)
         self._build()
-        self.qp = QPSolver(self._H, self._q0, self._Acon, self._l0, self._u0, eps_abs=eps, eps_rel=eps,
-                           max_iter=max_iter)
+        try:
+            self.qp = QPSolver(self._H, self._q0, self._Acon, self._l0, self._u0, eps_abs=eps, eps_rel=eps,
+                               max_iter=max_iter)
+        except ConfigError as exc:  # the data, not a setting: OSQP refuses what the weights made of the QP
+            weights = np.abs(self._H.data[self._H.data != 0]) if sp.issparse(self._H) else np.abs(self._H[self._H != 0])
+            span = f" (its Hessian's entries span {weights.min():.3g} to {weights.max():.3g})" if weights.size else ""
+            raise ProblemError(f"the weights `Q`, `R`, `P` and `soft_weight` give a QP OSQP cannot set up{span}: "
+                               f"{exc}") from exc
         self._q_dirty = False
 
     # ------------------------------------------------------------------ per step

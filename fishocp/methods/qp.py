@@ -8,6 +8,8 @@ and a failure is a status, never an exception.
 """
 from __future__ import annotations
 
+import contextlib
+import io
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -75,6 +77,16 @@ class QPResult:
 
 _DEFAULTS: dict[str, Any] = {"verbose": False, "polishing": False, "warm_starting": True, "max_iter": 4000}
 
+_SETUP_ERRORS = {
+    1: "its data are invalid (OSQP error 1, data validation)",
+    2: "a setting is invalid (OSQP error 2, settings validation)",
+    3: "its linear-system solver could not be set up (OSQP error 3)",
+    4: "the KKT factorization found P not positive semidefinite to float64 precision (OSQP error 4, non-convex): "
+       "the cost weights may span too many orders of magnitude",
+    5: "it ran out of memory (OSQP error 5)",
+}
+"""OSQP's setup error codes (``osqp.OSQPException.args[0]``) in words."""
+
 
 class QPSolver:
     """One OSQP workspace for a QP whose matrices are fixed and whose vectors change.
@@ -123,10 +135,15 @@ class QPSolver:
         self._P_full = (self._P + self._P.T - sp.diags(self._P.diagonal())).tocsr()
         self._q = q.copy()
         self._solver = osqp.OSQP()
+        printed = io.StringIO()
         try:
-            self._solver.setup(self._P, self._q, A, l, u, **{**_DEFAULTS, **settings})
+            with contextlib.redirect_stdout(printed):  # OSQP prints its setup errors through sys.stdout
+                self._solver.setup(self._P, self._q, A, l, u, **{**_DEFAULTS, **settings})
         except (ValueError, TypeError, AssertionError, osqp.OSQPException) as exc:  # OSQPException: OSQP's code
-            raise ConfigError(f"OSQP refused the QP or its settings: {type(exc).__name__} {exc}") from exc
+            code = exc.args[0] if isinstance(exc, osqp.OSQPException) and exc.args else None
+            said = " ".join(line.strip() for line in printed.getvalue().splitlines() if line.strip())
+            raise ConfigError(f"OSQP refused the QP or its settings: {_SETUP_ERRORS.get(code, f'{type(exc).__name__} {exc}')}"
+                              + (f" (OSQP: {said})" if said else "")) from exc
         self._names = {s.value: s.name for s in osqp.SolverStatus}
 
     def update(self, *, q: np.ndarray | None = None, l: np.ndarray | None = None, u: np.ndarray | None = None) -> None:

@@ -149,13 +149,15 @@ class Samples:
 class TrajectoryResiduals:
     """Solver-independent checks of a trajectory.
 
-    The trajectory is re-integrated interval by interval with a tight-tolerance
-    Runge-Kutta method (scipy DOP853), independent of the transcription.
+    The trajectory is re-integrated interval by interval by CVODES (variable-order BDF,
+    tolerances 1e-12 on scaled states), independent of the transcription.
 
     Attributes
     ----------
     dynamics_defect
-        Largest scaled mismatch between a node and the re-integration from the previous node.
+        Largest scaled mismatch between a node and the re-integration from the previous node;
+        NaN when CVODES could not integrate an interval (too many steps for its length, a
+        non-finite right-hand side), so :meth:`ok` is False: the dynamics are not verified.
     boundary_defect
         Largest scaled mismatch of the initial and final states.
     input_violation
@@ -303,7 +305,10 @@ class TrajectorySolution(Solution):
             for key, idx in groups.items():
                 step = _reintegrator(ocp.model, xs, off, law_by_id.get(key)).map(len(idx))
                 p = np.vstack([self.u[idx].T, h[idx][None, :]])
-                ends[idx] = (np.asarray(step(x0=((self.x[idx] - off) / xs).T, p=p)["xf"]).T) * xs + off
+                try:
+                    ends[idx] = (np.asarray(step(x0=((self.x[idx] - off) / xs).T, p=p)["xf"]).T) * xs + off
+                except RuntimeError:  # CVODES stopped (too many steps, a non-finite right-hand side): unknown
+                    ends[idx] = np.nan
         defect = float(np.max(np.abs(ends - self.x[1:]) / xs)) if len(h) else 0.0
         with np.errstate(invalid="ignore"):
             e0 = np.abs(self.x[0] - np.asarray(ocp.x0, float)) / xs

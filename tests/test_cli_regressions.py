@@ -1,0 +1,62 @@
+"""Hostile problem files found by long runs of the command-line fuzzer (tests/test_fuzz_cli.py with
+many more examples), kept as fixed cases: one JSON object on stdout, the documented exit code,
+an error naming the field where the input is at fault."""
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from fishocp import MinTimeJerk
+from fishocp.cli.app import app
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run(tmp_path: Path, command: str, text: str) -> tuple[int, dict]:
+    path = tmp_path / "case.toml"
+    path.write_text(text)
+    result = CliRunner().invoke(app, [command, str(path), "--json"], catch_exceptions=True)
+    lines = [ln for ln in result.stdout.splitlines() if ln.strip()]
+    assert len(lines) == 1, result.stdout  # nothing but the report on stdout
+    return result.exit_code, json.loads(lines[0])
+
+
+def with_changes(name: str, **changes) -> str:
+    doc = tomllib.loads((ROOT / "problems" / name).read_text())
+    doc.update(changes)
+    out = []
+    for key, value in doc.items():
+        if isinstance(value, dict):
+            continue
+        out.append(f"{key} = {json.dumps(value)}")
+    return "\n".join(out) + "\n"
+
+
+def test_linear_mpc_weights_osqp_cannot_factorize(tmp_path):
+    # R = 2^63 - 1 against Q = 1: OSQP's KKT factorization fails (and printed to stdout through Python)
+    code, report = run(tmp_path, "simulate", with_changes("steering_linear_mpc.toml", R=9_223_372_036_854_775_807,
+                                                          steps=4))
+    assert code == 2
+    error = report["error"]
+    assert error["type"] == "ProblemError"
+    assert "`R`" in error["message"] and "OSQP error 4, non-convex" in error["message"]
+
+
+def test_a_duration_cvodes_cannot_reintegrate_is_reported_unverified(tmp_path):
+    # 9.2e18 m at 0.02 m/s: the closed form is exact (4.4e20 s) but CVODES cannot re-integrate its arcs;
+    # the residual check says so (null) instead of ending in an internal error
+    text = ('kind = "min_time_jerk"\nstart = 9223372036854775807\ntarget = 6.0\njerk_max = 0.003955330521114943\n'
+            'velocity_max = 0.020845295640798185\n[solve]\nsolver = "analytic"\n')
+    code, report = run(tmp_path, "solve", text)
+    assert code == 0 and report["status"] == "optimal"
+    assert report["final_time"] == pytest.approx((9.223372036854775807e18 - 6.0) / 0.020845295640798185, rel=1e-12)
+    assert report["residuals"]["dynamics_defect"] is None
+    assert report["residuals"]["boundary_defect"] < 1e-12
+    residuals = MinTimeJerk(9.223372036854775807e18, 6.0, jerk_max=0.003955330521114943,
+                            velocity_max=0.020845295640798185).solve().residuals()
+    assert math.isnan(residuals.dynamics_defect) and not residuals.ok()
