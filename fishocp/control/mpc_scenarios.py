@@ -3,7 +3,10 @@
 Each runs the controller against its own model (the nominal plant; a continuous
 nonlinear model is integrated by RK4 with ``plant_steps`` sub-steps per control
 interval) from ``x0`` towards ``reference`` for ``steps`` control intervals and reports
-the final error, the peak input, solver failures and step times.  The model may be a
+the final error, the peak input, solver failures, step times and the count of each step status
+(``step_statuses``).  A closed loop is a simulation: ``completed`` when every step is ok,
+``not_certified`` when some step returned an input without its certificate, ``failed`` when a
+step returned none or the trajectory is not finite (see :func:`_outcome`).  The model may be a
 user's, by import path (``model = "package.module:attribute"``, looked up next to the
 file first)::
 
@@ -57,12 +60,32 @@ def _table(cls: type, data: Mapping[str, Any], where: str) -> Any:
         raise ConfigError(f"{where}: {exc}") from exc
 
 
-def _outcome(failed: int, steps: int) -> tuple[Status, str]:
-    if failed == 0:
-        return Status.OPTIMAL, f"every one of the {steps} controller steps solved"
-    if failed < steps:
-        return Status.FEASIBLE, f"{failed} of {steps} controller steps failed (the previous input was held)"
-    return Status.SOLVER_ERROR, f"every controller step failed ({steps})"
+def _outcome(step_statuses: Mapping[str, int], steps: int, finite: bool) -> tuple[Status, str]:
+    """The simulation status of a closed loop from the statuses of its controller steps.
+
+    ``completed`` only when every step is ok (its solver's certificate holds) and the states
+    and inputs stay finite; ``failed`` when a step returned no input (the previous one was
+    held) or the trajectory is not finite; ``not_certified`` when every step returned an input
+    but some without their certificate (``feasible``, ``optimal_inaccurate``, ...).  A closed
+    loop is never ``optimal``: it is a simulation, not a solve.
+    """
+    counts = ", ".join(f"{name} {n}" for name, n in step_statuses.items())
+    held = sum(n for name, n in step_statuses.items() if not Status(name).has_solution)
+    uncertified = sum(n for name, n in step_statuses.items() if Status(name).has_solution and not Status(name).ok)
+    if not finite:
+        return Status.FAILED, f"the closed-loop states or inputs are not finite (step statuses: {counts})"
+    if held:
+        return Status.FAILED, (f"{held} of {steps} controller steps returned no input (the previous input was held); "
+                               f"step statuses: {counts}")
+    if uncertified:
+        return Status.NOT_CERTIFIED, (f"{uncertified} of {steps} controller steps returned an input without its "
+                                      f"solver's certificate; step statuses: {counts}")
+    return Status.COMPLETED, f"every one of the {steps} controller steps is certified ({counts})"
+
+
+def _count(statuses: list[Status]) -> dict[str, int]:
+    """Step status -> number of steps, in the order of :class:`Status`."""
+    return {s.value: statuses.count(s) for s in Status if s in statuses}
 
 
 def _plot(solution: SimulationSolution, ax: Any = None) -> Any:
@@ -157,10 +180,11 @@ class LinearMPCScenario(Scenario):
         if x.shape != (mpc.nx,):
             raise ProblemError(f"`x0` must have {mpc.nx} entries (got {x.shape})")
         r = None if self.reference is None else np.asarray(self.reference, float)
-        xs, us, times, iters, failed = [x.copy()], [], [], [], 0
+        xs, us, times, iters, failed, statuses = [x.copy()], [], [], [], 0, []
         u_prev = np.zeros(mpc.nu)
         for k in range(self.steps):
             s = mpc.step(x, r, u_prev=u_prev)
+            statuses.append(s.status)
             if s.status.has_solution:
                 u = s.u
             else:
@@ -174,12 +198,14 @@ class LinearMPCScenario(Scenario):
             us.append(np.array(u, float))
             if progress is not None and k == self.steps - 1:
                 progress(1, 1)
-        status, message = _outcome(failed, self.steps)
         X, U = np.asarray(xs), np.asarray(us)
+        counts = _count(statuses)
+        status, message = _outcome(counts, self.steps, bool(np.isfinite(X).all() and np.isfinite(U).all()))
         ref = np.zeros(mpc.nx) if r is None else r
         result = {"controller": "linear_mpc", "steps": self.steps, "final_error": float(np.linalg.norm(X[-1] - ref)),
                   "peak_input": float(np.max(np.abs(U))), "failed_steps": failed,
-                  "median_step_time": float(np.median(times)), "median_iterations": float(np.median(iters))}
+                  "median_step_time": float(np.median(times)), "median_iterations": float(np.median(iters)),
+                  "step_statuses": counts}
         return SimulationSolution(problem=self, status=status, solver="osqp", message=message,
                                   stats=SolveStats(wall_time=time.perf_counter() - start), results=(result,), runs=1,
                                   traces={"x": X, "u": U, "t": np.arange(self.steps + 1) * mpc.model.dt},
@@ -268,10 +294,11 @@ class NonlinearMPCScenario(Scenario):
             raise ProblemError(f"`x0` must have {mpc.nx} entries (got {x.shape})")
         r = None if self.reference is None else np.asarray(self.reference, float)
         ur = None if self.input_reference is None else np.asarray(self.input_reference, float)
-        xs, us, times, failed = [x.copy()], [], [], 0
+        xs, us, times, failed, statuses = [x.copy()], [], [], 0, []
         u_prev = np.clip(np.zeros(mpc.nu), mpc.u_lb, mpc.u_ub)
         for k in range(self.steps):
             s = mpc.step(x, r, ur)
+            statuses.append(s.status)
             if s.status.has_solution:
                 u = s.u
             else:
@@ -284,12 +311,13 @@ class NonlinearMPCScenario(Scenario):
             us.append(np.array(u, float))
             if progress is not None and k == self.steps - 1:
                 progress(1, 1)
-        status, message = _outcome(failed, self.steps)
         X, U = np.asarray(xs), np.asarray(us)
+        counts = _count(statuses)
+        status, message = _outcome(counts, self.steps, bool(np.isfinite(X).all() and np.isfinite(U).all()))
         ref = np.zeros(mpc.nx) if r is None else r
         result = {"controller": "nonlinear_mpc" + ("_rti" if self.rti else ""), "steps": self.steps,
                   "final_error": float(np.linalg.norm(X[-1] - ref)), "peak_input": float(np.max(np.abs(U))),
-                  "failed_steps": failed, "median_step_time": float(np.median(times))}
+                  "failed_steps": failed, "median_step_time": float(np.median(times)), "step_statuses": counts}
         return SimulationSolution(problem=self, status=status, solver="sqpmethod" if self.rti else "ipopt",
                                   message=message, stats=SolveStats(wall_time=time.perf_counter() - start),
                                   results=(result,), runs=1,

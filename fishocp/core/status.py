@@ -35,7 +35,9 @@ class Status(enum.StrEnum):
     """The solver failed (numerical trouble, invalid options, unknown code)."""
     NOT_CERTIFIED = "not_certified"
     """A result exists but the certificate its method claims does not hold (an LQR gain whose
-    closed loop is unstable, a model identified from data that do not excite it).  Not ok."""
+    closed loop is unstable, a model identified from data that do not excite it, a closed-loop MPC
+    simulation some of whose controller steps returned an input without their solver's certificate).
+    Not ok."""
 
     # outcomes of simulations (scenarios), which have no optimality to claim
     COMPLETED = "completed"
