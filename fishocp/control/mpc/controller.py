@@ -16,12 +16,13 @@ import numpy as np
 
 from fishocp.control.linear_mpc import LinearMPC
 from fishocp.core.errors import ProblemError
-from fishocp.core.status import Status
+from fishocp.core.status import Status, map_status
 from fishocp.methods.lti.model import DiscreteLTI, matrix_tuple
+from fishocp.methods.qp import OSQP_STATUS
 
 from .problem import EventTriggeredMPC, MPCCost, augmented_model, petc_gain
 
-__all__ = ["MPCController", "MPCPlan", "StepResult", "linear_mpc"]
+__all__ = ["MPCController", "MPCPlan", "StepResult", "linear_mpc", "qpsolvers_outcome"]
 
 
 @dataclass(frozen=True)
@@ -47,6 +48,28 @@ class StepResult:
     status: Status
     triggered: bool
     solution: MPCPlan | None
+
+
+def qpsolvers_outcome(solution: object) -> tuple[Status, np.ndarray | None, int]:
+    """Status, solution and iterations of an OSQP solve made through :func:`qpsolvers.solve_problem`.
+
+    OSQP's own status (kept by qpsolvers in ``solution.extras["info"]``) goes through the one OSQP
+    table, :data:`~fishocp.methods.qp.OSQP_STATUS`, so an inaccurate, infeasible or iteration-limit
+    exit keeps its own status; a non-finite or missing ``x`` is no solution (``solver_error``), as
+    in :meth:`fishocp.methods.qp.QPSolver.solve`.
+    """
+    import osqp
+
+    info = (getattr(solution, "extras", None) or {}).get("info")
+    if info is None:
+        return Status.SOLVER_ERROR, None, 0
+    names = {s.value: s.name for s in osqp.SolverStatus}
+    status = map_status(OSQP_STATUS, names.get(info.status_val, "OSQP_UNSOLVED"))
+    x = getattr(solution, "x", None)
+    x = None if x is None or not np.isfinite(np.asarray(x, float)).all() else np.asarray(x, float)
+    if x is None and status.has_solution:
+        status = Status.SOLVER_ERROR
+    return status, x, int(info.iter)
 
 
 def linear_mpc(problem: EventTriggeredMPC) -> LinearMPC:
@@ -110,12 +133,15 @@ class MPCController:
             return step.status, MPCPlan(step.plan.inputs[:, 0], step.plan.states, step.plan.cost, step.iterations,
                                         elapsed)
         else:
+            import warnings
+
             import qpsolvers
 
-            sol = qpsolvers.solve_problem(self.problem.qp(x, u_prev), solver="osqp", eps_abs=self.problem.eps,
-                                          eps_rel=self.problem.eps, polishing=True, verbose=False)
-            status = Status.OPTIMAL if sol.found else Status.SOLVER_ERROR
-            w, iters = sol.x, 0
+            with warnings.catch_warnings():   # qpsolvers warns on every unsolved exit; the status says it
+                warnings.simplefilter("ignore")
+                sol = qpsolvers.solve_problem(self.problem.qp(x, u_prev), solver="osqp", eps_abs=self.problem.eps,
+                                              eps_rel=self.problem.eps, polishing=True, verbose=False)
+            status, w, iters = qpsolvers_outcome(sol)
         elapsed = time.perf_counter() - t0
         if not status.has_solution or w is None:
             return status, None
