@@ -30,7 +30,8 @@ from fishocp.sweep.spec import SweepSpec, apply_overrides, derived_seed, parse_s
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = SteeringScenario(controllers=(ControllerSpec(kind="petc"),), channels=(ChannelSpec("CCR 2 Hz", rate=2.0),),
-                         straight=2.0, schedule=(SubTask(math.pi / 4, 6.0),), steady_after=2.0)
+                         straight=2.0, schedule=(SubTask(math.pi / 4, 6.0),), steady_after=2.0,
+                         allow_saturation=True)   # the PETC step saturates the servo, as in Fig. 4.4
 OVER = {"controllers.0.sigma": [0.1, 0.4], "channels.0.loss": [0.0, 0.2]}
 TIMING = ("wall_time",)
 
@@ -99,10 +100,15 @@ def test_bad_input_is_refused_before_anything_runs(tmp_path):
 def test_steering_rows_equal_simulate(tmp_path):
     frame = fishocp.sweep(SMALL, over=OVER, runs=4, chunk=3, workers=1, out=tmp_path / "o")
     assert len(frame) == 4 * 4 and frame.groupby(["point", "run"]).size().max() == 1
-    assert set(frame["status"]) == {"optimal"} and (frame["seed"] == SMALL.seed).all()
+    assert set(frame["status"]) <= {"completed", "completed_with_violations"} and (frame["seed"] == SMALL.seed).all()
+    # a row is one run: its status is that run's simulation outcome (a tolerated saturation is a violation)
+    assert ((frame["status"] == "completed_with_violations") == (frame["bias_violations"] > 0)).all()
     for (sigma, loss), rows in frame.groupby(["controllers.0.sigma", "channels.0.loss"]):
         point = apply_overrides(SMALL, {"controllers.0.sigma": sigma, "channels.0.loss": loss})
         result = point.simulate(runs=4, engine="loop").results[0]
+        violated = int((rows["status"] == "completed_with_violations").sum())
+        assert result["outcome"] == ("completed_with_violations" if violated else "completed")
+        assert (f"servo bound violated in {violated}/4 runs" in result["violations"]) == bool(violated)
         assert rows["mse_total"].to_numpy().mean() == result["mse_total"]        # the same runs, bit for bit
         assert rows["triggers"].mean() == result["triggers"]
         assert rows["controller"].iloc[0] == f"PETC σ={sigma:g}"
@@ -246,12 +252,13 @@ def test_the_same_job_twice_in_a_row_on_one_client():
 # command line
 
 
-def _sweep_file(tmp_path: Path, runs: int = 6) -> Path:
+def _sweep_file(tmp_path: Path, runs: int = 6, allow_saturation: bool = True) -> Path:
     f = tmp_path / "sweep.toml"
     f.write_text(f'''kind = "steering_scenario"
 title = "small"
 straight = 2.0
 steady_after = 2.0
+allow_saturation = {str(allow_saturation).lower()}
 [[controllers]]
 kind = "petc"
 [[channels]]
@@ -281,7 +288,9 @@ def test_cli_json_plot_and_bad_input(tmp_path):
                               "--plot", str(tmp_path / "p.png")])
     assert res.exit_code == 0, res.output
     report = json.loads(res.stdout)                                     # exactly one JSON object
-    assert report["rows"] == 12 and report["points"] == 6 and report["status"] == {"optimal": 12}
+    assert report["rows"] == 12 and report["points"] == 6
+    assert sum(report["status"].values()) == 12 and set(report["status"]) <= {"completed", "completed_with_violations"}
+    assert sum(r["failed"] for r in report["summary"]) == 0                 # completed rows are good rows
     assert report["metric"] == "mse_total" and len(report["summary"]) == 6
     assert {"mean", "std", "q05", "q50", "q95"} <= set(report["summary"][0])
     assert (tmp_path / "p.png").stat().st_size > 1000
@@ -294,6 +303,20 @@ def test_cli_json_plot_and_bad_input(tmp_path):
         assert res.exit_code == 2, (args, res.output)
         assert needle in json.loads(res.stdout)["error"]["message"]
     assert not (tmp_path / "bad").exists()
+
+
+def test_cli_rows_that_failed_by_the_scenario_rule_exit_1(tmp_path):
+    """Without ``allow_saturation`` a run that drives the servo past its bound fails: exit 1, left out of the summary."""
+    from typer.testing import CliRunner
+
+    from fishocp.cli import app
+
+    f = _sweep_file(tmp_path, runs=2, allow_saturation=False)
+    res = CliRunner().invoke(app, ["sweep", str(f), "--out", str(tmp_path / "o"), "--workers", "1", "--json",
+                                   "--set", "controllers.0.sigma=0.2", "--set", "channels.0.loss=0.0"])
+    report = json.loads(res.stdout)
+    assert res.exit_code == 1 and report["status"] == {"failed": 2}, res.output
+    assert report["summary"][0]["failed"] == 2 and report["summary"][0]["count"] == 0
 
 
 @pytest.mark.cli

@@ -61,7 +61,11 @@ def test_schema_of_the_part_files():
             ("controller", pa.string()), ("channel", pa.string()), ("status", pa.string()), ("message", pa.string())]
     tail = [("wall_time", pa.float64()), ("fishocp_version", pa.string())]
     assert table.schema == pa.schema(head + [(k, pa.float64()) for k in METRICS] + tail)
-    assert table["straight"].to_pylist() == [2.0] * 8 and set(table["status"].to_pylist()) == {"optimal"}
+    assert table["straight"].to_pylist() == [2.0] * 8
+    # TWO does not tolerate saturation: a run past the servo bound is failed, by the scenario's own rule
+    violated = [v > 0 for v in table["bias_violations"].to_pylist()]
+    assert table["status"].to_pylist() == ["failed" if v else "completed" for v in violated]
+    assert table["message"].to_pylist() == ["servo bound violated in 1/1 runs" if v else "" for v in violated]
     mixed = Job(problem=TWO, keys=("controllers.0.sigma",), runs=2, version="v",
                 text_keys=frozenset({"controllers.0.sigma"}))                 # values of mixed kinds: text
     assert run_task(mixed, sweep_plan.tasks[0])["controllers.0.sigma"].to_pylist() == ["0.1"] * 8
@@ -80,7 +84,8 @@ def test_an_entry_that_raises_is_rows_with_null_metrics(monkeypatch):
     monkeypatch.setattr(batch_runs, "simulate_entry", first_fails)
     sweep_plan = plan(TWO, SweepSpec({"controllers.0.sigma": [0.1]}, runs=2))
     table = run_task(sweep_plan.job, sweep_plan.tasks[0])
-    assert table["status"].to_pylist() == ["error"] * 2 + ["optimal"] * 6
+    assert table["status"].to_pylist()[:2] == ["error"] * 2
+    assert set(table["status"].to_pylist()[2:]) <= {"completed", "failed"}
     assert "boom" in table["message"][0].as_py()
     assert table["mse_total"].null_count == 2 and table.schema.field("mse_total").type == pa.float64()
     assert table.column_names.index("mse_total") > table.column_names.index("fishocp_version")  # first seen later
@@ -99,3 +104,34 @@ def test_rows_of_a_one_entry_point(runs):
     m = batch_runs.simulate_entry(apply_overrides(one, {"controllers.0.sigma": 0.2}), 0, 0, range(runs)).metrics
     assert np.array_equal(_bits(table["mse_total"].to_numpy()), _bits(m["mse_total"]))
     assert table["entry"].to_pylist() == [0] * runs and table["seed"].to_pylist() == [one.seed] * runs
+
+
+def test_run_statuses_follow_the_scenario_rule():
+    """Each steering row carries its run's outcome: non-finite metrics and failed solves fail, a tolerated
+    saturation is a violation (still ok), an untolerated one fails."""
+    from fishocp.sweep.tasks import _run_statuses
+
+    m = {"mse_total": np.array([0.1, np.nan, 0.1, 0.1, 0.1]), "mse": np.array([[0.1], [0.1], [np.inf], [0.1], [0.1]]),
+         "max_abs_bias": np.full(5, 0.3), "solver_failures": np.array([0, 0, 0, 2, 0]),
+         "bias_violations": np.array([0.0, 0.0, 0.0, 0.0, 3.0])}
+    status, message = _run_statuses(m, tolerated=True)
+    assert status.to_pylist() == ["completed", "failed", "failed", "failed", "completed_with_violations"]
+    assert "non-finite" in message[1].as_py() and "2 failed solver steps" in message[3].as_py()
+    assert _run_statuses(m, tolerated=False)[0].to_pylist()[4] == "failed"
+
+
+def test_good_rows_are_counted_by_status_ok():
+    """One rule for the summary and the CLI's exit code: ``Status(...).ok``; ``"error"`` and unknown names fail."""
+    import pandas as pd
+
+    from fishocp.core.status import Status
+    from fishocp.sweep.summary import good_status, summarise
+
+    names = ["optimal", "completed", "completed_with_violations", "optimal_inaccurate", "feasible", "not_certified",
+             "failed", "error"]
+    frame = pd.DataFrame({"point": [0] * len(names), "x": [1.0] * len(names), "status": names,
+                          "metric": np.arange(len(names), dtype=float)})
+    (record,) = summarise(frame, ["x"], "metric")
+    assert record["rows"] == 8 and record["failed"] == 5 and record["count"] == 3 and record["mean"] == 1.0
+    assert [good_status(n) for n in names] == [True] * 3 + [False] * 5
+    assert all(good_status(s.value) == s.ok for s in Status) and not good_status("nonsense")

@@ -112,7 +112,9 @@ def sweep(
     else:
         console = Console()
         _print(report, console if console.is_terminal else Console(width=160))
-    failed_rows = sum(v for k, v in report["status"].items() if k not in ("optimal", "optimal_inaccurate", "feasible"))
+    from fishocp.sweep.summary import good_status
+
+    failed_rows = sum(v for k, v in report["status"].items() if not good_status(k))
     raise typer.Exit(EXIT_FAILED if failed_rows or result.failed else EXIT_OK)
 
 

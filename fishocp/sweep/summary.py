@@ -7,10 +7,11 @@ from pathlib import Path
 from typing import Any
 
 from fishocp.core.errors import ConfigError
+from fishocp.core.status import Status
 
 from .tasks import RESERVED
 
-__all__ = ["default_metric", "summarise", "status_counts", "plot_summary", "QUANTILES"]
+__all__ = ["default_metric", "summarise", "good_status", "status_counts", "plot_summary", "QUANTILES"]
 
 QUANTILES = (0.05, 0.5, 0.95)
 
@@ -52,8 +53,9 @@ def _clean(value: Any) -> Any:
 def summarise(frame: Any, keys: Sequence[str], metric: str) -> list[dict[str, Any]]:
     """One record per point (and entry): the swept values, ``count``, ``mean``, ``std``, quantiles, ``failed``.
 
-    Rows whose status has no solution (or is ``"error"``) count as ``failed`` and are left out
-    of the statistics, as are non-finite values of the metric.
+    Rows whose status is not ok (:func:`good_status`: anything but ``optimal``, ``completed`` and
+    ``completed_with_violations``; ``"error"`` too) count as ``failed`` and are left out of the
+    statistics, as are non-finite values of the metric.
 
     Raises
     ------
@@ -65,7 +67,7 @@ def summarise(frame: Any, keys: Sequence[str], metric: str) -> list[dict[str, An
     if metric not in frame.columns:
         numeric = [c for c in frame.columns if str(frame[c].dtype) == "float64"]
         raise ConfigError(f"metric {metric!r} is not a column of the rows; numeric columns: {numeric}")
-    ok = frame["status"].isin(["optimal", "optimal_inaccurate", "feasible"])
+    ok = frame["status"].map(good_status).astype(bool)
     out = []
     for group, rows in frame.groupby(_group_columns(frame, keys), sort=True, dropna=False):
         names = _group_columns(frame, keys)
@@ -81,6 +83,15 @@ def summarise(frame: Any, keys: Sequence[str], metric: str) -> list[dict[str, An
             record[f"q{int(round(q * 100)):02d}"] = float(np.quantile(values, q)) if values.size else None
         out.append(record)
     return out
+
+
+def good_status(name: Any) -> bool:
+    """Whether a row's ``status`` is a success: :attr:`Status.ok <fishocp.core.status.Status.ok>`
+    (``optimal``, ``completed``, ``completed_with_violations``); ``"error"`` and unknown names are not."""
+    try:
+        return Status(str(name)).ok
+    except ValueError:
+        return False
 
 
 def status_counts(frame: Any) -> dict[str, int]:

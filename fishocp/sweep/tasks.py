@@ -240,14 +240,16 @@ def _steering_table(job: Job, task: Task) -> Any:
             try:
                 make = make or cspec.factory()
                 out = simulate_entry(problem, ci, hi, runs, make=make, settings=settings, windows=windows)
-                status, message, m = "optimal", "", out.metrics
+                m = out.metrics
+                status, message = _run_statuses(m, tolerated=problem.allow_saturation)
             except Exception as exc:
-                status, message, m = ERROR, _error_message(exc), None
+                m = None
+                status, message = _repeat(ERROR, n, pa.string()), _repeat(_error_message(exc), n, pa.string())
             share = (time.perf_counter() - start) / n
             cols: dict[str, Any] = {"point": point_col, "entry": _repeat(len(blocks), n, pa.int64()), "run": run_col,
                                     **key_cols, "seed": seed_col, "controller": _repeat(cspec.name, n, pa.string()),
                                     "channel": _repeat(chan.name, n, pa.string()),
-                                    "status": _repeat(status, n, pa.string()), "message": _repeat(message, n, pa.string())}
+                                    "status": status, "message": message}
             if m is not None:
                 cols.update({k: pa.array(v) for k, v in _steering_metric_arrays(m).items()})
             cols.update({"wall_time": _repeat(share, n, pa.float64()), "fishocp_version": version_col})
@@ -255,6 +257,31 @@ def _steering_table(job: Job, task: Task) -> Any:
     if len(blocks) == 1:
         return blocks[0]
     return pa.concat_tables(blocks, promote_options="default").combine_chunks()
+
+
+def _run_statuses(m: Mapping[str, np.ndarray], *, tolerated: bool) -> tuple[Any, Any]:
+    """The ``status`` and ``message`` columns of a steering batch: each run's own simulation outcome.
+
+    A row is one run, so its status is the :class:`~fishocp.results.simulation.EntryOutcome` of
+    that run alone -- what ``fishocp simulate`` reports for a one-run entry, with the scenario's
+    rule: ``failed`` when its metrics are not finite, a controller solve failed, or it violated
+    the servo bound (unless the scenario tolerates saturation, ``allow_saturation``), else
+    ``completed_with_violations`` (a tolerated violation) or ``completed``.
+    """
+    import pyarrow as pa
+
+    from fishocp.results.simulation import EntryOutcome
+
+    mse = np.asarray(m["mse"], dtype=float)
+    finite = (np.isfinite(np.asarray(m["mse_total"], dtype=float)) & np.isfinite(mse.reshape(len(mse), -1)).all(axis=1)
+              & np.isfinite(np.asarray(m["max_abs_bias"], dtype=float)))
+    failures = np.asarray(m["solver_failures"], dtype=np.int64)
+    violating = np.asarray(m["bias_violations"], dtype=float) > 0
+    accepted = frozenset({"servo bound"} if tolerated else ())
+    outcomes = [EntryOutcome(runs=1, nonfinite=int(not f), failed_steps=int(k), violations={"servo bound": int(v)},
+                             tolerated=accepted) for f, k, v in zip(finite, failures, violating)]
+    return (pa.array([o.status.value for o in outcomes], type=pa.string()),
+            pa.array([o.describe() for o in outcomes], type=pa.string()))
 
 
 def _repeat(value: Any, n: int, type_: Any) -> Any:
