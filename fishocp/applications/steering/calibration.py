@@ -15,7 +15,8 @@ not depend on the thrust at all, and the ratio (turn rate at 2.4 Hz) / (top spee
 fit is made unique by a small prior (``prior_weight``) toward the starting values:
 among the parameter sets that reproduce the measurements it returns the one with the
 smallest relative (log) departure from Table 3.1.  The singular values of the data
-Jacobian are reported.
+Jacobian are reported.  The fit is ``optimal`` only with its certificate (:func:`certify`):
+a stationary point (the gradient projected on the bounds) and a full-rank Jacobian.
 
 Result (stored as ``Fish2DParams.seed_calibrated()``)
 -----------------------------------------------------
@@ -222,6 +223,60 @@ class FishCalibrationSolution(Solution):
         return out
 
 
+GRADIENT_TOL = 1e-6
+"""First-order certificate of :func:`certify`: projected gradient / (``||J||_2 max(||r||, 1)``) at most this."""
+GRADIENT_TOL_INACCURATE = 1e-3
+"""Above :data:`GRADIENT_TOL` but at most this: ``optimal_inaccurate``; above it ``not_certified``."""
+RANK_RCOND = 1e-8
+"""Singular values of the Jacobian below ``RANK_RCOND * s_max`` count as zero (not identifiable)."""
+
+
+def certify(jac: np.ndarray, residual: np.ndarray, z: np.ndarray, upper: np.ndarray, *, prior_weight: float,
+            data_rows: int) -> tuple[Status, str]:
+    """Whether a least-squares stop is a certified, unique fit; the status and the values that decide it.
+
+    Two certificates, at the returned point ``z`` (log parameters) with the residual ``r`` (the
+    weighted relative data residuals, then the prior rows) and its Jacobian ``J``:
+
+    * first order: the gradient ``g = J^T r`` of ``1/2 ||r||^2``, projected on the bounds (at an
+      upper bound only ``g_i > 0`` counts: ``g_i <= 0`` is the bound's multiplier), satisfies
+      ``||g||_inf <= GRADIENT_TOL ||J||_2 max(||r||, 1)`` (the residuals are relative errors, so
+      ``||r|| = 1`` is a 100 % misfit); up to :data:`GRADIENT_TOL_INACCURATE` it is
+      ``optimal_inaccurate`` (an ``ftol`` / ``xtol`` stall short of a stationary point), beyond
+      ``not_certified``;
+    * identifiability: ``J`` (data and prior rows) has full column rank, no singular value below
+      ``RANK_RCOND * s_max``; else the fit is not unique (``not_certified``, whatever the gradient).
+
+    Returns
+    -------
+    status, message
+        ``optimal``, ``optimal_inaccurate`` or ``not_certified``, and the gradient ratio, the
+        rank and the condition number in words.
+    """
+    g = jac.T @ residual
+    bounded = np.isfinite(upper)
+    at_upper = bounded & (z >= np.where(bounded, upper, 0.0) - 1e-6)
+    g = np.where(at_upper, np.maximum(g, 0.0), g)   # g_i < 0 at an upper bound: the bound's multiplier
+    s = np.linalg.svd(jac, compute_uv=False)
+    s_max = float(s[0]) if s.size else 0.0
+    scale = s_max * max(float(np.linalg.norm(residual)), 1.0)
+    ratio = float(np.max(np.abs(g)) / scale) if scale > 0 else math.inf
+    n = jac.shape[1]
+    rank = int(np.sum(s > RANK_RCOND * s_max)) if s_max > 0 else 0
+    data_rank = int(np.linalg.matrix_rank(jac[:data_rows], tol=RANK_RCOND * s_max)) if s_max > 0 else 0
+    cond = s_max / float(s[-1]) if s.size == n and s[-1] > 0 else math.inf
+    gradient = f"projected gradient {ratio:.2g} of ||J|| max(||r||, 1) (certified <= {GRADIENT_TOL:g})"
+    ident = (f"Jacobian rank {rank} of {n}, condition {cond:.3g} (the data alone: rank {data_rank}; "
+             f"prior weight {prior_weight:g})")
+    if rank < n:
+        return Status.NOT_CERTIFIED, f"not identifiable: {ident}; {gradient}"
+    if not ratio <= GRADIENT_TOL_INACCURATE:
+        return Status.NOT_CERTIFIED, f"not a stationary point: {gradient}; {ident}"
+    if ratio > GRADIENT_TOL:
+        return Status.OPTIMAL_INACCURATE, f"first order only to {GRADIENT_TOL_INACCURATE:g}: {gradient}; {ident}"
+    return Status.OPTIMAL, f"certified: {gradient}; {ident}"
+
+
 @dataclass(frozen=True)
 class LeastSquaresOptions:
     """Options of the ``least_squares`` backend (scipy trust-region reflective).
@@ -273,8 +328,13 @@ def solve_least_squares(problem: FishCalibration, options: LeastSquaresOptions) 
         return FishCalibrationSolution(problem=problem, status=Status.SOLVER_ERROR, solver="least_squares",
                                        message=f"{result.message}; fitted model has no steady motion: {exc}")
     sv = np.linalg.svd(result.jac[:len(keys)], compute_uv=False)
+    message = str(result.message)
+    if status is Status.OPTIMAL:     # scipy's stop (gtol, ftol or xtol) is no certificate: check the point
+        status, why = certify(np.asarray(result.jac, float), np.asarray(result.fun, float), result.x, upper,
+                              prior_weight=problem.prior_weight, data_rows=len(keys))
+        message = f"{message}; {why}"
     return FishCalibrationSolution(
-        problem=problem, status=status, solver="least_squares", message=str(result.message),
+        problem=problem, status=status, solver="least_squares", message=message,
         stats=SolveStats(wall_time=0.0, iterations=int(result.nfev), backend_status=str(result.status)),
         params=params, values={n: getattr(params, n) for n in problem.free}, predictions=pred,
         relative_errors={k: (pred[k] - target[k]) / target[k] for k in target},
