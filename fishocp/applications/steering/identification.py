@@ -3,7 +3,10 @@
 The seed's procedure: 100-s runs of the planar fish with a random bias in
 +-0.3 rad held 0.5 s, positions at 10 Hz with 1 cm Gaussian noise, heading from
 successive positions; MOESP on (bias, heading) at 0.5 s; a bank of 20 models from
-20 runs, each validated on 50 fresh 20-s runs; the lowest mean MSE wins.
+20 runs, each validated on 50 fresh 20-s runs; the lowest mean MSE wins.  It is ``optimal``
+only when its data excite it and it predicts the validation heading better than the zero
+model (:mod:`~fishocp.applications.steering.identification_certificate`), else
+``not_certified``.
 
 The plant is the seed's simulator Eq. 3.29 (:class:`~fishocp.applications.steering.plant.SteeringPlant`
 ``seed_eq_3_29``, linearised damping) and the noise "+-1 cm" read as a 3-sigma bound
@@ -41,6 +44,7 @@ from fishocp.models.nomoto import heading_rate_after_step
 from fishocp.sim import Method, PositionSensor, heading_from_positions, simulate_batch
 from fishocp.sim.sensors import PositionNoise, as_noise
 
+from .identification_certificate import IdentificationCertificate, certify_identification
 from .plant import SteeringPlant
 
 if TYPE_CHECKING:
@@ -241,12 +245,17 @@ class SteeringIdentificationSolution(Solution):
         Standard deviation over the validation runs of each model's MSE, rad^2.
     chosen
         Index of the chosen model in the bank.
+    certificate
+        Why the chosen model is (or is not) ``optimal``: the input's excitation and the
+        validation MSE against the zero model's
+        (:mod:`~fishocp.applications.steering.identification_certificate`).
     """
 
     system: control.StateSpace | None = None
     bank_mse: np.ndarray | None = None
     bank_mse_std: np.ndarray | None = None
     chosen: int | None = None
+    certificate: IdentificationCertificate | None = None
 
     @property
     def transfer_function(self) -> control.TransferFunction:
@@ -312,6 +321,7 @@ class SteeringIdentificationSolution(Solution):
             "bank_size": mse.size, "bank_mse_mean": mse.mean(), "bank_mse_std": mse.std(),
             "bank_mse_min": mse.min(), "bank_mse_median": float(np.median(mse)), "bank_mse_max": mse.max(),
             "bank_mse": mse,
+            "certificate": None if self.certificate is None else self.certificate.to_dict(),
         }))
         return out
 
@@ -335,12 +345,13 @@ def solve_moesp(problem: SteeringIdentification, options: MoespOptions) -> Steer
     rng = np.random.default_rng(problem.random_seed)
     u_id, y_id = problem.runs(problem.bank, problem.duration, rng)
     u_val, y_val = problem.runs(problem.validations, problem.validation_duration, rng)
-    models, scores, spreads = [], [], []
+    models, fits, scores, spreads = [], [], [], []
     for u, y in zip(u_id, y_id):
         fit = moesp_fit(u, y, problem.order, problem.hold, warn=False,
                         horizon=default_horizon(problem.order) if options.horizon is None else options.horizon)
         mse = simulate_mse(fit.system, u_val, y_val)
         models.append(fit.system)
+        fits.append(fit)
         scores.append(mse.mean() if np.all(np.isfinite(mse)) else np.inf)
         spreads.append(mse.std() if np.all(np.isfinite(mse)) else np.inf)
     scores_a = np.asarray(scores)
@@ -348,8 +359,12 @@ def solve_moesp(problem: SteeringIdentification, options: MoespOptions) -> Steer
         return SteeringIdentificationSolution(problem=problem, status=Status.SOLVER_ERROR, solver="moesp",
                                               message="every model of the bank diverged on the validation runs")
     best = int(np.argmin(scores_a))
+    certificate = certify_identification(u_id[best], fits[best].horizon, fits[best].singular_values, problem.order,
+                                         scores_a[best], y_val)
+    status, why = certificate.status()
     return SteeringIdentificationSolution(
-        problem=problem, status=Status.OPTIMAL, solver="moesp",
-        message=f"model {best} of {problem.bank}: mean validation MSE {scores_a[best]:.3g} rad^2",
+        problem=problem, status=status, solver="moesp",
+        message=f"model {best} of {problem.bank}: mean validation MSE {scores_a[best]:.3g} rad^2; {why}",
         stats=SolveStats(wall_time=0.0, iterations=problem.bank),
-        system=models[best], bank_mse=scores_a, bank_mse_std=np.asarray(spreads), chosen=best)
+        system=models[best], bank_mse=scores_a, bank_mse_std=np.asarray(spreads), chosen=best,
+        certificate=certificate)
