@@ -35,19 +35,21 @@ class Status(enum.StrEnum):
     """The solver failed (numerical trouble, invalid options, unknown code)."""
     NOT_CERTIFIED = "not_certified"
     """A result exists but the certificate its method claims does not hold (an LQR gain whose
-    closed loop is unstable, a model identified from data that do not excite it, a closed-loop MPC
-    simulation some of whose controller steps returned an input without their solver's certificate).
-    Not ok."""
+    closed loop is unstable, a model identified from data that do not excite it or that does not
+    predict its validation data, a least-squares fit short of a stationary point or with a
+    rank-deficient Jacobian, a closed-loop MPC simulation some of whose controller steps returned
+    an input without their solver's certificate).  Not ok."""
 
     # outcomes of simulations (scenarios), which have no optimality to claim
     COMPLETED = "completed"
-    """A simulation ran to its end and every entry met the scenario's criteria."""
+    """A simulation ran to its end and every entry met the scenario's criteria (a closed-loop MPC:
+    every controller step certified)."""
     COMPLETED_WITH_VIOLATIONS = "completed_with_violations"
     """A simulation ran to its end; some runs violated a bound (counted per entry in the results).
     Still ok: the scenario's own success criterion holds."""
     FAILED = "failed"
     """A simulation whose success criterion failed: the device was lost, metrics are not finite,
-    solver steps failed, or a bound was violated in every run.  Not ok."""
+    solver steps failed (returned no input), or a bound was violated in every run.  Not ok."""
 
     @property
     def has_solution(self) -> bool:

@@ -47,7 +47,8 @@ from fishocp.core.validation import require_in, require_nonnegative, require_pos
 from fishocp.models.fish2d import Fish2D, Fish2DParams
 from fishocp.sim import Method, simulate
 
-__all__ = ["FishCalibration", "FishCalibrationSolution", "CalibrationResiduals", "LeastSquaresOptions", "FREE_PARAMETERS"]
+__all__ = ["FishCalibration", "FishCalibrationSolution", "CalibrationResiduals", "LeastSquaresOptions", "FREE_PARAMETERS",
+           "certify", "GRADIENT_TOL", "GRADIENT_TOL_INACCURATE", "RANK_RCOND"]
 
 FREE_PARAMETERS = ("k_f", "amplitude1", "amplitude2", "c_x", "c_y", "c_r")
 """Fields of :class:`Fish2DParams` the calibration may fit."""
