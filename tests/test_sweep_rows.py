@@ -135,3 +135,27 @@ def test_good_rows_are_counted_by_status_ok():
     assert record["rows"] == 8 and record["failed"] == 5 and record["count"] == 3 and record["mean"] == 1.0
     assert [good_status(n) for n in names] == [True] * 3 + [False] * 5
     assert all(good_status(s.value) == s.ok for s in Status) and not good_status("nonsense")
+
+
+def test_scenario_entry_rows_carry_their_own_outcome():
+    """A scenario whose entries have their own outcome (EntryOutcome rows): each row has its entry's status,
+    not the worst of the scenario; entries without one take the scenario's status."""
+    import dataclasses
+
+    from fishocp.core.status import Status
+    from fishocp.results.simulation import SimulationSolution
+    from fishocp.sweep.spec import SweepPoint
+    from fishocp.sweep.tasks import Task
+
+    @dataclasses.dataclass(frozen=True)
+    class Two:
+        x: float = 1.0
+
+        def simulate(self):
+            return SimulationSolution(problem=self, status=Status.FAILED, solver="-", message="b: device lost",
+                                      results=({"name": "a", "outcome": "completed", "v": 1.0},
+                                               {"name": "b", "outcome": "failed", "v": 2.0}, {"name": "c", "v": 3.0}))
+
+    job = Job(problem=Two(), keys=("x",), runs=1, version="v")
+    rows = task_rows(job, Task(key="t", kind="scenario", points=(SweepPoint(0, {"x": 2.0}),)))
+    assert rows["status"] == ["completed", "failed", "failed"] and rows["entry"] == [0, 1, 2]
