@@ -335,12 +335,23 @@ def _scenario_rows(job: Job, point: SweepPoint, cols: _Columns) -> None:
     share = (time.perf_counter() - start) / len(results)
     for i, result in enumerate(results):
         row = _base(job, point, problem)
-        row.update({"entry": i, "run": -1, "status": str(solution.status.value), "message": solution.message})
+        row.update({"entry": i, "run": -1, "status": _entry_status(result, solution.status), "message": solution.message})
         flat: dict[str, Any] = {}
         _flatten(result, "", flat)
         row.update({k: v for k, v in flat.items() if k not in RESERVED or k in ("controller", "channel")})
         row.update({"wall_time": share, "fishocp_version": job.version})
         cols.add(row)
+
+
+def _entry_status(result: Mapping[str, Any], overall: Any) -> str:
+    """The status of one result entry: its own ``outcome`` (an :class:`~fishocp.results.simulation.EntryOutcome`
+    row of a scenario) when it has one, else the scenario's overall status."""
+    from fishocp.core.status import Status
+
+    outcome = result.get("outcome")
+    if isinstance(outcome, str) and outcome in {s.value for s in Status}:
+        return outcome
+    return str(overall.value)
 
 
 # --------------------------------------------------------------------------------------------
