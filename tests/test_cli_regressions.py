@@ -60,3 +60,15 @@ def test_a_duration_cvodes_cannot_reintegrate_is_reported_unverified(tmp_path):
     residuals = MinTimeJerk(9.223372036854775807e18, 6.0, jerk_max=0.003955330521114943,
                             velocity_max=0.020845295640798185).solve().residuals()
     assert math.isnan(residuals.dynamics_defect) and not residuals.ok()
+
+
+def test_mpc_scenario_states_are_validated_by_name(tmp_path):
+    code, report = run(tmp_path, "simulate", 'kind = "linear_mpc"\nmodel = "steering_seed"\nhorizon = 5\nQ = 1.0\n'
+                                             'R = 1.0\nu_bounds = 0.5\nx0 = {}\nsteps = 4\n')
+    assert code == 2 and report["error"]["message"] == "`x0` must be an array of real numbers (got {})"
+    (tmp_path / "cart.py").write_text((ROOT / "examples/own_vehicle/cart.py").read_text())
+    text = (ROOT / "examples/own_vehicle/cart_nmpc.toml").read_text().replace("reference = [1.0, 0.0]",
+                                                                            'reference = ["a", 1]')
+    assert 'reference = ["a", 1]' in text
+    code, report = run(tmp_path, "simulate", text)
+    assert code == 2 and report["error"]["message"].startswith("`reference` must be an array of real numbers")

@@ -48,9 +48,15 @@ BASES: dict[str, tuple[str, str, dict[str, Any]]] = {
     "steering_identification": ("solve", "steering_identification.toml",
                                 {"bank": 2, "validations": 2, "solve": {"solver": "moesp"}}),
     "fish_calibration": ("solve", "fish_calibration.toml", {}),
+    "least_squares": ("solve", "least_squares_bcd_drag.toml", {}),
+    "linear_mpc": ("simulate", "steering_linear_mpc.toml", {"steps": 8}),
+    # a user's own model by import path (cart.py is copied next to the mutated file)
+    "ocp": ("solve", "../examples/own_vehicle/cart_min_time.toml", {"intervals": 20}),
+    "nonlinear_mpc": ("simulate", "../examples/own_vehicle/cart_nmpc.toml", {"steps": 6, "horizon": 8}),
+    "min_time_jerk_moving": ("solve", "min_time_jerk_replan_moving.toml", {"solve": {"solver": "analytic"}}),
 }
 EXAMPLES = {"bcd_min_time_depth_change": 3, "bcd_tracking": 3, "fish_calibration": 3, "steering_identification": 5,
-            "tomography": 6}
+            "tomography": 6, "ocp": 6, "nonlinear_mpc": 6, "linear_mpc": 8}
 """Examples per kind (10 unless named): the whole module stays under a minute on two cores."""
 LIMIT_S = 15  # an example still running after this long is dropped as inconclusive (never a failure)
 
@@ -230,6 +236,7 @@ def check(kind: str, doc: dict[str, Any], how: str, tmp: Path) -> None:
 @pytest.mark.parametrize("kind", sorted(BASES))
 def test_fuzz_the_cli(kind, tmp_path_factory):
     tmp = tmp_path_factory.mktemp(kind)
+    (tmp / "cart.py").write_text((ROOT / "examples/own_vehicle/cart.py").read_text())
 
     @settings(max_examples=EXAMPLES.get(kind, 12), deadline=None, derandomize=True, database=None,
               suppress_health_check=list(HealthCheck))

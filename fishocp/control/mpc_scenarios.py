@@ -36,7 +36,7 @@ from fishocp.core.import_path import is_import_path, resolve
 from fishocp.core.problem import FILE_META_KEYS, Scenario
 from fishocp.core.solution import SolveStats
 from fishocp.core.status import Status
-from fishocp.core.validation import require_int
+from fishocp.core.validation import as_real_array, require_int
 from fishocp.results.simulation import SimulationSolution
 
 __all__ = ["LinearMPCScenario", "NonlinearMPCScenario"]
@@ -176,10 +176,10 @@ class LinearMPCScenario(Scenario):
         start = time.perf_counter()
         mpc = self.controller()
         A, B = mpc.A, mpc.B
-        x = np.asarray(self.x0, float)
+        x = as_real_array("x0", self.x0)
         if x.shape != (mpc.nx,):
             raise ProblemError(f"`x0` must have {mpc.nx} entries (got {x.shape})")
-        r = None if self.reference is None else np.asarray(self.reference, float)
+        r = None if self.reference is None else as_real_array("reference", self.reference)
         xs, us, times, iters, failed, statuses = [x.copy()], [], [], [], 0, []
         u_prev = np.zeros(mpc.nu)
         for k in range(self.steps):
@@ -289,11 +289,11 @@ class NonlinearMPCScenario(Scenario):
         f2 = ca.Function("f", [xs_, us_], [F(xs_, us_, ca.DM.zeros(0))])
         plant = ca.Function("plant", [xs_, us_], [f2(xs_, us_) if self.discrete
                                                   else rk4_step(f2, xs_, us_, self.dt, self.plant_steps)])
-        x = np.asarray(self.x0, float)
+        x = as_real_array("x0", self.x0)
         if x.shape != (mpc.nx,):
             raise ProblemError(f"`x0` must have {mpc.nx} entries (got {x.shape})")
-        r = None if self.reference is None else np.asarray(self.reference, float)
-        ur = None if self.input_reference is None else np.asarray(self.input_reference, float)
+        r = None if self.reference is None else as_real_array("reference", self.reference)
+        ur = None if self.input_reference is None else as_real_array("input_reference", self.input_reference)
         xs, us, times, failed, statuses = [x.copy()], [], [], 0, []
         u_prev = np.clip(np.zeros(mpc.nu), mpc.u_lb, mpc.u_ub)
         for k in range(self.steps):
