@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from fishocp import MinTimeJerk
+from fishocp import MinTimeJerk, ProblemError
 from fishocp.cli.app import app
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -72,3 +72,25 @@ def test_mpc_scenario_states_are_validated_by_name(tmp_path):
     assert 'reference = ["a", 1]' in text
     code, report = run(tmp_path, "simulate", text)
     assert code == 2 and report["error"]["message"].startswith("`reference` must be an array of real numbers")
+
+
+def test_a_start_outside_the_bounds_names_the_field_for_the_numerical_backends():
+    problem = MinTimeJerk(5.2, 6.0, jerk_max=0.004, velocity_max=0.0078125, velocity_min=-0.01,
+                          acceleration_max=0.008, start_velocity=0.01, start_acceleration=-0.001)
+    with pytest.raises(ProblemError, match=r"`start_velocity` = 0.01 m/s lies outside \[`velocity_min`, "
+                                           r"`velocity_max`\] = \[-0.01, 0.0078125\]: the numerical backends"):
+        problem.ocp()
+    overshoot = MinTimeJerk(0.0, 1.0, jerk_max=0.004, velocity_max=0.02, start_velocity=0.019,
+                            start_acceleration=0.005)
+    with pytest.raises(ProblemError, match=r"reaches 0.022125 m/s even at full jerk `jerk_max` = 0.004 m/s\^3, "
+                                           r"beyond `velocity_max` = 0.02"):
+        overshoot.ocp()
+    assert overshoot.solve().status == "not_certified"  # the analytic backend brakes it back (and says so)
+
+
+def test_a_channel_rate_beyond_integer_slots_is_named(tmp_path):
+    text = (ROOT / "problems/steering_petc_step.toml").read_text()
+    assert text.count("rate = 2.0") == 1
+    code, report = run(tmp_path, "simulate", text.replace("rate = 2.0", "rate = 1e308"))
+    assert code == 2
+    assert "`channels.rate` must be > 0 Hz and <= 1e+09 Hz (got 1e+308)" in report["error"]["message"]

@@ -42,7 +42,7 @@ from fishocp.core.exporters import CExport
 from fishocp.core.status import Status
 from fishocp.core.validation import as_real_array, require_int, require_nonnegative, require_positive
 from fishocp.methods.lti.model import DiscreteLTI, as_model, weight_matrix
-from fishocp.methods.qp import QPSolver
+from fishocp.methods.qp import OSQP_INFTY, QPSolver
 from fishocp.methods.qp_polish import DELTAS, polish
 
 from .linear_qp import LinearQP, box_bounds
@@ -260,6 +260,12 @@ class LinearMPC(LinearQP, CExport):
             q = self._q_lin
         self._q_dirty = q is not None and q is not self._q_lin
         lo, hi = lo - shift, hi - shift
+        # OSQP clamps bounds to +-OSQP_INFTY and keeps its old data when that breaks l <= u: a state whose
+        # prediction leaves that range would be answered with the previous step's QP
+        if not ((q is None or np.abs(q).max(initial=0.0) < OSQP_INFTY)
+                and (np.maximum(lo, -OSQP_INFTY) <= np.minimum(hi, OSQP_INFTY)).all()):
+            raise ProblemError(f"`x` = {x.tolist()!r} is too large for this MPC: the prediction of the state over the "
+                               f"horizon or its cost leaves OSQP's range (+-{OSQP_INFTY:g})")
         if q is not None:
             self._q_now = q
             self.qp.update(q=q, l=lo, u=hi)
@@ -267,7 +273,11 @@ class LinearMPC(LinearQP, CExport):
             self.qp.update_bounds(lo, hi)
         res = self.qp.solve()
         w, status, objective = res.x, res.status, res.objective
-        if status in _POLISHED and w is not None and res.y is not None:
+        # OSQP's tolerances are relative to the size of the QP's vectors: for a large state its "solved" first
+        # input may leave the hard input box by far more than eps; polish that step too
+        loose = status is Status.OPTIMAL and w is not None and self.u_box is not None and not _within(
+            self._first_input(w, x), *self.u_box, 100.0 * self.eps)
+        if (status in _POLISHED or loose) and w is not None and res.y is not None:
             polished = None
             for delta in DELTAS:      # the larger regularisation: dependent active rows
                 polished = polish(self._H, self._q_now, self._Acon, lo, hi, w, res.y, eps_abs=self.eps,
@@ -281,6 +291,12 @@ class LinearMPC(LinearQP, CExport):
         if not status.has_solution or w is None:
             return MPCStep(np.full(self.nu, np.nan), status, None, res.iterations, time.perf_counter() - t0)
         inputs, states = self._decode(x, w)
+        if self.u_box is not None and not _within(inputs[0], *self.u_box, 100.0 * self.eps):
+            # still outside the hard input box (the polish did not certify a point): never applied, and
+            # the next solve starts cold
+            self.qp.warm_start(x=np.zeros(self._H.shape[0]), y=np.zeros(self._Acon.shape[0]))
+            return MPCStep(np.full(self.nu, np.nan), Status.SOLVER_ERROR, None, res.iterations,
+                           time.perf_counter() - t0)
         cost = self._cost(x, w, objective, R_, U_)
         return MPCStep(inputs[0].copy(), status, LinearPlan(inputs, states, cost), res.iterations,
                        time.perf_counter() - t0)
@@ -342,3 +358,10 @@ class LinearMPC(LinearQP, CExport):
     def __repr__(self) -> str:
         return (f"LinearMPC(nx={self.nx}, nu={self.nu}, horizon={self.N}, formulation={self.formulation!r}, "
                 f"feedback={'yes' if self.K is not None else 'no'})")
+
+
+def _within(u: np.ndarray, lb: np.ndarray, ub: np.ndarray, tol: float) -> bool:
+    """``lb <= u <= ub`` to ``tol`` relative to ``1 + |bound|`` (an infinite bound always holds)."""
+    with np.errstate(invalid="ignore"):
+        return bool(np.all(u >= lb - tol * (1.0 + np.abs(lb))) and np.all(u <= ub + tol * (1.0 + np.abs(ub))))
+

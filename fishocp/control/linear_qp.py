@@ -243,6 +243,13 @@ class LinearQP:
             q[N * nu:N * nu + N * nx] = -2.0 * W
         return q
 
+    def _first_input(self, w: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """The first planned input ``u_0`` of the QP's solution ``w`` (what :meth:`_decode` gives first)."""
+        nu = self.nu
+        if self.formulation == "condensed":
+            return self._T[:nu] @ w[:self.N * nu] + self._S[:nu] @ x
+        return w[:nu]
+
     def _decode(self, x: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         N, nx, nu = self.N, self.nx, self.nu
         if self.formulation == "condensed":

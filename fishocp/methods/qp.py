@@ -21,7 +21,10 @@ from fishocp.core.errors import ConfigError, ProblemError
 from fishocp.core.status import Status, map_status
 from fishocp.core.validation import as_real_array
 
-__all__ = ["OSQP_STATUS", "QPResult", "QPSolver", "solve_qp"]
+__all__ = ["OSQP_INFTY", "OSQP_STATUS", "QPResult", "QPSolver", "solve_qp"]
+
+OSQP_INFTY = 1e30
+"""OSQP's infinity (its ``OSQP_INFTY``): bounds beyond it are clamped to it."""
 
 OSQP_STATUS: dict[str, Status] = {
     "OSQP_SOLVED": Status.OPTIMAL,
@@ -149,12 +152,26 @@ class QPSolver:
     def update(self, *, q: np.ndarray | None = None, l: np.ndarray | None = None, u: np.ndarray | None = None) -> None:
         """Replace the vectors of the QP in place (the matrices stay)."""
         changes = {k: np.asarray(v, float) for k, v in (("q", q), ("l", l), ("u", u)) if v is not None}
+        # OSQP leaves its data unchanged when it refuses an update (and accepts a non-finite q), so the
+        # next solve would answer the previous QP: refuse here, by name
+        if "q" in changes and not np.isfinite(changes["q"]).all():
+            raise ProblemError("`q` must be finite")
+        for name in ("l", "u"):
+            if name in changes and np.isnan(changes[name]).any():
+                raise ProblemError(f"`{name}` must not contain NaN")
+        if "l" in changes and "u" in changes:
+            crossed = np.maximum(changes["l"], -OSQP_INFTY) > np.minimum(changes["u"], OSQP_INFTY)
+            if crossed.any():
+                i = int(np.flatnonzero(crossed)[0])
+                raise ProblemError(f"`l`[{i}] = {float(changes['l'][i])!r} exceeds `u`[{i}] = {float(changes['u'][i])!r} (OSQP "
+                                   f"clamps bounds to +-{OSQP_INFTY:g})")
         if "q" in changes:
             self._q = changes["q"].copy()
         self._solver.update(**changes)
 
     def update_bounds(self, l: np.ndarray, u: np.ndarray) -> None:
-        """Replace ``l`` and ``u`` (float arrays of the right size; the per-step path of MPC)."""
+        """Replace ``l`` and ``u``: float arrays of the right size, without NaN and with ``l <= u``, which the
+        caller guarantees (the per-step path of MPC; OSQP would keep its old bounds otherwise)."""
         self._solver.update(l=l, u=u)
 
     def warm_start(self, x: np.ndarray | None = None, y: np.ndarray | None = None) -> None:

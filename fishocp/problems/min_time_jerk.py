@@ -186,6 +186,20 @@ class MinTimeJerk(Problem):
         return not (vmin <= v <= vmax and amin <= a <= amax and (a <= 0 or v + a * a / (2 * J) <= vmax)
                     and (a >= 0 or v - a * a / (2 * J) >= vmin))
 
+    def _brake_reason(self) -> str:
+        """Which bound the start violates, or cannot avoid violating, with the fields named."""
+        (vmin, vmax), (amin, amax) = self.velocity_bounds, self.acceleration_bounds
+        v, a, J = self.start_velocity, self.start_acceleration, self.jerk_max
+        if not vmin <= v <= vmax:
+            return f"`start_velocity` = {v!r} m/s lies outside [`velocity_min`, `velocity_max`] = [{vmin!r}, {vmax!r}]"
+        if not amin <= a <= amax:
+            return (f"`start_acceleration` = {a!r} m/s^2 lies outside [`acceleration_min`, `acceleration_max`] = "
+                    f"[{amin!r}, {amax!r}]")
+        peak, bound, name = (v + a * a / (2 * J), vmax, "velocity_max") if a > 0 else (v - a * a / (2 * J), vmin,
+                                                                                         "velocity_min")
+        return (f"`start_velocity` = {v!r} m/s with `start_acceleration` = {a!r} m/s^2 reaches {peak!r} m/s even "
+                f"at full jerk `jerk_max` = {J!r} m/s^3, beyond `{name}` = {bound!r}")
+
     @property
     def limits(self) -> tuple[float, float, float, float, float]:
         """``(jerk_max, v_max, v_min, a_max, a_min)`` as the profile functions take them."""
@@ -235,10 +249,8 @@ class MinTimeJerk(Problem):
         position, velocity and acceleration at both ends over 1.5 times a lower bound.
         """
         if self.needs_brake:
-            raise ProblemError(f"the start (velocity {self.start_velocity!r} m/s, acceleration "
-                               f"{self.start_acceleration!r} m/s^2) violates a bound or cannot avoid violating one: "
-                               "the numerical backends need a start inside the bounds (the analytic backend brakes "
-                               "it back first)")
+            raise ProblemError(f"{self._brake_reason()}: the numerical backends need a start inside the bounds "
+                               "(the analytic backend brakes it back first)")
         if not self.rest_to_rest:
             return self._moving_ocp()
         d = self.target - self.start

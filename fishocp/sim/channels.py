@@ -31,6 +31,10 @@ from fishocp.core.validation import require_finite, require_multiple, require_no
 __all__ = ["Channel", "Session", "Perfect", "ConstantRate", "BernoulliLoss", "GilbertElliott", "FixedDelay",
            "Composite", "ChannelSpec"]
 
+MAX_RATE = 1e9
+"""Largest channel rate, Hz: slots are counted as integers over the run, and a channel faster than
+the control loop's sampling is available at every sample anyway (any rate above it acts the same)."""
+
 _SLOT_TOL = 1e-9
 
 
@@ -115,8 +119,8 @@ class ConstantRate(Channel):
     start: float = 0.0
 
     def __post_init__(self) -> None:
-        if require_finite("rate", self.rate) <= 0:
-            raise ProblemError(f"`rate` must be > 0 Hz (got {self.rate!r})")
+        if not 0 < require_finite("rate", self.rate) <= MAX_RATE:
+            raise ProblemError(f"`rate` must be > 0 Hz and <= {MAX_RATE:g} Hz (got {self.rate!r})")
         require_finite("start", self.start)
 
     def session(self, rng: np.random.Generator, sample_time: float) -> Session:
@@ -309,8 +313,8 @@ class ChannelSpec:
             raise ProblemError(f"`channels.name` must be a non-empty string (got {self.name!r})")
         parts: list[Channel] = []
         if self.rate is not None:
-            if require_finite("channels.rate", self.rate) <= 0:
-                raise ProblemError(f"`channels.rate` must be > 0 Hz (got {self.rate!r})")
+            if not 0 < require_finite("channels.rate", self.rate) <= MAX_RATE:
+                raise ProblemError(f"`channels.rate` must be > 0 Hz and <= {MAX_RATE:g} Hz (got {self.rate!r})")
         _probability("channels.loss", self.loss)
         if self.loss > 0:
             parts.append(BernoulliLoss(self.loss))
