@@ -94,3 +94,15 @@ def test_a_channel_rate_beyond_integer_slots_is_named(tmp_path):
     code, report = run(tmp_path, "simulate", text.replace("rate = 2.0", "rate = 1e308"))
     assert code == 2
     assert "`channels.rate` must be > 0 Hz and <= 1e+09 Hz (got 1e+308)" in report["error"]["message"]
+
+
+@pytest.mark.parametrize("key, value, message", [
+    ("distance_weight", "1e308", "`distance_weight` must be in [0, 1e+08] (got 1e+308)"),
+    ("distance_time", "1e308", "`distance_time` / 0.05 s ask(s) for inf RK4 steps of the distance run"),
+])
+def test_calibration_weights_and_durations_are_bounded(tmp_path, key, value, message):
+    lines = [ln for ln in (ROOT / "problems/fish_calibration.toml").read_text().splitlines()
+             if not ln.startswith(f"{key} =")]
+    at = lines.index("[solve]")
+    code, report = run(tmp_path, "solve", "\n".join(lines[:at] + [f"{key} = {value}"] + lines[at:]) + "\n")
+    assert code == 2 and message in report["error"]["message"]

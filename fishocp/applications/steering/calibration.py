@@ -43,12 +43,20 @@ from fishocp.core.registry import kinds, register_backend
 from fishocp.core.serialize import jsonable
 from fishocp.core.solution import Solution, SolveStats
 from fishocp.core.status import Status
-from fishocp.core.validation import require_in, require_nonnegative, require_positive
+from fishocp.core.validation import require_in, require_positive, require_size
 from fishocp.models.fish2d import Fish2D, Fish2DParams
 from fishocp.sim import Method, simulate
 
 __all__ = ["FishCalibration", "FishCalibrationSolution", "CalibrationResiduals", "LeastSquaresOptions", "FREE_PARAMETERS",
            "certify", "GRADIENT_TOL", "GRADIENT_TOL_INACCURATE", "RANK_RCOND"]
+
+DISTANCE_STEP = 0.05
+"""RK4 step of the run from rest that predicts ``distance``, s."""
+MAX_DISTANCE_STEPS = 200_000
+"""Most RK4 steps of that run (``distance_time`` up to 10,000 s)."""
+MAX_WEIGHT = 1e8
+"""Largest ``distance_weight`` and ``prior_weight`` relative to the unit weights of the other
+measurements: beyond it the others no longer count, and the weighted residuals may overflow."""
 
 FREE_PARAMETERS = ("k_f", "amplitude1", "amplitude2", "c_x", "c_y", "c_r")
 """Fields of :class:`Fish2DParams` the calibration may fit."""
@@ -102,8 +110,10 @@ class FishCalibration(Problem):
                      "distance", "distance_time"):
             require_positive(name, getattr(self, name))
         require_in("turn_bias", self.turn_bias, 0.0, 0.5)
+        require_size("`distance_time` / 0.05 s", self.distance_time / DISTANCE_STEP, MAX_DISTANCE_STEPS,
+                     "RK4 steps of the distance run")
         for name in ("distance_weight", "prior_weight"):
-            require_nonnegative(name, getattr(self, name))
+            require_in(name, getattr(self, name), 0.0, MAX_WEIGHT, closed=(True, True))
 
     def predictions(self, params: Fish2DParams) -> dict[str, float]:
         """The model's values of the measured quantities for ``params``."""
@@ -130,7 +140,7 @@ class FishCalibration(Problem):
         return jsonable(out)
 
 
-def distance_from_rest(fish: Fish2D, frequency: float, duration: float, dt: float = 0.05) -> float:
+def distance_from_rest(fish: Fish2D, frequency: float, duration: float, dt: float = DISTANCE_STEP) -> float:
     """Distance swum from rest at ``frequency`` Hz and zero bias in ``duration`` s (RK4), m."""
     steps = max(1, round(duration / dt))
     sim = simulate(fish, np.zeros(6), np.tile([frequency, 0.0], (steps, 1)), duration / steps, Method.RK4)
