@@ -10,13 +10,18 @@ generated C (``fishocp/io/codegen/mpc_polish.py``).
 
 Tolerances.  The status must be the same in every step.  Where both sides polished, both first
 inputs are the KKT point of the same active set solved with iterative refinement, so they agree to
-rounding: ``1e-9`` (measured: 3e-16).  Elsewhere at least one side is OSQP's own certified iterate,
+rounding: ``1e-9`` (measured: 8e-16).  Elsewhere at least one side is OSQP's own certified iterate,
 which with multipliers of the size of ``soft_weight`` is only ``eps``-accurate in the scaled
 residuals: the bound is ``50 eps``, the one of the other C-vs-Python MPC tests
-(``tests/test_codegen_mpc_models.py``); measured 6.3e-7 (sparse) and 2.8e-6 (condensed), while each
-side is up to 4e-5 from a tight solve (``eps = 1e-10``) on those steps.  On main's generator (no
-polish) the sparse run ends ``iteration_limit`` or ``optimal_inaccurate`` in 26 of the 40 steps that
-Python reports ``optimal``, and its first inputs differ by up to 9.6e-5.
+(``tests/test_codegen_mpc_models.py``), asserted on the steps before the two runs first take a
+different decision (one side polishes, the other's OSQP certifies by itself; measured 7.0e-7
+(sparse) and 2.8e-6 (condensed)).  From that step on the two warm starts differ and so do OSQP's
+iterations: the ADMM stops at a residual check near its tolerance, so a rounding-level change of the
+warm start moves the stop by a few checks, and OSQP's certified iterates are then up to 4.8e-4 apart
+(the same with the dense LU polish this generator had before: 2.6e-4 over seeds 0-5; its 6.3e-7 at
+seed 0 was the luck of that seed).  There only the status is compared.  Without the polish the sparse
+run ends ``iteration_limit`` or ``optimal_inaccurate`` in 26 of the 40 steps that Python reports
+``optimal``, and its first inputs differ by up to 9.6e-5.
 """
 from __future__ import annotations
 
@@ -65,12 +70,15 @@ def _c_step(so, R, x, u=None):
 
 
 def _compare(py_steps, c_steps, eps):
-    """Per-step agreement (see the module docstring); returns the counts and the largest differences."""
-    both, other = [], []
+    """Per-step agreement (see the module docstring): the |u0| differences where both polished, where not
+    while the two runs had taken the same decisions, and after they first differed."""
+    both, other, later = [], [], []
+    synced = True
     for (ps, pu, ppol), (cs, cu, cpol) in zip(py_steps, c_steps, strict=True):
         assert cs is ps, (ps, cs, ppol, cpol)
-        (both if ppol and cpol else other).append(abs(cu[0] - pu[0]))
-    return both, other
+        synced = synced and ppol == cpol
+        (both if ppol and cpol else other if synced else later).append(abs(cu[0] - pu[0]))
+    return both, other, later
 
 
 @pytest.mark.parametrize("formulation", ["sparse", "condensed"])
@@ -88,10 +96,11 @@ def test_generated_c_polishes_as_linear_mpc_step(formulation, tmp_path, monkeypa
         step = mpc.step(x)
         py_steps.append((step.status, step.plan.inputs.ravel(), any(calls)))
         c_steps.append(_c_step(so, R, x))
-    both, other = _compare(py_steps, c_steps, mpc.eps)
+    both, other, later = _compare(py_steps, c_steps, mpc.eps)
     n_py = sum(p for _, _, p in py_steps)
     print(f"{formulation}: Python polished {n_py}, C {sum(c for _, _, c in c_steps)}, both {len(both)}; "
-          f"|u0 C - Python| both polished <= {max(both, default=0):.3g}, else <= {max(other, default=0):.3g}")
+          f"|u0 C - Python| both polished <= {max(both, default=0):.3g}, else <= {max(other, default=0):.3g} "
+          f"before the runs' decisions first differ, {max(later, default=0):.3g} after ({len(later)} steps)")
     assert all(s is Status.OPTIMAL for s, _, _ in py_steps)
     assert len(both) >= (20 if formulation == "sparse" else 1)          # the polish really ran, on both sides
     assert max(both) <= 1e-9
@@ -115,9 +124,10 @@ def test_closed_loop_from_outside_the_box_matches_python(tmp_path, monkeypatch):
         py_steps.append((step.status, step.plan.inputs.ravel(), any(calls)))
         c_steps.append(_c_step(so, R, x))
         x = A @ x + B * step.u[0]
-    both, other = _compare(py_steps, c_steps, mpc.eps)
+    both, other, later = _compare(py_steps, c_steps, mpc.eps)
     print(f"closed loop: both polished {len(both)} (<= {max(both, default=0):.3g}), else {len(other)} "
-          f"(<= {max(other, default=0):.3g})")
+          f"(<= {max(other, default=0):.3g}), after the decisions first differ {len(later)}")
+    assert not later                                      # the closed loop takes the same decisions throughout
     assert len(both) >= 5
     assert max(both) <= 1e-9 and max(other, default=0.0) <= 50 * mpc.eps
 
@@ -149,7 +159,12 @@ def test_header_documents_the_worst_case_cost():
     nk = lib.info["n_variables"] + lib.info["n_constraints"]
     assert f"#define COST_POLISH_KKT_DIM {nk}" in h and "#define COST_POLISH_ROUNDS 40" in h
     assert "int cost_last_polished(void);" in h
-    assert f"static cost_real fpol_K[{nk * nk}];" in lib.files["cost.c"]
+    info = lib.info["polish"]
+    assert info["kkt_dimension"] == nk and info["l_nonzeros"] < nk * (nk - 1) // 2
+    assert f"#define COST_POLISH_L_NNZ {info['l_nonzeros']}" in h
+    assert f"#define COST_POLISH_RAM_BYTES {info['ram_bytes']}" in h and f"{info['factor_flops']}" in h
+    assert "fpol_K" not in lib.files["cost.c"]                         # no dense KKT matrix any more
+    assert f"static cost_real fpol_Lx[{info['l_nonzeros']}]" in lib.files["cost.c"]
     with pytest.raises(ProblemError, match="polish"):
         generate(mpc, prefix="cost", polish="yes")
 

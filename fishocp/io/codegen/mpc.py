@@ -55,7 +55,7 @@ from fishocp.core.validation import require_bool, require_int
 
 from .cwriter import CTypes, Precision, banner, c_array, c_identifier, guard_name
 from .library import LibraryFiles
-from .mpc_polish import POLISH_DELTAS, full_hessian, polish_dimension, polish_header, polish_source
+from .mpc_polish import full_hessian, polish_header, polish_info, polish_pattern, polish_source
 from .osqp_sources import OSQP_INFTY, osqp_sources
 
 __all__ = ["AffineQP", "affine_qp", "generate_mpc"]
@@ -251,8 +251,9 @@ def generate_mpc(obj: Any, precision: Precision | str = Precision.FLOAT64, prefi
     :mod:`.osqp_sources`), so MPCs generated with different prefixes link into one program.
 
     With ``polish`` (default) a solve that OSQP stops short of its tolerance is polished on its
-    active set as :meth:`fishocp.LinearMPC.step` does (:mod:`.mpc_polish`; static RAM of
-    ``(n_variables + n_constraints)^2`` reals); ``polish=False`` leaves OSQP's result as it is.
+    active set as :meth:`fishocp.LinearMPC.step` does (:mod:`.mpc_polish`: a sparse ``L D L^T`` over a
+    static pattern, static RAM of ``nnz(L)`` plus a few vectors of ``n_variables + n_constraints`` reals,
+    the exact bytes in the header); ``polish=False`` leaves OSQP's result as it is.
 
     Raises
     ------
@@ -314,7 +315,8 @@ def generate_mpc(obj: Any, precision: Precision | str = Precision.FLOAT64, prefi
          f"   warm-started workspace as {prefix}_solve (call {prefix}_reset first for a cold start) */",
          f"int {prefix}_solve_free(const {R} p[{npar}], {R} out[{nout}], int *iterations);", ""]
     polish = polish and nc > 0
-    h += [*polish_header(P, prefix, nv, nc, prec), ""] if polish else [f"#define {P}_POLISH 0", ""]
+    pattern = polish_pattern(full_hessian(qp.P), qp.A) if polish else None
+    h += [*polish_header(P, prefix, pattern, prec), ""] if pattern is not None else [f"#define {P}_POLISH 0", ""]
     h.append(f"#endif /* {g} */")
     c = [banner(f"Linear MPC, parameter update and output map; see {prefix}.h.", GENERATOR),
          names_include, "",
@@ -336,7 +338,7 @@ def generate_mpc(obj: Any, precision: Precision | str = Precision.FLOAT64, prefi
     c += [f"static OSQPFloat zero_x[{nv}], zero_y[{max(nc, 1)}];", "",
           f"void {prefix}_reset(void)", "{", f"    osqp_warm_start(&{prefix}_solver, zero_x, zero_y);", "}", "",
           f"void {prefix}_init(void)", "{", f"    {prefix}_reset();", "}", "",
-          *(polish_source(full_hessian(qp.P), qp.A, R, prec, prefix, P) if polish else []),
+          *(polish_source(pattern, full_hessian(qp.P), qp.A, R, prec, prefix, P) if pattern is not None else []),
           f"static void affine(OSQPFloat *out, const {R} *v0, const {R} *G, const {R} *p, int rows)", "{",
           "    int i, j;", f"    {R} acc;", "    for (i = 0; i < rows; ++i) {", "        acc = v0[i];",
           f"        for (j = 0; j < {npar}; ++j) {{ acc += G[i * {npar} + j] * p[j]; }}", "        out[i] = acc;",
@@ -391,8 +393,7 @@ def generate_mpc(obj: Any, precision: Precision | str = Precision.FLOAT64, prefi
             "params": [[n, o, s] for n, o, s in offsets], "outputs": list(qp.outputs), "free_rows": list(free),
             "settings": {k: (float(v) if isinstance(v, float) else v) for k, v in settings.items()},
             "status": status,
-            "polish": ({"kkt_dimension": polish_dimension(nv, nc), "deltas": list(POLISH_DELTAS[prec])}
-                       if polish else None)}
+            "polish": polish_info(pattern, prec) if pattern is not None else None}
     return LibraryFiles(kind="mpc", prefix=prefix, precision=prec, files=files, sources=sources,
                         headers=(f"{prefix}.h",), include_dirs=(".", "osqp", "osqp/inc/public", "osqp/inc/private"),
                         info=info)

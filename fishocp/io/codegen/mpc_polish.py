@@ -11,9 +11,9 @@ at a bound as equalities, solves the reduced KKT system
     \\begin{bmatrix} P + \\delta I & A_a^T \\\\ A_a & -\\delta I \\end{bmatrix}
     \\begin{bmatrix} w \\\\ y_a \\end{bmatrix} = \\begin{bmatrix} -q \\\\ b_a \\end{bmatrix}
 
-(dense LU with partial pivoting, then ``REFINE`` steps of iterative refinement against the
-unregularised matrix), adds the most violated free row or drops the row whose multiplier
-has the most wrong sign, one a round, at most ``ROUNDS`` rounds, and tries the
+(``L D L^T`` without pivoting over a static sparsity pattern, then ``REFINE`` steps of iterative
+refinement against the unregularised matrix), adds the most violated free row or drops the row whose
+multiplier has the most wrong sign, one a round, at most ``ROUNDS`` rounds, and tries the
 regularisations ``DELTAS`` in turn.  The point replaces OSQP's only when it passes OSQP's own
 termination test (primal and dual residuals, duality gap with OSQP's scales, multiplier
 signs); then the step returns ``OSQP_SOLVED`` and OSQP is warm-started from it.  Otherwise
@@ -21,74 +21,273 @@ the outputs and status stay OSQP's.  The rule, thresholds and order of the decis
 those of the Python function, so the C and Python steps take the same decisions up to
 rounding.
 
-Storage is static and sized at generation time: the KKT matrix is at most ``n_variables +
-n_constraints`` square (every row active); ``P`` (both triangles) and ``A`` (by rows) are
-kept unscaled as ``static const`` arrays (OSQP's workspace holds them scaled).
+The factorization.  The system is written over *all* constraint rows, an inactive row decoupled
+(its row and column zero, ``-1`` on the diagonal, so its multiplier is 0): the matrix is
+quasi-definite for every active set and its pattern is that of the KKT matrix with every row
+active, whose symbolic factorization (minimum-degree ordering, elimination tree, pattern of
+``L``) :mod:`.kkt_pattern` computes when the code is generated.  Each round computes the numbers
+of ``L`` and ``D`` row by row over that pattern (an up-looking ``L D L^T``) and stops on a zero
+pivot.  Compiled with ``-D<P>_POLISH_CHECK``, the factorization also counts its writes outside the
+pattern (``<prefix>_polish_outside()``, 0 by construction; the tests check it).
+
+Storage is static and sized at generation time: the pattern, ``P`` (both triangles) and ``A`` (by
+rows) unscaled (OSQP's workspace holds them scaled) are ``static const`` arrays; the RAM is the
+``nnz(L)`` numbers of ``L``, ``D`` and the vectors of length ``n_variables + n_constraints``
+(:func:`polish_ram`, written in the header).
 """
 from __future__ import annotations
 
+import numpy as np
 import scipy.sparse as sp
 
 from fishocp.methods.qp_polish import DELTAS, REFINE, ROUNDS
 
 from .cwriter import Precision, c_array, c_literal
+from .kkt_pattern import KKTPattern, kkt_pattern
 
-__all__ = ["POLISH_DELTAS", "full_hessian", "polish_header", "polish_source", "polish_dimension"]
+__all__ = ["POLISH_DELTAS", "full_hessian", "polish_header", "polish_source", "polish_dimension", "polish_pattern",
+           "polish_ram", "polish_info"]
 
 POLISH_DELTAS: dict[Precision, tuple[float, ...]] = {Precision.FLOAT64: DELTAS, Precision.FLOAT32: DELTAS}
 """Regularisations tried in turn: those of :meth:`fishocp.LinearMPC.step` in both precisions.  In float32
-``1e-9`` is below the rounding of ``P``'s unit-size entries, but the LU pivots and the refinement against
+``1e-9`` is below the rounding of ``P``'s unit-size entries, but the pivots and the refinement against
 the unregularised matrix do not need it where the active rows are independent: on the double integrator
 of ``tests/test_linear_mpc_soft.py`` (200 starts, ``eps = 1e-4``) these certified 200 of 200 float32 steps
-in both formulations, ``(1e-6, 1e-4)`` 199 of 200 in each."""
+in both formulations, ``(1e-6, 1e-4)`` 199 of 200 in each (measured with the dense LU this polish had
+before; ``tests/test_codegen_mpc_soft.py`` checks the float32 steps of the sparse one)."""
 
 
 def polish_dimension(nv: int, nc: int) -> int:
-    """Largest reduced KKT system: every variable and every constraint row active."""
+    """Dimension of the KKT system the polish factorizes: every variable and every constraint row."""
     return nv + nc
 
 
-def polish_header(P: str, prefix: str, nv: int, nc: int, prec: Precision) -> list[str]:
-    """Header lines: the worst-case cost of the polish and ``<prefix>_last_polished``."""
-    nk = polish_dimension(nv, nc)
-    size = 4 if prec is Precision.FLOAT32 else 8
+def _unscaled(P_full: sp.spmatrix, A: sp.spmatrix) -> tuple[sp.csc_matrix, sp.csr_matrix]:
+    Pc = sp.csc_matrix(P_full, copy=True)
+    Pc.sum_duplicates()
+    Pc.sort_indices()
+    Ar = sp.csr_matrix(A, copy=True)
+    Ar.sum_duplicates()
+    Ar.sort_indices()
+    return Pc, Ar
+
+
+def polish_pattern(P_full: sp.spmatrix, A: sp.spmatrix) -> KKTPattern:
+    """The static symbolic factorization the generated polish uses (:func:`.kkt_pattern.kkt_pattern`)."""
+    Pc, Ar = _unscaled(P_full, A)
+    return kkt_pattern(Pc, Ar)
+
+
+def _ram_arrays(pat: KKTPattern) -> list[tuple[str, str, int]]:
+    """``(kind, name, length)`` of every static array the polish writes (kind ``real``, ``int``, ``char``)."""
+    nv, nc, n = pat.nv, pat.nc, pat.n
+    return [("real", "fpol_Lx", max(pat.nnz_l, 1)), ("real", "fpol_D", n), ("real", "fpol_x", n),
+            ("char", "fpol_low", nc), ("char", "fpol_up", nc),
+            ("real", "fpol_w", nv), ("real", "fpol_y", nc), ("real", "fpol_Aw", nc), ("real", "fpol_Pw", nv),
+            ("real", "fpol_Aty", nv), ("real", "fpol_rhs", n), ("real", "fpol_sol", n), ("real", "fpol_res", n),
+            ("int", "fpol_last", 1)]
+
+
+def polish_ram(pat: KKTPattern, prec: Precision) -> int:
+    """Bytes of the static RAM of the polish (its writable arrays; ``int`` of 4 bytes), padding aside."""
+    size = {"real": 4 if prec is Precision.FLOAT32 else 8, "int": 4, "char": 1}
+    return sum(size[k] * m for k, _, m in _ram_arrays(pat))
+
+
+def _solve_work(pat: KKTPattern) -> int:
+    """Multiply-adds of one solve with the factors: ``2 nnz(L)`` and ``n`` divisions."""
+    return 2 * pat.nnz_l + pat.n
+
+
+def polish_info(pat: KKTPattern, prec: Precision) -> dict[str, object]:
+    """The manifest entry ``info["polish"]``."""
+    return {"kkt_dimension": pat.n, "kkt_nonzeros": int(pat.Kp[-1]), "l_nonzeros": pat.nnz_l,
+            "factor_flops": pat.work(), "ram_bytes": polish_ram(pat, prec), "deltas": list(POLISH_DELTAS[prec])}
+
+
+def polish_header(P: str, prefix: str, pat: KKTPattern, prec: Precision) -> list[str]:
+    """Header lines: the worst-case cost and RAM of the polish and ``<prefix>_last_polished``."""
     return ["/* Active-set polish of OSQP's last iterate when OSQP stops short (SOLVED_INACCURATE or",
             "   MAX_ITER_REACHED), as LinearMPC.step in Python: the step returns SOLVED only when the polished",
             "   point passes OSQP's own termination test; otherwise status and outputs stay OSQP's.",
-            f"   Worst case per solve: {len(POLISH_DELTAS[prec])} regularisations x {ROUNDS} rounds, each one dense LU",
-            f"   (partial pivoting, n^3/3 multiply-adds) of the KKT system of dimension n <= {P}_POLISH_KKT_DIM and",
-            f"   {1 + REFINE} triangular solves; static RAM {nk}^2 reals (~{nk * nk * size} B) for that matrix. */",
+            f"   Worst case per solve: {len(POLISH_DELTAS[prec])} regularisations x {ROUNDS} rounds, each one sparse",
+            f"   LDL^T over the static pattern of the KKT matrix of dimension {P}_POLISH_KKT_DIM ({pat.work()}",
+            f"   multiply-adds, nnz(L) = {P}_POLISH_L_NNZ) and {1 + REFINE} solves of {_solve_work(pat)} each;",
+            f"   static RAM {polish_ram(pat, prec)} B (L, D and the vectors; the pattern is const). */",
             f"#define {P}_POLISH 1",
-            f"#define {P}_POLISH_KKT_DIM {nk}  /* n_variables + n_constraints */",
+            f"#define {P}_POLISH_KKT_DIM {pat.n}  /* n_variables + n_constraints */",
+            f"#define {P}_POLISH_L_NNZ {pat.nnz_l}  /* entries of L below the diagonal */",
+            f"#define {P}_POLISH_RAM_BYTES {polish_ram(pat, prec)}",
             f"#define {P}_POLISH_ROUNDS {ROUNDS}",
             f"/* 1 when the outputs of the last solve are the polished point (its status is then {P}_SOLVED) */",
-            f"int {prefix}_last_polished(void);"]
+            f"int {prefix}_last_polished(void);",
+            f"#ifdef {P}_POLISH_CHECK",
+            "/* writes of the factorization outside the static pattern since start-up (0 by construction) */",
+            f"long {prefix}_polish_outside(void);",
+            "#endif"]
 
 
-def polish_source(P_full: sp.spmatrix, A: sp.spmatrix, R: str, prec: Precision, prefix: str, P: str) -> list[str]:
+_FACTOR = r"""
+/* the KKT matrix of the active set (inactive rows decoupled) with regularisation delta, entry p of FPOL_KI */
+static @R@ fpol_entry(int p, int k, @R@ delta)
+{
+    int s = FPOL_KS[p];
+    int act = s >= 0 && (fpol_low[s] || fpol_up[s]);
+    if (FPOL_KI[p] == k) {  /* diagonal */
+        if (FPOL_PERM[k] < @NV@) { return FPOL_KX[p] + delta; }
+        return act ? -delta : -1;
+    }
+    return (s < 0 || act) ? FPOL_KX[p] : 0;
+}
+
+/* L D L^T of that matrix over the static pattern, row by row; 0 on a zero or non-finite pivot */
+static int fpol_factor(@R@ delta)
+{
+    int k, p, q, j, e;
+    @R@ d, yj, lkj;
+    for (k = 0; k < @N@; ++k) { fpol_x[k] = 0; }
+    for (k = 0; k < @N@; ++k) {
+@MARK@
+        for (p = FPOL_KP[k]; p < FPOL_KP[k + 1]; ++p) {
+@CHECK_K@
+            fpol_x[FPOL_KI[p]] = fpol_entry(p, k, delta);
+        }
+        d = fpol_x[k];
+        fpol_x[k] = 0;
+        for (q = FPOL_RP[k]; q < FPOL_RP[k + 1]; ++q) {
+            j = FPOL_RJ[q];
+            e = FPOL_RPOS[q];  /* where L(k, j) goes */
+            yj = fpol_x[j];
+            fpol_x[j] = 0;
+            for (p = FPOL_LP[j]; p < e; ++p) {
+@CHECK_L@
+                fpol_x[FPOL_LI[p]] -= fpol_Lx[p] * yj;
+            }
+            lkj = yj / fpol_D[j];
+            d -= lkj * yj;
+            fpol_Lx[e] = lkj;
+        }
+        if (d == 0 || d - d != 0) { return 0; }
+        fpol_D[k] = d;
+    }
+    return 1;
+}
+
+/* b = K^{-1} b with the factors (b in the original order; fpol_x holds the permuted vector) */
+static void fpol_ldlsolve(@R@ *b)
+{
+    int j, p;
+    for (j = 0; j < @N@; ++j) { fpol_x[j] = b[FPOL_PERM[j]]; }
+    for (j = 0; j < @N@; ++j) {
+        for (p = FPOL_LP[j]; p < FPOL_LP[j + 1]; ++p) { fpol_x[FPOL_LI[p]] -= fpol_Lx[p] * fpol_x[j]; }
+    }
+    for (j = 0; j < @N@; ++j) { fpol_x[j] /= fpol_D[j]; }
+    for (j = @N@ - 1; j >= 0; --j) {
+        for (p = FPOL_LP[j]; p < FPOL_LP[j + 1]; ++p) { fpol_x[j] -= fpol_Lx[p] * fpol_x[FPOL_LI[p]]; }
+    }
+    for (j = 0; j < @N@; ++j) { b[FPOL_PERM[j]] = fpol_x[j]; }
+}
+
+/* the KKT point with the rows fpol_low at l and fpol_up at u as equalities -> fpol_w, fpol_y */
+static int fpol_reduced(const @R@ *q, const @R@ *l, const @R@ *u, @R@ delta)
+{
+    int i, j, k, it;
+    @R@ acc;
+    for (j = 0; j < @NV@; ++j) { fpol_rhs[j] = -q[j]; }
+    for (i = 0; i < @NC@; ++i) { fpol_rhs[@NV@ + i] = fpol_low[i] ? l[i] : (fpol_up[i] ? u[i] : 0); }
+    if (!fpol_factor(delta)) { return 0; }
+    for (i = 0; i < @N@; ++i) { fpol_sol[i] = fpol_rhs[i]; }
+    fpol_ldlsolve(fpol_sol);
+    for (it = 0; it < @REFINE@; ++it) {  /* refinement against the unregularised matrix */
+        fpol_Pmul(fpol_sol, fpol_res);
+        for (j = 0; j < @NV@; ++j) { fpol_res[j] = fpol_rhs[j] - fpol_res[j]; }
+        for (i = 0; i < @NC@; ++i) {
+            if (!fpol_low[i] && !fpol_up[i]) { fpol_res[@NV@ + i] = 0; continue; }
+            acc = 0;
+            for (k = AL_RP[i]; k < AL_RP[i + 1]; ++k) {
+                fpol_res[AL_CI[k]] -= AL_AX[k] * fpol_sol[@NV@ + i];
+                acc += AL_AX[k] * fpol_sol[AL_CI[k]];
+            }
+            fpol_res[@NV@ + i] = fpol_rhs[@NV@ + i] - acc;
+        }
+        fpol_ldlsolve(fpol_res);
+        for (i = 0; i < @N@; ++i) { fpol_sol[i] += fpol_res[i]; }
+    }
+    for (i = 0; i < @N@; ++i) { if (fpol_sol[i] - fpol_sol[i] != 0) { return 0; } }  /* inf or nan */
+    for (j = 0; j < @NV@; ++j) { fpol_w[j] = fpol_sol[j]; }
+    for (i = 0; i < @NC@; ++i) { fpol_y[i] = (fpol_low[i] || fpol_up[i]) ? fpol_sol[@NV@ + i] : 0; }
+    return 1;
+}
+"""
+
+_CHECK = {"@MARK@": ("#ifdef @P@_POLISH_CHECK\n"
+                     "        for (q = FPOL_RP[k]; q < FPOL_RP[k + 1]; ++q) { fpol_mark[FPOL_RJ[q]] = k; }\n"
+                     "        fpol_mark[k] = k;\n"
+                     "#endif"),
+          "@CHECK_K@": ("#ifdef @P@_POLISH_CHECK\n"
+                        "            if (fpol_mark[FPOL_KI[p]] != k) { ++fpol_outside; }\n"
+                        "#endif"),
+          "@CHECK_L@": ("#ifdef @P@_POLISH_CHECK\n"
+                        "                if (FPOL_LI[p] >= k || fpol_mark[FPOL_LI[p]] != k) { ++fpol_outside; }\n"
+                        "#endif")}
+
+
+def _factor_source(pat: KKTPattern, R: str, P: str) -> list[str]:
+    text = _FACTOR
+    for key, block in _CHECK.items():
+        text = text.replace(key, block)
+    for key, val in (("@R@", R), ("@P@", P), ("@NV@", str(pat.nv)), ("@NC@", str(pat.nc)), ("@N@", str(pat.n)),
+                     ("@REFINE@", str(REFINE))):
+        text = text.replace(key, val)
+    return text.strip("\n").split("\n") + [""]
+
+
+def polish_source(pat: KKTPattern, P_full: sp.spmatrix, A: sp.spmatrix, R: str, prec: Precision, prefix: str,
+                  P: str) -> list[str]:
     """Static data and functions of ``<prefix>.c``: ``fpol_run(q, l, u, w, y)`` (1 = certified point in ``fpol_w``)."""
-    nv, nc = P_full.shape[0], A.shape[0]
-    nk = polish_dimension(nv, nc)
-    Pc = sp.csc_matrix(P_full)
-    Pc.sum_duplicates()
-    Pc.sort_indices()
-    Ar = sp.csr_matrix(A)
-    Ar.sum_duplicates()
-    Ar.sort_indices()
+    nv, nc, n = pat.nv, pat.nc, pat.n
+    Pc, Ar = _unscaled(P_full, A)
     lit = lambda x: c_literal(x, prec)  # noqa: E731
     deltas = POLISH_DELTAS[prec]
+    # where each entry L(k, j) of the row pattern sits in the column pattern
+    rpos = np.empty(pat.nnz_l, dtype=np.int64)
+    fill = pat.Lp[:-1].copy()
+    for k in range(n):
+        for q in range(pat.Rp[k], pat.Rp[k + 1]):
+            j = pat.Rj[q]
+            rpos[q] = fill[j]
+            fill[j] += 1
+    ram = {name: (kind, m) for kind, name, m in _ram_arrays(pat)}
+    ctype = {"real": R, "int": "int", "char": "signed char"}
+
+    def decl(*names: str) -> str:
+        kind = ram[names[0]][0]
+        return f"static {ctype[kind]} " + ", ".join(f"{m}[{ram[m][1]}]" for m in names) + ";"
+
     L = [f"/* ---- active-set polish (fishocp.methods.qp_polish; see {prefix}.h for its cost) ---- */",
          "/* P unscaled, both triangles, by columns */",
          c_array("int", "PL_CP", Pc.indptr), c_array("int", "PL_RI", Pc.indices), c_array(R, "PL_PX", Pc.data, prec),
          "/* A unscaled, by rows */",
          c_array("int", "AL_RP", Ar.indptr), c_array("int", "AL_CI", Ar.indices), c_array(R, "AL_AX", Ar.data, prec),
          f"static const {R} FPOL_DELTAS[{len(deltas)}] = {{{', '.join(lit(d) for d in deltas)}}};",
-         f"static {R} fpol_K[{nk * nk}];  /* the reduced KKT matrix, then its LU factors (row-major) */",
-         f"static int fpol_perm[{nk}], fpol_act[{nc}];",
-         f"static signed char fpol_low[{nc}], fpol_up[{nc}];",
-         f"static {R} fpol_w[{nv}], fpol_y[{nc}], fpol_Aw[{nc}], fpol_Pw[{nv}], fpol_Aty[{nv}];",
-         f"static {R} fpol_rhs[{nk}], fpol_sol[{nk}], fpol_res[{nk}];",
-         "static int fpol_last;", "",
+         f"/* static symbolic LDL^T of the KKT matrix with every row active ({n} x {n}): pivot order (original",
+         f"   index: variable j < {nv}, row i of A at {nv} + i), upper triangle permuted by columns (diagonal last)",
+         "   with the constraint row of each entry (-1: P), unregularised values */",
+         c_array("int", "FPOL_PERM", pat.perm), c_array("int", "FPOL_KP", pat.Kp), c_array("int", "FPOL_KI", pat.Ki),
+         c_array("int", "FPOL_KS", pat.Ksrc), c_array(R, "FPOL_KX", pat.Kval, prec),
+         "/* pattern of L below the diagonal: by columns (rows ascending), by rows with each entry's place by columns */",
+         c_array("int", "FPOL_LP", pat.Lp), c_array("int", "FPOL_LI", pat.Li),
+         c_array("int", "FPOL_RP", pat.Rp), c_array("int", "FPOL_RJ", pat.Rj), c_array("int", "FPOL_RPOS", rpos),
+         f"/* RAM: {polish_ram(pat, prec)} B */",
+         decl("fpol_Lx", "fpol_D", "fpol_x") + "  /* L, D, permuted work vector */",
+         decl("fpol_low", "fpol_up"),
+         decl("fpol_w", "fpol_y", "fpol_Aw", "fpol_Pw", "fpol_Aty"),
+         decl("fpol_rhs", "fpol_sol", "fpol_res"),
+         "static int fpol_last;",
+         f"#ifdef {P}_POLISH_CHECK",
+         f"static int fpol_mark[{n}];", "static long fpol_outside;",
+         f"long {prefix}_polish_outside(void)", "{", "    return fpol_outside;", "}",
+         "#endif", "",
          f"int {prefix}_last_polished(void)", "{", "    return fpol_last;", "}", "",
          f"static {R} fpol_abs({R} v) {{ return v < 0 ? -v : v; }}",
          f"static {R} fpol_max({R} a, {R} b) {{ return a > b ? a : b; }}",
@@ -107,64 +306,7 @@ def polish_source(P_full: sp.spmatrix, A: sp.spmatrix, R: str, prec: Precision, 
          f"    for (i = 0; i < {nc}; ++i) {{",
          "        if (y[i] == 0) { continue; }",
          "        for (k = AL_RP[i]; k < AL_RP[i + 1]; ++k) { out[AL_CI[k]] += AL_AX[k] * y[i]; }", "    }", "}", "",
-         "/* LU with partial pivoting of fpol_K (n x n) in place; 0 on a zero pivot (singular) */",
-         "static int fpol_lu(int n)", "{", "    int i, j, k, p;", f"    {R} m, t;",
-         "    for (k = 0; k < n; ++k) {",
-         "        p = k;", "        m = fpol_abs(fpol_K[k * n + k]);",
-         "        for (i = k + 1; i < n; ++i) {",
-         "            t = fpol_abs(fpol_K[i * n + k]);", "            if (t > m) { m = t; p = i; }", "        }",
-         "        fpol_perm[k] = p;", "        if (m == 0) { return 0; }",
-         "        if (p != k) {",
-         "            for (j = 0; j < n; ++j) { t = fpol_K[k * n + j]; fpol_K[k * n + j] = fpol_K[p * n + j]; "
-         "fpol_K[p * n + j] = t; }",
-         "        }",
-         "        for (i = k + 1; i < n; ++i) {",
-         "            if (fpol_K[i * n + k] == 0) { continue; }",
-         "            t = fpol_K[i * n + k] / fpol_K[k * n + k];", "            fpol_K[i * n + k] = t;",
-         "            for (j = k + 1; j < n; ++j) { fpol_K[i * n + j] -= t * fpol_K[k * n + j]; }", "        }",
-         "    }", "    return 1;", "}", "",
-         "/* b = K^{-1} b with the factors of fpol_lu */",
-         f"static void fpol_lusolve(int n, {R} *b)", "{", "    int i, j;", f"    {R} t;",
-         "    for (i = 0; i < n; ++i) {",
-         "        if (fpol_perm[i] != i) { t = b[i]; b[i] = b[fpol_perm[i]]; b[fpol_perm[i]] = t; }", "    }",
-         "    for (i = 0; i < n; ++i) {",
-         "        for (j = 0; j < i; ++j) { b[i] -= fpol_K[i * n + j] * b[j]; }", "    }",
-         "    for (i = n - 1; i >= 0; --i) {",
-         "        for (j = i + 1; j < n; ++j) { b[i] -= fpol_K[i * n + j] * b[j]; }",
-         "        b[i] /= fpol_K[i * n + i];", "    }", "}", "",
-         "/* the KKT point with the rows fpol_low at l and fpol_up at u as equalities -> fpol_w, fpol_y */",
-         f"static int fpol_reduced(const {R} *q, const {R} *l, const {R} *u, {R} delta)", "{",
-         "    int na = 0, n, i, j, k, r, it;", f"    {R} acc;",
-         f"    for (i = 0; i < {nc}; ++i) {{ if (fpol_low[i] || fpol_up[i]) {{ fpol_act[na++] = i; }} }}",
-         f"    n = {nv} + na;",
-         "    for (i = 0; i < n * n; ++i) { fpol_K[i] = 0; }",
-         f"    for (j = 0; j < {nv}; ++j) {{",
-         "        for (k = PL_CP[j]; k < PL_CP[j + 1]; ++k) { fpol_K[PL_RI[k] * n + j] = PL_PX[k]; }",
-         "        fpol_K[j * n + j] += delta;", "        fpol_rhs[j] = -q[j];", "    }",
-         "    for (r = 0; r < na; ++r) {", "        i = fpol_act[r];",
-         "        for (k = AL_RP[i]; k < AL_RP[i + 1]; ++k) {",
-         f"            fpol_K[({nv} + r) * n + AL_CI[k]] = AL_AX[k];",
-         f"            fpol_K[AL_CI[k] * n + {nv} + r] = AL_AX[k];", "        }",
-         f"        fpol_K[({nv} + r) * n + {nv} + r] = -delta;",
-         f"        fpol_rhs[{nv} + r] = fpol_low[i] ? l[i] : u[i];", "    }",
-         "    if (!fpol_lu(n)) { return 0; }",
-         "    for (i = 0; i < n; ++i) { fpol_sol[i] = fpol_rhs[i]; }",
-         "    fpol_lusolve(n, fpol_sol);",
-         f"    for (it = 0; it < {REFINE}; ++it) {{  /* refinement against the unregularised matrix */",
-         "        fpol_Pmul(fpol_sol, fpol_res);",
-         f"        for (j = 0; j < {nv}; ++j) {{ fpol_res[j] = fpol_rhs[j] - fpol_res[j]; }}",
-         "        for (r = 0; r < na; ++r) {", "            i = fpol_act[r];", "            acc = 0;",
-         "            for (k = AL_RP[i]; k < AL_RP[i + 1]; ++k) {",
-         f"                fpol_res[AL_CI[k]] -= AL_AX[k] * fpol_sol[{nv} + r];",
-         "                acc += AL_AX[k] * fpol_sol[AL_CI[k]];", "            }",
-         f"            fpol_res[{nv} + r] = fpol_rhs[{nv} + r] - acc;", "        }",
-         "        fpol_lusolve(n, fpol_res);",
-         "        for (i = 0; i < n; ++i) { fpol_sol[i] += fpol_res[i]; }", "    }",
-         "    for (i = 0; i < n; ++i) { if (fpol_sol[i] - fpol_sol[i] != 0) { return 0; } }  /* inf or nan */",
-         f"    for (j = 0; j < {nv}; ++j) {{ fpol_w[j] = fpol_sol[j]; }}",
-         f"    for (i = 0; i < {nc}; ++i) {{ fpol_y[i] = 0; }}",
-         f"    for (r = 0; r < na; ++r) {{ fpol_y[fpol_act[r]] = fpol_sol[{nv} + r]; }}",
-         "    return 1;", "}", "",
+         *_factor_source(pat, R, P),
          "/* polish (w, y) with regularisation delta; 1 when the point in fpol_w, fpol_y passes OSQP's test */",
          f"static int fpol_try(const {R} *q, const {R} *l, const {R} *u, const {R} *w, const {R} *y, {R} delta)", "{",
          "    int i, round, bi, ai, pi, eq;",
