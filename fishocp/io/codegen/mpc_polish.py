@@ -45,21 +45,16 @@ from fishocp.methods.qp_polish import DELTAS, REFINE, ROUNDS
 from .cwriter import Precision, c_array, c_literal
 from .kkt_pattern import KKTPattern, kkt_pattern
 
-__all__ = ["POLISH_DELTAS", "full_hessian", "polish_header", "polish_source", "polish_dimension", "polish_pattern",
-           "polish_ram", "polish_info"]
+__all__ = ["POLISH_DELTAS", "full_hessian", "polish_header", "polish_source", "polish_pattern", "polish_ram",
+           "polish_info"]
 
 POLISH_DELTAS: dict[Precision, tuple[float, ...]] = {Precision.FLOAT64: DELTAS, Precision.FLOAT32: DELTAS}
 """Regularisations tried in turn: those of :meth:`fishocp.LinearMPC.step` in both precisions.  In float32
 ``1e-9`` is below the rounding of ``P``'s unit-size entries, but the pivots and the refinement against
 the unregularised matrix do not need it where the active rows are independent: on the double integrator
 of ``tests/test_linear_mpc_soft.py`` (200 starts, ``eps = 1e-4``) these certified 200 of 200 float32 steps
-in both formulations, ``(1e-6, 1e-4)`` 199 of 200 in each (measured with the dense LU this polish had
-before; ``tests/test_codegen_mpc_soft.py`` checks the float32 steps of the sparse one)."""
-
-
-def polish_dimension(nv: int, nc: int) -> int:
-    """Dimension of the KKT system the polish factorizes: every variable and every constraint row."""
-    return nv + nc
+in both formulations with the sparse ``L D L^T`` (and with the dense LU this polish had before);
+``(1e-6, 1e-4)`` certified 199 of 200 in each (measured with the dense LU)."""
 
 
 def _unscaled(P_full: sp.spmatrix, A: sp.spmatrix) -> tuple[sp.csc_matrix, sp.csr_matrix]:
