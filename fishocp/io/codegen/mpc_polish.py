@@ -94,10 +94,16 @@ def _solve_work(pat: KKTPattern) -> int:
     return 2 * pat.nnz_l + pat.n
 
 
+def _worst_case(pat: KKTPattern, prec: Precision) -> int:
+    """Multiply-adds of the factorizations and solves of one polish at most (every round, both regularisations)."""
+    return len(POLISH_DELTAS[prec]) * ROUNDS * (pat.work() + (1 + REFINE) * _solve_work(pat))
+
+
 def polish_info(pat: KKTPattern, prec: Precision) -> dict[str, object]:
     """The manifest entry ``info["polish"]``."""
     return {"kkt_dimension": pat.n, "kkt_nonzeros": int(pat.Kp[-1]), "l_nonzeros": pat.nnz_l,
-            "factor_flops": pat.work(), "ram_bytes": polish_ram(pat, prec), "deltas": list(POLISH_DELTAS[prec])}
+            "factor_flops": pat.work(), "worst_case_flops": _worst_case(pat, prec), "ram_bytes": polish_ram(pat, prec),
+            "deltas": list(POLISH_DELTAS[prec])}
 
 
 def polish_header(P: str, prefix: str, pat: KKTPattern, prec: Precision) -> list[str]:
@@ -107,8 +113,10 @@ def polish_header(P: str, prefix: str, pat: KKTPattern, prec: Precision) -> list
             "   point passes OSQP's own termination test; otherwise status and outputs stay OSQP's.",
             f"   Worst case per solve: {len(POLISH_DELTAS[prec])} regularisations x {ROUNDS} rounds, each one sparse",
             f"   LDL^T over the static pattern of the KKT matrix of dimension {P}_POLISH_KKT_DIM ({pat.work()}",
-            f"   multiply-adds, nnz(L) = {P}_POLISH_L_NNZ) and {1 + REFINE} solves of {_solve_work(pat)} each;",
-            f"   static RAM {polish_ram(pat, prec)} B (L, D and the vectors; the pattern is const). */",
+            f"   multiply-adds, nnz(L) = {P}_POLISH_L_NNZ) and {1 + REFINE} solves of {_solve_work(pat)} each, "
+            f"{_worst_case(pat, prec)} in all",
+            f"   (plus the O(nnz(A)) products of each round); static RAM {polish_ram(pat, prec)} B (L, D and the "
+            "vectors; the pattern is const). */",
             f"#define {P}_POLISH 1",
             f"#define {P}_POLISH_KKT_DIM {pat.n}  /* n_variables + n_constraints */",
             f"#define {P}_POLISH_L_NNZ {pat.nnz_l}  /* entries of L below the diagonal */",
