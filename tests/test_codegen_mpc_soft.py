@@ -106,7 +106,7 @@ def test_generated_c_polishes_as_linear_mpc_step(formulation, tmp_path, monkeypa
     assert all(s[0] is Status.OPTIMAL for s in py_steps)
     assert len(both) >= (20 if formulation == "sparse" else 1)          # the polish really ran, on both sides
     assert max(both) <= 1e-9
-    assert max(other, default=0.0) <= 50 * mpc.eps
+    assert other and max(other) <= 50 * mpc.eps  # (never vacuous: some steps precede the first divergence)
     assert lib.info["polish"]["kkt_dimension"] == lib.info["n_variables"] + lib.info["n_constraints"]
 
 
