@@ -31,7 +31,7 @@ try:  # one row through the compiled kernel (the numbers of solve_rows)
 except ImportError:  # pragma: no cover - a build without a C compiler
     _solve_one = None
 
-__all__ = ["Profile", "GeneralBatch", "solve_general", "solve_general_batch", "solve_prepared", "FIELDS", "float_range_reason",
+__all__ = ["Profile", "GeneralBatch", "solve_general", "solve_general_batch", "solve_prepared", "FIELDS", "float_range_reason", "out_of_float_range",
            "target_reachable"]
 
 FIELDS = ("p0", "v0", "a0", "pf", "vf", "af", "jerk_max", "v_max", "v_min", "a_max", "a_min")
@@ -364,18 +364,36 @@ def float_range_reason(p0: float, pf: float, J: float, vmax: float, vmin: float,
     quotient overflows, or the second underflows below the smallest normal float (its cube root
     would lose its digits, or be 0), no profile can be written in float64 whatever the states.
     """
+    if not out_of_float_range(p0, pf, J, vmax, vmin):
+        return None
     nm = (names or {}).get
     span = abs(pf - p0)
     fastest = max(vmax, -vmin)
-    ratio = span / (2.0 * J)
-    over = not (math.isfinite(span) and math.isfinite(span / fastest) and math.isfinite(ratio))
-    under = not over and span > 0.0 and ratio < sys.float_info.min
-    if not (over or under):
-        return None
+    over = not (math.isfinite(span) and math.isfinite(span / fastest) and math.isfinite(span / (2.0 * J)))
     return (f"the move from `{nm('p0', 'p0')}` = {p0!r} m to `{nm('pf', 'pf')}` = {pf!r} m cannot be timed in float64: "
             f"with |pf - p0| = {span!r} m, the fastest allowed speed {fastest!r} m/s and "
             f"`{nm('jerk_max', 'jerk_max')}` = {J!r} m/s^3 the closed form {'overflows' if over else 'underflows'} "
             "the float range; rescale the units")
+
+
+def out_of_float_range(p0: ArrayLike, pf: ArrayLike, J: ArrayLike, vmax: ArrayLike, vmin: ArrayLike
+                       ) -> np.ndarray | bool:
+    """The rule of :func:`float_range_reason`, elementwise: True where no profile can be written in float64
+    (``|pf - p0|``, its quotient by the fastest allowed speed or by ``2 J`` overflowing, or the latter below
+    the smallest normal float for a move of non-zero length)."""
+    if {type(p0), type(pf), type(J), type(vmax), type(vmin)} <= _PLAIN:  # one problem: on Python floats
+        try:
+            span = abs(float(pf) - float(p0))
+            ratio = span / (2.0 * float(J))
+            return not (math.isfinite(span) and math.isfinite(span / max(float(vmax), -float(vmin)))
+                        and math.isfinite(ratio) and (span == 0.0 or ratio >= sys.float_info.min))
+        except OverflowError:  # an int beyond the float range
+            return True
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        span = np.abs(np.subtract(pf, p0))
+        ratio = span / (2.0 * np.asarray(J, float))
+        return ~(np.isfinite(span) & np.isfinite(span / np.maximum(vmax, np.negative(vmin))) & np.isfinite(ratio)
+                 & ((span == 0.0) | (ratio >= sys.float_info.min)))
 
 
 def _no_profile(shape, i: int, cols, braked, names: dict) -> None:

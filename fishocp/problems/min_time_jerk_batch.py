@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike
 from fishocp.core.errors import ProblemError
 from fishocp.core.parallel import resolve_workers
 from fishocp.methods.jerk_families import UNIT_JERK
-from fishocp.methods.jerk_general import float_range_reason, prepare, solve_prepared
+from fishocp.methods.jerk_general import float_range_reason, out_of_float_range, prepare, solve_prepared
 from fishocp.methods.jerk_profiles import RANGE_FLAG, STRUCTURES, out_of_range, solve_batch
 
 from .min_time_jerk_guess import QuinticGuess, RestGuess
@@ -24,7 +24,6 @@ FIELD_NAMES = {"p0": "start", "v0": "start_velocity", "a0": "start_acceleration"
 """The profile functions' field names -> :class:`~fishocp.MinTimeJerk`'s."""
 
 _NAMES = np.array([s.value for s in STRUCTURES])
-_TINY = np.finfo(float).tiny
 
 
 def quintic_guess(x0: np.ndarray, xf: np.ndarray, t_guess: float, jerk_max: float) -> QuinticGuess:
@@ -210,11 +209,7 @@ def batch(cls: type, start: ArrayLike, target: ArrayLike, jerk_max: ArrayLike, v
              "jerk_max": jerk_max, "velocity_max": velocity_max, "velocity_min": velocity_min,
              "acceleration_max": acceleration_max, "acceleration_min": acceleration_min}
     shape, flat = prepare(*_broadcast_views(named), names=FIELD_NAMES)
-    span = np.abs(flat[3] - flat[0])
-    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-        ratio = span / (2.0 * flat[6])
-        out = ~(np.isfinite(span) & np.isfinite(span / np.maximum(flat[7], -flat[8])) & np.isfinite(ratio)
-                & ((span == 0.0) | (ratio >= _TINY)))
+    out = out_of_float_range(flat[0], flat[3], flat[6], flat[7], flat[8])
     if out.any() and on_error == "raise":  # no profile can be written in float64 (named as MinTimeJerk names it)
         i = int(np.flatnonzero(out)[0])
         reason = float_range_reason(*(float(flat[k][i]) for k in (0, 3, 6, 7, 8)), FIELD_NAMES)
