@@ -106,3 +106,11 @@ def test_calibration_weights_and_durations_are_bounded(tmp_path, key, value, mes
     at = lines.index("[solve]")
     code, report = run(tmp_path, "solve", "\n".join(lines[:at] + [f"{key} = {value}"] + lines[at:]) + "\n")
     assert code == 2 and message in report["error"]["message"]
+
+
+def test_a_sub_task_shorter_than_one_sample_is_named(tmp_path):
+    text = (ROOT / "problems/steering_petc_step.toml").read_text()
+    assert text.count("duration = 22.0") == 1
+    code, report = run(tmp_path, "simulate", text.replace("duration = 22.0", "duration = 1e-308"))
+    assert code == 2
+    assert "`schedule.duration` must be at least one `sample_time`" in report["error"]["message"]

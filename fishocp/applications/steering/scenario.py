@@ -229,6 +229,10 @@ class SteeringScenario(Scenario):
             if abs(s / self.sample_time - round(s / self.sample_time)) > 1e-9:
                 raise ProblemError(f"`straight` and `schedule.duration` must be multiples of `sample_time` = "
                                    f"{self.sample_time:g} s (got {s:g})")
+        for t in self.schedule:  # a sub-task shorter than one sample would have no samples at all
+            if round(t.duration / self.sample_time) < 1:
+                raise ProblemError(f"`schedule.duration` must be at least one `sample_time` = {self.sample_time:g} s "
+                                   f"(got {t.duration:g})")
 
     def windows(self) -> list[SubTaskWindow]:
         """The sub-tasks in absolute time."""
