@@ -88,14 +88,6 @@ def test_a_start_outside_the_bounds_names_the_field_for_the_numerical_backends()
     assert overshoot.solve().status == "not_certified"  # the analytic backend brakes it back (and says so)
 
 
-def test_a_channel_rate_beyond_integer_slots_is_named(tmp_path):
-    text = (ROOT / "problems/steering_petc_step.toml").read_text()
-    assert text.count("rate = 2.0") == 1
-    code, report = run(tmp_path, "simulate", text.replace("rate = 2.0", "rate = 1e308"))
-    assert code == 2
-    assert "`channels.rate` must be > 0 Hz and <= 1e+09 Hz (got 1e+308)" in report["error"]["message"]
-
-
 @pytest.mark.parametrize("key, value, message", [
     ("distance_weight", "1e308", "`distance_weight` must be in [0, 1e+08] (got 1e+308)"),
     ("distance_time", "1e308", "`distance_time` / 0.05 s ask(s) for inf RK4 steps of the distance run"),
@@ -108,9 +100,12 @@ def test_calibration_weights_and_durations_are_bounded(tmp_path, key, value, mes
     assert code == 2 and message in report["error"]["message"]
 
 
-def test_a_sub_task_shorter_than_one_sample_is_named(tmp_path):
+@pytest.mark.parametrize("line, hostile, message", [
+    ("rate = 2.0", "rate = 1e308", "`channels.rate` must be > 0 Hz and <= 1e+09 Hz (got 1e+308)"),  # integer slots
+    ("duration = 22.0", "duration = 1e-308", "`schedule.duration` must be at least one `sample_time`"),  # no samples
+])
+def test_steering_scenario_values_without_a_run_are_named(tmp_path, line, hostile, message):
     text = (ROOT / "problems/steering_petc_step.toml").read_text()
-    assert text.count("duration = 22.0") == 1
-    code, report = run(tmp_path, "simulate", text.replace("duration = 22.0", "duration = 1e-308"))
-    assert code == 2
-    assert "`schedule.duration` must be at least one `sample_time`" in report["error"]["message"]
+    assert text.count(line) == 1
+    code, report = run(tmp_path, "simulate", text.replace(line, hostile))
+    assert code == 2 and message in report["error"]["message"]

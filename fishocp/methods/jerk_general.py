@@ -13,7 +13,6 @@ numbers).  This module validates the inputs and builds the results; the rows are
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass, field, fields
 from functools import cached_property
 
@@ -23,6 +22,7 @@ from numpy.typing import ArrayLike
 from fishocp.core.errors import ProblemError
 
 from .jerk_arcs import Snap, knots, sample_arcs, sample_instants, sample_rows
+from .jerk_range import _PLAIN, float_range_reason, out_of_float_range
 from .jerk_rest import STRUCTURES, Structure
 from .jerk_rows import _KIND_REST, _KIND_REST_TO_REST, solve_rows
 
@@ -37,7 +37,6 @@ __all__ = ["Profile", "GeneralBatch", "solve_general", "solve_general_batch", "s
 FIELDS = ("p0", "v0", "a0", "pf", "vf", "af", "jerk_max", "v_max", "v_min", "a_max", "a_min")
 """Names of the inputs, as error messages name them (callers may map them to their own names)."""
 
-_PLAIN = frozenset((float, int, np.float64))
 """Scalar types the one-row paths take as they are (anything else goes through numpy)."""
 _FEW_INSTANTS = 16
 """Up to this many instants, :meth:`Profile.evaluate` samples on Python floats."""
@@ -353,47 +352,6 @@ def solve_prepared(shape: tuple, cols, *, on_error: str = "raise", names: dict |
         final_time[~ok] = np.nan
         durations[~ok] = np.nan
     return final_time, code, durations, jerks, brake_durations, brake_jerks, ok
-
-
-def float_range_reason(p0: float, pf: float, J: float, vmax: float, vmin: float,
-                       names: dict | None = None) -> str | None:
-    """Why the duration of a move from ``p0`` to ``pf`` cannot be computed in float64, or None.
-
-    The minimum time is at least ``|pf - p0| / max(vmax, -vmin)`` (the fastest allowed speed),
-    and the closed forms start from ``|pf - p0| / 2J`` (Eq. 5.33).  When the distance or either
-    quotient overflows, or the second underflows below the smallest normal float (its cube root
-    would lose its digits, or be 0), no profile can be written in float64 whatever the states.
-    """
-    if not out_of_float_range(p0, pf, J, vmax, vmin):
-        return None
-    nm = (names or {}).get
-    span = abs(pf - p0)
-    fastest = max(vmax, -vmin)
-    over = not (math.isfinite(span) and math.isfinite(span / fastest) and math.isfinite(span / (2.0 * J)))
-    return (f"the move from `{nm('p0', 'p0')}` = {p0!r} m to `{nm('pf', 'pf')}` = {pf!r} m cannot be timed in float64: "
-            f"with |pf - p0| = {span!r} m, the fastest allowed speed {fastest!r} m/s and "
-            f"`{nm('jerk_max', 'jerk_max')}` = {J!r} m/s^3 the closed form {'overflows' if over else 'underflows'} "
-            "the float range; rescale the units")
-
-
-def out_of_float_range(p0: ArrayLike, pf: ArrayLike, J: ArrayLike, vmax: ArrayLike, vmin: ArrayLike
-                       ) -> np.ndarray | bool:
-    """The rule of :func:`float_range_reason`, elementwise: True where no profile can be written in float64
-    (``|pf - p0|``, its quotient by the fastest allowed speed or by ``2 J`` overflowing, or the latter below
-    the smallest normal float for a move of non-zero length)."""
-    if {type(p0), type(pf), type(J), type(vmax), type(vmin)} <= _PLAIN:  # one problem: on Python floats
-        try:
-            span = abs(float(pf) - float(p0))
-            ratio = span / (2.0 * float(J))
-            return not (math.isfinite(span) and math.isfinite(span / max(float(vmax), -float(vmin)))
-                        and math.isfinite(ratio) and (span == 0.0 or ratio >= sys.float_info.min))
-        except OverflowError:  # an int beyond the float range
-            return True
-    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-        span = np.abs(np.subtract(pf, p0))
-        ratio = span / (2.0 * np.asarray(J, float))
-        return ~(np.isfinite(span) & np.isfinite(span / np.maximum(vmax, np.negative(vmin))) & np.isfinite(ratio)
-                 & ((span == 0.0) | (ratio >= sys.float_info.min)))
 
 
 def _no_profile(shape, i: int, cols, braked, names: dict) -> None:

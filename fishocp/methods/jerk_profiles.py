@@ -27,6 +27,7 @@ from fishocp.core.parallel import run_ranges
 
 from .jerk_arcs import knots, sample_arcs
 from .jerk_arcs import propagate as _propagate  # noqa: F401  (the former name of the step)
+from .jerk_range import out_of_float_range
 from .jerk_rest import _SLOT_JERK, _STRUCTURES, _TOUCH, STRUCTURES, Structure, _phase_times
 
 __all__ = ["Structure", "STRUCTURES", "JerkProfile", "solve_profile", "solve_batch",
@@ -297,13 +298,13 @@ RANGE_FLAG = 1 << 5
 
 
 def out_of_range(start: np.ndarray, target: np.ndarray, jerk_max: np.ndarray, final_time: np.ndarray) -> np.ndarray:
-    """Moving rows whose closed form leaves the float64 range: a final time not in ``(0, inf)``, or
-    ``|target - start| / 2J`` (Eq. 5.33) below the smallest normal float (its cube root would be
-    short of digits).  Boolean, the broadcast shape of the inputs."""
+    """Moving rows whose closed form leaves the float64 range: a final time not in ``(0, inf)``, or a
+    move :func:`~fishocp.methods.jerk_range.out_of_float_range` refuses (no velocity bound counted: the
+    kernel's own final time shows an overflowing cruise).  Boolean, the broadcast shape of the inputs."""
     with np.errstate(all="ignore"):
-        dist = np.abs(target - start)
-        ratio = dist / (2.0 * jerk_max)
-        return (dist > 0.0) & (~((final_time > 0.0) & (final_time < math.inf)) | (ratio < np.finfo(float).tiny))
+        moving = np.abs(target - start) > 0.0
+        return moving & (~((final_time > 0.0) & (final_time < math.inf))
+                         | out_of_float_range(start, target, jerk_max, math.inf, -math.inf))
 
 
 def _flags(p0, p1, jm, am, vm, final_time) -> int:
